@@ -1,0 +1,218 @@
+//! SUMO's Krauss car-following model with the semi-implicit Euler update and dt = 1 s
+//! (`MSCFModel.cpp`, `MSCFModel_Krauss.cpp`); see `specs/sumo-model.md` §2.
+
+/// SUMO's `NUMERICAL_EPS`.
+pub const EPS: f64 = 0.001;
+/// SUMO's `POSITION_EPS`.
+pub const POSITION_EPS: f64 = 0.1;
+/// Halting threshold, m/s (strict `<` for halting, `<=` for waiting time).
+pub const HALTING_SPEED_MPS: f64 = 0.1;
+
+/// A vehicle type's parameters (SUMO's default passenger car).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct VehicleType {
+    pub length_m: f64,
+    pub min_gap_m: f64,
+    pub accel_mps2: f64,
+    pub decel_mps2: f64,
+    pub emergency_decel_mps2: f64,
+    pub apparent_decel_mps2: f64,
+    /// Driver imperfection (dawdling) in [0, 1].
+    pub sigma: f64,
+    pub tau_s: f64,
+    pub max_speed_mps: f64,
+    /// Standard deviation of the speed factor (mean 1, truncated to [0.2, 2]).
+    pub speed_dev: f64,
+}
+
+impl Default for VehicleType {
+    fn default() -> Self {
+        VehicleType {
+            length_m: 5.0,
+            min_gap_m: 2.5,
+            accel_mps2: 2.6,
+            decel_mps2: 4.5,
+            emergency_decel_mps2: 9.0,
+            apparent_decel_mps2: 4.5,
+            sigma: 0.5,
+            tau_s: 1.0,
+            max_speed_mps: 55.56,
+            speed_dev: 0.1,
+        }
+    }
+}
+
+/// Distance needed to stop from `v` braking with `b` every step, after `headway_s` at `v`.
+#[inline]
+pub fn brake_gap(v: f64, b: f64, headway_s: f64) -> f64 {
+    let n = (v / b).floor();
+    n * v - b * n * (n + 1.0) / 2.0 + v * headway_s
+}
+
+/// Highest speed from which the vehicle can stop within `gap` (`maximumSafeStopSpeedEuler`).
+#[inline]
+pub fn v_stop(gap: f64, b: f64, headway_s: f64) -> f64 {
+    let g = gap - EPS;
+    if g < 0.0 {
+        return 0.0;
+    }
+    let h = headway_s;
+    let n = (0.5 - (h - 0.5 * (1.0 + 4.0 * ((2.0 * g / b - h) + h * h)).sqrt())).floor();
+    let d = 0.5 * n * (n - 1.0) * b + n * b * h;
+    n * b + (g - d) / (n + h)
+}
+
+/// Deceleration needed to avoid a collision (`calculateEmergencyDeceleration`).
+#[inline]
+fn emergency_decel(gap: f64, v: f64, v_leader: f64, b_leader: f64) -> f64 {
+    if gap <= 0.0 {
+        return f64::INFINITY;
+    }
+    let b1 = 0.5 * v * v / (gap + 0.5 * v_leader * v_leader / b_leader);
+    if b1 <= b_leader {
+        b1
+    } else {
+        0.5 * (v * v - v_leader * v_leader) / gap
+    }
+}
+
+impl VehicleType {
+    /// `maximumSafeFollowSpeed`: the safe speed behind a leader at `gap` driving `v_leader`.
+    #[inline]
+    pub fn safe_follow(&self, gap: f64, v: f64, v_leader: f64, b_leader: f64) -> f64 {
+        let b = self.decel_mps2;
+        let mut x = if gap >= 0.0 {
+            v_stop(
+                gap + brake_gap(v_leader, b.max(b_leader), 0.0),
+                b,
+                self.tau_s,
+            )
+        } else {
+            (v - self.emergency_decel_mps2).max(0.0)
+        };
+        if v - x > b + EPS {
+            let e = (1.2 * emergency_decel(gap, v, v_leader, b_leader))
+                .max(b)
+                .min(v - x);
+            x = (v - e).max(0.0);
+        }
+        x
+    }
+
+    /// Krauss `followSpeed`.
+    #[inline]
+    pub fn follow_speed(&self, gap: f64, v: f64, v_leader: f64) -> f64 {
+        self.safe_follow(gap, v, v_leader, self.apparent_decel_mps2)
+            .min(self.max_next_speed(v))
+    }
+
+    /// Krauss `stopSpeed`: the speed to stop within `gap`.
+    #[inline]
+    pub fn stop_speed(&self, gap: f64, v: f64) -> f64 {
+        let b = self.decel_mps2;
+        let mut x = v_stop(gap, b, 1.0);
+        if v - x > b + EPS {
+            let e = (1.2 * emergency_decel(gap, v, 0.0, 1.0)).max(b).min(v - x);
+            x = (v - e).max(0.0);
+        }
+        x.min(self.max_next_speed(v))
+    }
+
+    /// `maxNextSpeed`: accelerate with `a` up to the type's maximum speed.
+    #[inline]
+    pub fn max_next_speed(&self, v: f64) -> f64 {
+        (v + self.accel_mps2).min(self.max_speed_mps)
+    }
+
+    /// `freeSpeed`: the speed that reaches `target` after `dist` metres braking with `b`.
+    #[inline]
+    pub fn free_speed(&self, dist: f64, target: f64) -> f64 {
+        if dist < target {
+            return target;
+        }
+        let b = self.decel_mps2;
+        let y = ((((b + 2.0 * target) * (b + 2.0 * target) + 8.0 * b * dist).sqrt() - b) * 0.5
+            - target)
+            / b;
+        let y = y.max(0.0);
+        let y_full = y.floor();
+        let exact = (y_full * y_full + y_full) * 0.5 * b
+            + y_full * target
+            + if y > y_full { target } else { 0.0 };
+        (dist - exact).max(0.0) / (y_full + 1.0) + y_full * b + target
+    }
+
+    /// Safe insertion speed behind a leader at `gap` driving `v_leader`.
+    #[inline]
+    pub fn insertion_follow(&self, gap: f64, v_leader: f64) -> f64 {
+        let b = self.decel_mps2;
+        v_stop(
+            gap + brake_gap(v_leader, b.max(self.apparent_decel_mps2), 0.0),
+            b,
+            self.tau_s,
+        )
+    }
+
+    /// `finalizeSpeed` + Krauss dawdling: from the safe upper bound `v_pos` to the next speed.
+    /// `r` is a uniform draw in [0, 1).
+    #[inline]
+    pub fn finalize(&self, v: f64, v_pos: f64, r: f64) -> f64 {
+        let v_min = (v - self.decel_mps2)
+            .max(0.0)
+            .min(v_pos.max((v - self.emergency_decel_mps2).max(0.0)));
+        let v_max = v_min.max(self.max_next_speed(v).min(v_pos));
+        let a = self.accel_mps2;
+        let dawdled = v_max - self.sigma * r * if v_max < a { v_max } else { a };
+        v_min.max(dawdled.max(0.0))
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn brake_gap_by_hand() {
+        // v = 10, b = 4.5: n = 2, 2*10 - 4.5*3 = 6.5
+        assert!((brake_gap(10.0, 4.5, 0.0) - 6.5).abs() < 1e-12);
+        assert!((brake_gap(10.0, 4.5, 1.0) - 16.5).abs() < 1e-12);
+        assert_eq!(brake_gap(3.0, 4.5, 0.0), 0.0);
+    }
+
+    #[test]
+    fn v_stop_stops_within_the_gap() {
+        let t = VehicleType::default();
+        for gap in [0.5, 3.0, 10.0, 25.0, 80.0] {
+            let v = v_stop(gap, t.decel_mps2, 1.0);
+            // driving v for the reaction step, then braking with b, must fit into the gap
+            assert!(
+                v + brake_gap(v, t.decel_mps2, 0.0) <= gap + 1e-9,
+                "gap {gap}: v {v}"
+            );
+            // and a slightly higher speed does not
+            let w = v + 0.05;
+            assert!(w + brake_gap(w, t.decel_mps2, 0.0) > gap - EPS, "gap {gap}");
+        }
+        assert_eq!(v_stop(0.0005, 4.5, 1.0), 0.0);
+    }
+
+    #[test]
+    fn free_speed_reaches_target() {
+        let t = VehicleType::default();
+        assert_eq!(t.free_speed(3.0, 6.51), 6.51);
+        let v = t.free_speed(40.0, 6.51);
+        assert!(v > 6.51 && v < 20.0);
+    }
+
+    #[test]
+    fn finalize_without_dawdling_is_min_of_bounds() {
+        let t = VehicleType {
+            sigma: 0.0,
+            ..VehicleType::default()
+        };
+        assert_eq!(t.finalize(10.0, 30.0, 0.7), 12.6);
+        assert_eq!(t.finalize(10.0, 8.0, 0.7), 8.0);
+        // cannot brake harder than b unless the bound requires it, and never below v - B
+        assert_eq!(t.finalize(10.0, 0.0, 0.7), 1.0);
+    }
+}

@@ -1,0 +1,37 @@
+//! # greentime-scenario
+//!
+//! The studied system as data: the SUMO network ([`net`]), the scenario file with the signal plan
+//! and the movement map ([`scenario`]), and demand built from turning-movement counts ([`demand`]).
+//! Everything here is shared by the native engine and the SUMO backend.
+
+pub mod demand;
+pub mod error;
+pub mod net;
+pub mod scenario;
+
+pub use demand::{Counts, Day, DayProfile, DaySpec, Demand, DemandInterval, Flow, check_scale};
+pub use error::ScenarioError;
+pub use net::{Connection, Lane, LaneId, Net};
+pub use scenario::{DEFAULT_NET_XML, DEFAULT_SCENARIO_TOML, Movement, Phase, Scenario, SignalPlan};
+
+/// FNV-1a, for short content fingerprints in manifests (not for security).
+#[derive(Debug, Clone, Copy)]
+pub struct Fnv(u64);
+
+impl Default for Fnv {
+    fn default() -> Self {
+        Fnv(0xcbf2_9ce4_8422_2325)
+    }
+}
+
+impl Fnv {
+    pub fn write(&mut self, bytes: &[u8]) {
+        for &b in bytes {
+            self.0 ^= u64::from(b);
+            self.0 = self.0.wrapping_mul(0x0100_0000_01b3);
+        }
+    }
+    pub fn finish(&self) -> u64 {
+        self.0
+    }
+}

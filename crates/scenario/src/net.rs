@@ -1,0 +1,263 @@
+//! Reader for SUMO `.net.xml` networks: the engine's only source of geometry.
+//!
+//! Only what a single signalised junction needs is kept: lanes (with internal junction lanes),
+//! their lengths and speed limits, connections with their `via` internal lanes and traffic-light
+//! link indices, and the traffic lights' ids.
+
+use std::collections::HashMap;
+use std::path::Path;
+
+use crate::error::ScenarioError;
+
+/// Index of a lane in [`Net::lanes`].
+pub type LaneId = usize;
+
+/// One lane of the network.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Lane {
+    /// SUMO lane id, e.g. `W2C_0` or `:C_11_0`.
+    pub id: String,
+    /// Id of the edge the lane belongs to.
+    pub edge: String,
+    /// Lane index on its edge (0 = rightmost).
+    pub index: usize,
+    pub length_m: f64,
+    pub speed_mps: f64,
+    /// True for internal junction lanes (edge `function="internal"`).
+    pub internal: bool,
+}
+
+/// A lane-to-lane connection. Connections from a normal lane go through `via` (the first internal
+/// lane); internal lanes connect on to the next internal lane or to the outgoing lane.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Connection {
+    pub from: LaneId,
+    pub to: LaneId,
+    pub via: Option<LaneId>,
+    /// Traffic light controlling this connection and the link index in its state string.
+    pub tl: Option<(String, usize)>,
+    /// SUMO turn direction (`s`, `r`, `l`, `t`, ...).
+    pub dir: String,
+}
+
+/// A parsed SUMO network.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Net {
+    pub lanes: Vec<Lane>,
+    pub connections: Vec<Connection>,
+    /// Traffic-light ids with the number of links each controls (max link index + 1).
+    pub traffic_lights: Vec<(String, usize)>,
+    lane_index: HashMap<String, LaneId>,
+}
+
+impl Net {
+    /// Reads a `.net.xml` file.
+    pub fn from_file(path: &Path) -> Result<Net, ScenarioError> {
+        let text = std::fs::read_to_string(path).map_err(|e| ScenarioError::Io {
+            path: path.display().to_string(),
+            message: format!("{e}; expected a SUMO .net.xml file built by netconvert"),
+        })?;
+        Net::parse(&text, &path.display().to_string())
+    }
+
+    /// Parses the text of a `.net.xml`; `origin` names it in errors.
+    pub fn parse(text: &str, origin: &str) -> Result<Net, ScenarioError> {
+        let doc = roxmltree::Document::parse(text).map_err(|e| ScenarioError::Net {
+            path: origin.to_string(),
+            line: Some(e.pos().row as usize),
+            message: format!("not well-formed XML ({e}); expected a SUMO .net.xml file"),
+        })?;
+        let root = doc.root_element();
+        if root.tag_name().name() != "net" {
+            return Err(ScenarioError::Net {
+                path: origin.to_string(),
+                line: Some(1),
+                message: format!(
+                    "root element is <{}>, expected <net> (a SUMO .net.xml file)",
+                    root.tag_name().name()
+                ),
+            });
+        }
+        let line_of = |n: roxmltree::Node| doc.text_pos_at(n.range().start).row as usize;
+        let err = |n: roxmltree::Node, message: String| ScenarioError::Net {
+            path: origin.to_string(),
+            line: Some(line_of(n)),
+            message,
+        };
+        let attr = |n: roxmltree::Node, name: &str| -> Result<String, ScenarioError> {
+            n.attribute(name).map(str::to_string).ok_or_else(|| {
+                err(
+                    n,
+                    format!("<{}> lacks the attribute `{name}`", n.tag_name().name()),
+                )
+            })
+        };
+        let num = |n: roxmltree::Node, name: &str| -> Result<f64, ScenarioError> {
+            let s = attr(n, name)?;
+            s.parse::<f64>()
+                .ok()
+                .filter(|v| v.is_finite())
+                .ok_or_else(|| err(n, format!("attribute `{name}`=\"{s}\" is not a number")))
+        };
+
+        let mut lanes = Vec::new();
+        let mut lane_index = HashMap::new();
+        for edge in root.children().filter(|n| n.has_tag_name("edge")) {
+            let edge_id = attr(edge, "id")?;
+            let internal = edge.attribute("function") == Some("internal");
+            for lane in edge.children().filter(|n| n.has_tag_name("lane")) {
+                let id = attr(lane, "id")?;
+                let index = attr(lane, "index")?
+                    .parse::<usize>()
+                    .map_err(|_| err(lane, "attribute `index` is not a lane index".into()))?;
+                let length_m = num(lane, "length")?;
+                let speed_mps = num(lane, "speed")?;
+                if length_m <= 0.0 || speed_mps <= 0.0 {
+                    return Err(err(
+                        lane,
+                        format!("lane `{id}` needs a positive length and speed"),
+                    ));
+                }
+                lane_index.insert(id.clone(), lanes.len());
+                lanes.push(Lane {
+                    id,
+                    edge: edge_id.clone(),
+                    index,
+                    length_m,
+                    speed_mps,
+                    internal,
+                });
+            }
+        }
+        if lanes.is_empty() {
+            return Err(ScenarioError::Net {
+                path: origin.to_string(),
+                line: None,
+                message: "the network has no lanes; expected <edge> elements with <lane> children"
+                    .into(),
+            });
+        }
+
+        let lane_of =
+            |n: roxmltree::Node, edge: &str, idx: &str| -> Result<LaneId, ScenarioError> {
+                let id = format!("{edge}_{idx}");
+                lane_index
+                    .get(&id)
+                    .copied()
+                    .ok_or_else(|| err(n, format!("connection refers to unknown lane `{id}`")))
+            };
+        let mut connections = Vec::new();
+        let mut tls: Vec<(String, usize)> = Vec::new();
+        for c in root.children().filter(|n| n.has_tag_name("connection")) {
+            let from_edge = attr(c, "from")?;
+            let to_edge = attr(c, "to")?;
+            let from = lane_of(c, &from_edge, &attr(c, "fromLane")?)?;
+            let to = lane_of(c, &to_edge, &attr(c, "toLane")?)?;
+            let via = match c.attribute("via") {
+                Some(v) => Some(lane_index.get(v).copied().ok_or_else(|| {
+                    err(c, format!("connection refers to unknown via lane `{v}`"))
+                })?),
+                None => None,
+            };
+            let tl = match (c.attribute("tl"), c.attribute("linkIndex")) {
+                (Some(tl), Some(ix)) => {
+                    let ix = ix
+                        .parse::<usize>()
+                        .map_err(|_| err(c, format!("linkIndex `{ix}` is not an index")))?;
+                    match tls.iter_mut().find(|(id, _)| id == tl) {
+                        Some((_, n)) => *n = (*n).max(ix + 1),
+                        None => tls.push((tl.to_string(), ix + 1)),
+                    }
+                    Some((tl.to_string(), ix))
+                }
+                _ => None,
+            };
+            connections.push(Connection {
+                from,
+                to,
+                via,
+                tl,
+                dir: c.attribute("dir").unwrap_or("s").to_string(),
+            });
+        }
+        Ok(Net {
+            lanes,
+            connections,
+            traffic_lights: tls,
+            lane_index,
+        })
+    }
+
+    /// Looks a lane up by its SUMO id.
+    pub fn lane(&self, id: &str) -> Option<LaneId> {
+        self.lane_index.get(id).copied()
+    }
+
+    /// Whether an edge of this id exists.
+    pub fn has_edge(&self, edge: &str) -> bool {
+        self.lanes.iter().any(|l| l.edge == edge)
+    }
+
+    /// The lanes a vehicle drives from `from` (a normal lane) into the edge `to_edge`:
+    /// `[from, internal lanes..., outgoing lane]`, or `None` when no connection exists.
+    pub fn lane_path(&self, from: LaneId, to_edge: &str) -> Option<Vec<LaneId>> {
+        let c = self
+            .connections
+            .iter()
+            .find(|c| c.from == from && self.lanes[c.to].edge == to_edge)?;
+        let mut path = vec![from];
+        let mut via = c.via;
+        while let Some(v) = via {
+            path.push(v);
+            // internal lanes continue through the connection whose `from` is the internal lane
+            let next = self.connections.iter().find(|n| n.from == v)?;
+            via = next.via;
+        }
+        path.push(c.to);
+        Some(path)
+    }
+
+    /// The traffic-light connection leaving `from` towards `to_edge`, if signalised.
+    pub fn link_index(&self, from: LaneId, to_edge: &str, tl: &str) -> Option<usize> {
+        self.connections
+            .iter()
+            .find(|c| c.from == from && self.lanes[c.to].edge == to_edge)
+            .and_then(|c| c.tl.as_ref())
+            .filter(|(id, _)| id == tl)
+            .map(|(_, ix)| *ix)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn reads_the_default_net() {
+        let net = Net::parse(crate::DEFAULT_NET_XML, "default").unwrap();
+        let w2c0 = net.lane("W2C_0").unwrap();
+        assert!((net.lanes[w2c0].length_m - 489.6).abs() < 1e-9);
+        assert!((net.lanes[w2c0].speed_mps - 16.67).abs() < 1e-9);
+        assert_eq!(net.traffic_lights, vec![("C".to_string(), 14)]);
+        // left turns cross the opposing through traffic: two internal lanes
+        let path = net.lane_path(net.lane("W2C_3").unwrap(), "C2N").unwrap();
+        let ids: Vec<&str> = path.iter().map(|&l| net.lanes[l].id.as_str()).collect();
+        assert_eq!(ids, vec!["W2C_3", ":C_13_0", ":C_17_0", "C2N_1"]);
+        assert_eq!(
+            net.link_index(net.lane("W2C_3").unwrap(), "C2N", "C"),
+            Some(13)
+        );
+        let right = net.lane_path(net.lane("S2C_0").unwrap(), "C2E").unwrap();
+        assert_eq!(right.len(), 3);
+        assert!((net.lanes[right[1]].length_m - 9.03).abs() < 1e-9);
+        assert!((net.lanes[right[1]].speed_mps - 6.51).abs() < 1e-9);
+    }
+
+    #[test]
+    fn malformed_xml_names_file_and_line() {
+        let e = Net::parse("<net>\n<edge id='a'>\n</net>", "bad.net.xml").unwrap_err();
+        let m = e.to_string();
+        assert!(m.contains("bad.net.xml"), "{m}");
+        assert!(m.contains("line"), "{m}");
+    }
+}

@@ -1,0 +1,377 @@
+//! The scenario file (TOML): which net, which traffic light, the signal plan and the movements.
+
+use std::collections::BTreeMap;
+use std::path::{Path, PathBuf};
+
+use serde::Deserialize;
+
+use crate::error::ScenarioError;
+use crate::net::{LaneId, Net};
+
+/// The scenario file as written on disk.
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct ScenarioFile {
+    name: String,
+    /// Path of the `.net.xml`, relative to the scenario file.
+    net: String,
+    traffic_light: String,
+    yellow_s: u32,
+    min_green_s: u32,
+    max_green_s: u32,
+    fixed_green_s: u32,
+    phases: Vec<PhaseFile>,
+    movements: BTreeMap<String, MovementFile>,
+}
+
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct PhaseFile {
+    name: String,
+    green: String,
+    /// Defaults to the green state with every `G`/`g` turned into `y`.
+    yellow: Option<String>,
+}
+
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct MovementFile {
+    from: String,
+    to: String,
+    lanes: Vec<usize>,
+}
+
+/// One green phase of the fixed cycle, followed by its yellow.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Phase {
+    pub name: String,
+    /// SUMO state string during green, one character per link index.
+    pub green: String,
+    /// SUMO state string during the yellow that follows.
+    pub yellow: String,
+    /// Positions in [`Scenario::controlled_lanes`] of the lanes this phase serves (a green link).
+    pub served_lanes: Vec<usize>,
+}
+
+/// The signal plan: a fixed phase order, fixed yellow, green bounds.
+#[derive(Debug, Clone, PartialEq)]
+pub struct SignalPlan {
+    pub phases: Vec<Phase>,
+    pub yellow_s: u32,
+    pub min_green_s: u32,
+    pub max_green_s: u32,
+    pub fixed_green_s: u32,
+}
+
+/// A turning movement: vehicles from one edge to another on dedicated lanes.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Movement {
+    /// Name as in the counts file header, e.g. `EBT`.
+    pub name: String,
+    pub from_edge: String,
+    pub to_edge: String,
+    /// Lane indices on `from_edge` the movement uses; its count is split evenly over them.
+    pub lanes: Vec<usize>,
+    /// For each of `lanes`, the lanes driven: incoming, internal, outgoing.
+    pub paths: Vec<Vec<LaneId>>,
+}
+
+/// A validated scenario.
+#[derive(Debug, Clone)]
+pub struct Scenario {
+    pub name: String,
+    pub net: Net,
+    /// The network's text, so that SUMO files can be written for an embedded scenario too.
+    pub net_xml: String,
+    /// Where the net came from (a path, or `<embedded>`).
+    pub net_origin: String,
+    pub traffic_light: String,
+    pub signal: SignalPlan,
+    /// The incoming lanes the traffic light controls, in link-index order (the observation order).
+    pub controlled_lanes: Vec<LaneId>,
+    pub movements: Vec<Movement>,
+}
+
+/// The default scenario file, embedded.
+pub const DEFAULT_SCENARIO_TOML: &str =
+    include_str!("../../../scenarios/second-ring-road/scenario.toml");
+/// The default network, built by netconvert from the plain XML files next to it.
+pub const DEFAULT_NET_XML: &str =
+    include_str!("../../../scenarios/second-ring-road/intersection.net.xml");
+
+impl Scenario {
+    /// The study's intersection, embedded in the binary.
+    pub fn default_scenario() -> Scenario {
+        Scenario::from_parts(DEFAULT_SCENARIO_TOML, "<embedded scenario.toml>", |_| {
+            Ok((
+                DEFAULT_NET_XML.to_string(),
+                "<embedded intersection.net.xml>".into(),
+            ))
+        })
+        .expect("the embedded default scenario is valid")
+    }
+
+    /// Reads a scenario file; its `net` is resolved relative to the file.
+    pub fn from_file(path: &Path) -> Result<Scenario, ScenarioError> {
+        let text = std::fs::read_to_string(path).map_err(|e| ScenarioError::Io {
+            path: path.display().to_string(),
+            message: format!("{e}; expected a scenario TOML file"),
+        })?;
+        let dir = path.parent().map(Path::to_path_buf).unwrap_or_default();
+        Scenario::from_parts(&text, &path.display().to_string(), |net| {
+            let net_path: PathBuf = dir.join(net);
+            let xml = std::fs::read_to_string(&net_path).map_err(|e| ScenarioError::Io {
+                path: net_path.display().to_string(),
+                message: format!(
+                    "{e}; expected the SUMO .net.xml named by `net` in {}",
+                    path.display()
+                ),
+            })?;
+            Ok((xml, net_path.display().to_string()))
+        })
+    }
+
+    /// Parses and validates a scenario; `load_net` turns the `net` field into (text, origin).
+    pub fn from_parts(
+        text: &str,
+        origin: &str,
+        load_net: impl FnOnce(&str) -> Result<(String, String), ScenarioError>,
+    ) -> Result<Scenario, ScenarioError> {
+        let file: ScenarioFile = toml::from_str(text).map_err(|e| {
+            let line = e
+                .span()
+                .map(|s| text[..s.start.min(text.len())].lines().count().max(1));
+            ScenarioError::Net {
+                path: origin.to_string(),
+                line,
+                message: format!("invalid scenario file: {}", e.message()),
+            }
+        })?;
+        let field_err = |field: &str, message: String| ScenarioError::Scenario {
+            path: origin.to_string(),
+            field: field.to_string(),
+            message,
+        };
+        let (net_xml, net_origin) = load_net(&file.net)?;
+        let net = Net::parse(&net_xml, &net_origin)?;
+
+        let n_links = net
+            .traffic_lights
+            .iter()
+            .find(|(id, _)| *id == file.traffic_light)
+            .map(|(_, n)| *n)
+            .ok_or_else(|| {
+                let known: Vec<&str> = net
+                    .traffic_lights
+                    .iter()
+                    .map(|(id, _)| id.as_str())
+                    .collect();
+                field_err(
+                    "traffic_light",
+                    format!(
+                        "`{}` is not a traffic light of {net_origin}; it has: {}",
+                        file.traffic_light,
+                        known.join(", ")
+                    ),
+                )
+            })?;
+
+        if file.min_green_s == 0 {
+            return Err(field_err("min_green_s", "must be at least 1 s".into()));
+        }
+        if file.min_green_s > file.max_green_s {
+            return Err(field_err(
+                "min_green_s",
+                format!(
+                    "min_green_s = {} exceeds max_green_s = {}; expected min_green_s <= max_green_s",
+                    file.min_green_s, file.max_green_s
+                ),
+            ));
+        }
+        if !(file.min_green_s..=file.max_green_s).contains(&file.fixed_green_s) {
+            return Err(field_err(
+                "fixed_green_s",
+                format!(
+                    "{} s lies outside [min_green_s, max_green_s] = [{}, {}]",
+                    file.fixed_green_s, file.min_green_s, file.max_green_s
+                ),
+            ));
+        }
+        if file.phases.is_empty() {
+            return Err(field_err(
+                "phases",
+                "expected at least one [[phases]] entry".into(),
+            ));
+        }
+
+        // controlled incoming lanes in link-index order
+        let mut links: Vec<(usize, LaneId)> = net
+            .connections
+            .iter()
+            .filter_map(|c| match &c.tl {
+                Some((tl, ix)) if *tl == file.traffic_light => Some((*ix, c.from)),
+                _ => None,
+            })
+            .collect();
+        links.sort();
+        let mut controlled_lanes: Vec<LaneId> = Vec::new();
+        for &(_, lane) in &links {
+            if !controlled_lanes.contains(&lane) {
+                controlled_lanes.push(lane);
+            }
+        }
+
+        let check_state = |field: String, state: &str| -> Result<(), ScenarioError> {
+            if state.chars().count() != n_links {
+                return Err(field_err(
+                    &field,
+                    format!(
+                        "state \"{state}\" has {} characters but traffic light `{}` controls {n_links} links; expected one of G g y r per link",
+                        state.chars().count(),
+                        file.traffic_light
+                    ),
+                ));
+            }
+            if let Some(c) = state.chars().find(|c| !"Ggyr".contains(*c)) {
+                return Err(field_err(
+                    &field,
+                    format!("state \"{state}\" holds `{c}`; expected only G, g, y or r"),
+                ));
+            }
+            Ok(())
+        };
+        let mut phases = Vec::new();
+        for (i, p) in file.phases.iter().enumerate() {
+            check_state(format!("phases[{i}].green"), &p.green)?;
+            let yellow = p
+                .yellow
+                .clone()
+                .unwrap_or_else(|| p.green.replace(['G', 'g'], "y"));
+            check_state(format!("phases[{i}].yellow"), &yellow)?;
+            let mut served_lanes = Vec::new();
+            for &(ix, lane) in &links {
+                if matches!(p.green.as_bytes()[ix], b'G' | b'g') {
+                    let pos = controlled_lanes.iter().position(|&l| l == lane).unwrap();
+                    if !served_lanes.contains(&pos) {
+                        served_lanes.push(pos);
+                    }
+                }
+            }
+            phases.push(Phase {
+                name: p.name.clone(),
+                green: p.green.clone(),
+                yellow,
+                served_lanes,
+            });
+        }
+
+        let mut movements = Vec::new();
+        for (name, m) in &file.movements {
+            let field = format!("movements.{name}");
+            if !net.has_edge(&m.from) {
+                return Err(field_err(
+                    &format!("{field}.from"),
+                    format!("edge `{}` is not in the net {net_origin}", m.from),
+                ));
+            }
+            if !net.has_edge(&m.to) {
+                return Err(field_err(
+                    &format!("{field}.to"),
+                    format!("edge `{}` is not in the net {net_origin}", m.to),
+                ));
+            }
+            if m.lanes.is_empty() {
+                return Err(field_err(
+                    &format!("{field}.lanes"),
+                    "expected at least one lane index".into(),
+                ));
+            }
+            let mut paths = Vec::new();
+            for &ix in &m.lanes {
+                let lane_id = format!("{}_{ix}", m.from);
+                let lane = net.lane(&lane_id).ok_or_else(|| {
+                    field_err(
+                        &format!("{field}.lanes"),
+                        format!("lane `{lane_id}` is not in the net {net_origin} (edge `{}` has lanes 0..{})",
+                            m.from,
+                            net.lanes.iter().filter(|l| l.edge == m.from).count()),
+                    )
+                })?;
+                let path = net.lane_path(lane, &m.to).ok_or_else(|| {
+                    field_err(
+                        &format!("{field}.lanes"),
+                        format!(
+                            "the net has no connection from lane `{lane_id}` to edge `{}`",
+                            m.to
+                        ),
+                    )
+                })?;
+                paths.push(path);
+            }
+            movements.push(Movement {
+                name: name.clone(),
+                from_edge: m.from.clone(),
+                to_edge: m.to.clone(),
+                lanes: m.lanes.clone(),
+                paths,
+            });
+        }
+        if movements.is_empty() {
+            return Err(field_err(
+                "movements",
+                "expected at least one movement".into(),
+            ));
+        }
+
+        Ok(Scenario {
+            name: file.name,
+            net,
+            net_xml,
+            net_origin,
+            traffic_light: file.traffic_light,
+            signal: SignalPlan {
+                phases,
+                yellow_s: file.yellow_s,
+                min_green_s: file.min_green_s,
+                max_green_s: file.max_green_s,
+                fixed_green_s: file.fixed_green_s,
+            },
+            controlled_lanes,
+            movements,
+        })
+    }
+
+    /// SUMO ids of the controlled lanes, in observation order.
+    pub fn controlled_lane_ids(&self) -> Vec<&str> {
+        self.controlled_lanes
+            .iter()
+            .map(|&l| self.net.lanes[l].id.as_str())
+            .collect()
+    }
+
+    /// A short fingerprint of the scenario (FNV-1a of its parts), for manifests.
+    pub fn fingerprint(&self) -> String {
+        let mut h = crate::Fnv::default();
+        h.write(self.net_xml.as_bytes());
+        h.write(self.traffic_light.as_bytes());
+        for p in &self.signal.phases {
+            h.write(p.green.as_bytes());
+            h.write(p.yellow.as_bytes());
+        }
+        for m in &self.movements {
+            h.write(m.name.as_bytes());
+            h.write(format!("{:?}", m.paths).as_bytes());
+        }
+        h.write(
+            format!(
+                "{} {} {} {}",
+                self.signal.yellow_s,
+                self.signal.min_green_s,
+                self.signal.max_green_s,
+                self.signal.fixed_green_s
+            )
+            .as_bytes(),
+        );
+        format!("{:016x}", h.finish())
+    }
+}
