@@ -1,1 +1,38 @@
-fn main() {}
+//! `greentime`: simulate, tune and benchmark signal controllers on the native engine and SUMO.
+
+mod bench;
+mod inputs;
+mod simulate;
+
+use clap::{Parser, Subcommand};
+
+/// Learning-based traffic signal control for sensor-equipped intersections.
+#[derive(Debug, Parser)]
+#[command(name = "greentime", version, about)]
+struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Debug, Subcommand)]
+enum Command {
+    /// Run one day with a controller and print the study's metrics.
+    Simulate(simulate::SimulateArgs),
+    /// Grid-search the actuated controller's threshold T over the horizon.
+    TuneActuated(simulate::TuneArgs),
+    /// Time the same day on the native engine and on `sumo` standalone.
+    Bench(bench::BenchArgs),
+}
+
+fn main() {
+    let cli = Cli::parse();
+    let result = match cli.command {
+        Command::Simulate(a) => simulate::simulate(&a),
+        Command::TuneActuated(a) => simulate::tune_actuated(&a),
+        Command::Bench(a) => bench::bench(&a),
+    };
+    if let Err(e) = result {
+        eprintln!("error: {e:#}");
+        std::process::exit(2);
+    }
+}

@@ -1,1 +1,12 @@
+//! # greentime-control
+//!
+//! The study's control loop and its controllers. The loop is written once over
+//! [`greentime_simulator::Simulator`], so every controller runs unchanged on every backend:
+//! at each green start the controller picks that green's duration, the simulator runs the green,
+//! then the yellow, then the next phase of the fixed cycle.
 
+mod controllers;
+mod decision_loop;
+
+pub use controllers::{Actuated, Controller, Decision, FixedTime};
+pub use decision_loop::{DayRun, GreenRecord, run_day};

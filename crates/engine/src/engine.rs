@@ -9,7 +9,7 @@ use rand_distr::{Distribution, Exp, Normal};
 use rand_pcg::Pcg64Mcg;
 
 use crate::emissions::co2_fuel_mg_per_s;
-use crate::krauss::{HALTING_SPEED_MPS, POSITION_EPS, VehicleType, brake_gap};
+use crate::krauss::{EPS, HALTING_SPEED_MPS, Krauss, POSITION_EPS, VehicleType, brake_gap};
 
 /// Engine settings.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -392,7 +392,8 @@ impl Engine {
             let next = path.lanes[i];
             let limit = self.lane_limit(next, me.speed_factor);
             if limit < v_pos {
-                v_pos = v_pos.min(t.free_speed(seen, limit).max(v_min_comfort));
+                // SUMO 1.28 floors this at v − b − NUMERICAL_EPS ("speed limits are not emergencies")
+                v_pos = v_pos.min(t.free_speed(seen, limit).max(v_min_comfort - EPS));
             }
             let nl = &self.lanes[next];
             if let Some(&lv) = nl.vehicles.back() {

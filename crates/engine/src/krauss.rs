@@ -1,46 +1,14 @@
 //! SUMO's Krauss car-following model with the semi-implicit Euler update and dt = 1 s
 //! (`MSCFModel.cpp`, `MSCFModel_Krauss.cpp`); see `specs/sumo-model.md` §2.
 
+pub use greentime_scenario::VehicleType;
+
 /// SUMO's `NUMERICAL_EPS`.
 pub const EPS: f64 = 0.001;
 /// SUMO's `POSITION_EPS`.
 pub const POSITION_EPS: f64 = 0.1;
 /// Halting threshold, m/s (strict `<` for halting, `<=` for waiting time).
 pub const HALTING_SPEED_MPS: f64 = 0.1;
-
-/// A vehicle type's parameters (SUMO's default passenger car).
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct VehicleType {
-    pub length_m: f64,
-    pub min_gap_m: f64,
-    pub accel_mps2: f64,
-    pub decel_mps2: f64,
-    pub emergency_decel_mps2: f64,
-    pub apparent_decel_mps2: f64,
-    /// Driver imperfection (dawdling) in [0, 1].
-    pub sigma: f64,
-    pub tau_s: f64,
-    pub max_speed_mps: f64,
-    /// Standard deviation of the speed factor (mean 1, truncated to [0.2, 2]).
-    pub speed_dev: f64,
-}
-
-impl Default for VehicleType {
-    fn default() -> Self {
-        VehicleType {
-            length_m: 5.0,
-            min_gap_m: 2.5,
-            accel_mps2: 2.6,
-            decel_mps2: 4.5,
-            emergency_decel_mps2: 9.0,
-            apparent_decel_mps2: 4.5,
-            sigma: 0.5,
-            tau_s: 1.0,
-            max_speed_mps: 55.56,
-            speed_dev: 0.1,
-        }
-    }
-}
 
 /// Distance needed to stop from `v` braking with `b` every step, after `headway_s` at `v`.
 #[inline]
@@ -76,10 +44,21 @@ fn emergency_decel(gap: f64, v: f64, v_leader: f64, b_leader: f64) -> f64 {
     }
 }
 
-impl VehicleType {
+/// The Krauss model's speed rules, on a vehicle type's parameters.
+pub trait Krauss {
+    fn safe_follow(&self, gap: f64, v: f64, v_leader: f64, b_leader: f64) -> f64;
+    fn follow_speed(&self, gap: f64, v: f64, v_leader: f64) -> f64;
+    fn stop_speed(&self, gap: f64, v: f64) -> f64;
+    fn max_next_speed(&self, v: f64) -> f64;
+    fn free_speed(&self, dist: f64, target: f64) -> f64;
+    fn insertion_follow(&self, gap: f64, v_leader: f64) -> f64;
+    fn finalize(&self, v: f64, v_pos: f64, r: f64) -> f64;
+}
+
+impl Krauss for VehicleType {
     /// `maximumSafeFollowSpeed`: the safe speed behind a leader at `gap` driving `v_leader`.
     #[inline]
-    pub fn safe_follow(&self, gap: f64, v: f64, v_leader: f64, b_leader: f64) -> f64 {
+    fn safe_follow(&self, gap: f64, v: f64, v_leader: f64, b_leader: f64) -> f64 {
         let b = self.decel_mps2;
         let mut x = if gap >= 0.0 {
             v_stop(
@@ -101,14 +80,14 @@ impl VehicleType {
 
     /// Krauss `followSpeed`.
     #[inline]
-    pub fn follow_speed(&self, gap: f64, v: f64, v_leader: f64) -> f64 {
+    fn follow_speed(&self, gap: f64, v: f64, v_leader: f64) -> f64 {
         self.safe_follow(gap, v, v_leader, self.apparent_decel_mps2)
             .min(self.max_next_speed(v))
     }
 
     /// Krauss `stopSpeed`: the speed to stop within `gap`.
     #[inline]
-    pub fn stop_speed(&self, gap: f64, v: f64) -> f64 {
+    fn stop_speed(&self, gap: f64, v: f64) -> f64 {
         let b = self.decel_mps2;
         let mut x = v_stop(gap, b, 1.0);
         if v - x > b + EPS {
@@ -120,13 +99,13 @@ impl VehicleType {
 
     /// `maxNextSpeed`: accelerate with `a` up to the type's maximum speed.
     #[inline]
-    pub fn max_next_speed(&self, v: f64) -> f64 {
+    fn max_next_speed(&self, v: f64) -> f64 {
         (v + self.accel_mps2).min(self.max_speed_mps)
     }
 
     /// `freeSpeed`: the speed that reaches `target` after `dist` metres braking with `b`.
     #[inline]
-    pub fn free_speed(&self, dist: f64, target: f64) -> f64 {
+    fn free_speed(&self, dist: f64, target: f64) -> f64 {
         if dist < target {
             return target;
         }
@@ -144,7 +123,7 @@ impl VehicleType {
 
     /// Safe insertion speed behind a leader at `gap` driving `v_leader`.
     #[inline]
-    pub fn insertion_follow(&self, gap: f64, v_leader: f64) -> f64 {
+    fn insertion_follow(&self, gap: f64, v_leader: f64) -> f64 {
         let b = self.decel_mps2;
         v_stop(
             gap + brake_gap(v_leader, b.max(self.apparent_decel_mps2), 0.0),
@@ -156,14 +135,16 @@ impl VehicleType {
     /// `finalizeSpeed` + Krauss dawdling: from the safe upper bound `v_pos` to the next speed.
     /// `r` is a uniform draw in [0, 1).
     #[inline]
-    pub fn finalize(&self, v: f64, v_pos: f64, r: f64) -> f64 {
+    fn finalize(&self, v: f64, v_pos: f64, r: f64) -> f64 {
         let v_min = (v - self.decel_mps2)
             .max(0.0)
             .min(v_pos.max((v - self.emergency_decel_mps2).max(0.0)));
         let v_max = v_min.max(self.max_next_speed(v).min(v_pos));
         let a = self.accel_mps2;
         let dawdled = v_max - self.sigma * r * if v_max < a { v_max } else { a };
-        v_min.max(dawdled.max(0.0))
+        let v_next = v_min.max(dawdled.max(0.0));
+        // SUMO snaps speeds below NUMERICAL_EPS_SPEED to a standstill
+        if v_next < 1e-4 { 0.0 } else { v_next }
     }
 }
 

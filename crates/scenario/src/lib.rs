@@ -8,11 +8,13 @@ pub mod demand;
 pub mod error;
 pub mod net;
 pub mod scenario;
+pub mod vtype;
 
 pub use demand::{Counts, Day, DayProfile, DaySpec, Demand, DemandInterval, Flow, check_scale};
 pub use error::ScenarioError;
 pub use net::{Connection, Lane, LaneId, Net};
 pub use scenario::{DEFAULT_NET_XML, DEFAULT_SCENARIO_TOML, Movement, Phase, Scenario, SignalPlan};
+pub use vtype::VehicleType;
 
 /// FNV-1a, for short content fingerprints in manifests (not for security).
 #[derive(Debug, Clone, Copy)]

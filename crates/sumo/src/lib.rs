@@ -1,1 +1,12 @@
+//! # greentime-sumo
+//!
+//! SUMO, the field's reference simulator, from greentime's side: finding the `sumo` binary
+//! ([`locate`]), writing a self-contained SUMO scenario from the same demand the native engine
+//! uses ([`export`]), and running `sumo` standalone and reading its outputs ([`standalone`]).
 
+pub mod export;
+pub mod locate;
+pub mod standalone;
+
+pub use export::{ExportedScenario, RouteVehicle, Routes, SignalProgram, export_scenario};
+pub use locate::{SumoError, find_sumo};

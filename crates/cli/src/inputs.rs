@@ -1,0 +1,88 @@
+//! Turning command-line options into a scenario, counts and demand.
+
+use std::path::PathBuf;
+
+use anyhow::Result;
+use clap::Args;
+use greentime_scenario::{Counts, DaySpec, Demand, Scenario, check_scale};
+
+/// Options that pick the scenario and its demand.
+#[derive(Debug, Clone, Args)]
+pub struct ScenarioArgs {
+    /// Scenario file (TOML); default: the embedded Second Ring Road intersection.
+    #[arg(long)]
+    pub scenario: Option<PathBuf>,
+    /// Turning-movement counts (CSV); default: the embedded one-week data set.
+    #[arg(long)]
+    pub counts: Option<PathBuf>,
+    /// sun..sat, `weekday` (mean of sun-thu) or `weekdays` (one drawn per episode).
+    #[arg(long, default_value = "weekday")]
+    pub day: String,
+    /// Demand scale factor multiplying every rate.
+    #[arg(long, default_value_t = 1.0, allow_negative_numbers = true)]
+    pub scale: f64,
+    /// Simulated seconds (24 h by default).
+    #[arg(long, default_value_t = 86_400)]
+    pub horizon: u32,
+}
+
+/// A loaded scenario with its counts.
+pub struct Inputs {
+    pub scenario: Scenario,
+    pub counts: Counts,
+    pub day: DaySpec,
+    pub scale: f64,
+    pub horizon_s: u32,
+}
+
+impl ScenarioArgs {
+    pub fn load(&self) -> Result<Inputs> {
+        let day: DaySpec = self.day.parse()?;
+        let scale = check_scale(self.scale)?;
+        let scenario = match &self.scenario {
+            Some(p) => Scenario::from_file(p)?,
+            None => Scenario::default_scenario(),
+        };
+        let counts = match &self.counts {
+            Some(p) => Counts::from_file(p, &scenario)?,
+            None => Counts::default_counts(&scenario),
+        };
+        if self.horizon == 0 {
+            anyhow::bail!("--horizon: 0 s; expected a positive number of seconds (86400 = 24 h)");
+        }
+        Ok(Inputs {
+            scenario,
+            counts,
+            day,
+            scale,
+            horizon_s: self.horizon,
+        })
+    }
+}
+
+impl Inputs {
+    /// The demand of one run; `seed` picks the day of a `weekdays` mix.
+    pub fn demand(&self, seed: u64) -> Result<Demand> {
+        let profile = self.counts.profile(self.day, || (seed % 5) as usize)?;
+        Ok(Demand::new(&self.scenario, &profile, self.scale)?)
+    }
+}
+
+/// Parses `0-4`, `0,2,5` or `3`.
+pub fn parse_seeds(s: &str) -> Result<Vec<u64>, String> {
+    let mut out = Vec::new();
+    for part in s.split(',') {
+        let part = part.trim();
+        let bad = || format!("`{s}` is not a seed list; expected e.g. 0-4, 0,2,5 or 3");
+        if let Some((a, b)) = part.split_once('-') {
+            let (a, b): (u64, u64) = (a.parse().map_err(|_| bad())?, b.parse().map_err(|_| bad())?);
+            if a > b {
+                return Err(bad());
+            }
+            out.extend(a..=b);
+        } else {
+            out.push(part.parse().map_err(|_| bad())?);
+        }
+    }
+    Ok(out)
+}

@@ -1,0 +1,208 @@
+//! A self-contained SUMO scenario (net, routes, signal program, `.sumocfg`) from the same
+//! demand the native engine draws from, so that both simulators do the same thing.
+
+use std::fmt::Write as _;
+use std::path::{Path, PathBuf};
+
+use greentime_scenario::{Demand, Scenario, SignalPlan, VehicleType};
+
+use crate::locate::SumoError;
+
+/// A static signal program: (state, duration) pairs run in a loop from t = 0.
+#[derive(Debug, Clone, PartialEq)]
+pub struct SignalProgram {
+    pub phases: Vec<(String, u32)>,
+}
+
+impl SignalProgram {
+    /// The fixed-time plan: every green `green_s`, each followed by the plan's yellow.
+    pub fn fixed_time(plan: &SignalPlan, green_s: u32) -> SignalProgram {
+        let mut phases = Vec::new();
+        for p in &plan.phases {
+            phases.push((p.green.clone(), green_s));
+            phases.push((p.yellow.clone(), plan.yellow_s));
+        }
+        SignalProgram { phases }
+    }
+
+    /// Cycle length, s.
+    pub fn cycle_s(&self) -> u32 {
+        self.phases.iter().map(|(_, d)| d).sum()
+    }
+
+    /// The state in force during the step at `time_s`.
+    pub fn state_at(&self, time_s: u32) -> &str {
+        let mut t = time_s % self.cycle_s().max(1);
+        for (state, d) in &self.phases {
+            if t < *d {
+                return state;
+            }
+            t -= d;
+        }
+        &self.phases[0].0
+    }
+}
+
+/// One vehicle with a fixed departure (for replays and tests).
+#[derive(Debug, Clone, PartialEq)]
+pub struct RouteVehicle {
+    pub id: String,
+    pub depart_s: u32,
+    pub from_edge: String,
+    pub to_edge: String,
+    pub depart_lane: usize,
+}
+
+/// What the route file holds.
+#[derive(Debug, Clone, Copy)]
+pub enum Routes<'a> {
+    /// Poisson flows, one per (movement, lane) and interval: `period="exp(rate)"`.
+    Demand(&'a Demand),
+    /// Individual vehicles.
+    Vehicles(&'a [RouteVehicle]),
+}
+
+/// Paths of an exported scenario.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ExportedScenario {
+    pub dir: PathBuf,
+    pub net: PathBuf,
+    pub routes: PathBuf,
+    pub signal: Option<PathBuf>,
+    pub config: PathBuf,
+}
+
+/// The vehicle type element: every parameter explicit, lane changing off (both simulators keep
+/// vehicles on their lane; see `specs/sumo-model.md` §6).
+pub fn vtype_xml(id: &str, t: &VehicleType) -> String {
+    let speed_factor = if t.speed_dev > 0.0 {
+        format!("normc(1,{},0.2,2)", t.speed_dev)
+    } else {
+        "1".to_string()
+    };
+    format!(
+        r#"    <vType id="{id}" vClass="passenger" length="{}" minGap="{}" accel="{}" decel="{}" emergencyDecel="{}" apparentDecel="{}" sigma="{}" tau="{}" maxSpeed="{}" speedFactor="{speed_factor}" carFollowModel="Krauss" emissionClass="HBEFA4/PC_petrol_Euro-4" lcStrategic="0" lcSpeedGain="0" lcKeepRight="0" lcCooperative="0"/>
+"#,
+        t.length_m,
+        t.min_gap_m,
+        t.accel_mps2,
+        t.decel_mps2,
+        t.emergency_decel_mps2,
+        t.apparent_decel_mps2,
+        t.sigma,
+        t.tau_s,
+        t.max_speed_mps
+    )
+}
+
+/// The route file's text.
+pub fn routes_xml(scenario: &Scenario, routes: Routes<'_>, t: &VehicleType) -> String {
+    let mut s = String::from(
+        "<?xml version=\"1.0\" encoding=\"UTF-8\"?>\n<!-- written by greentime -->\n<routes>\n",
+    );
+    s += &vtype_xml("greentime", t);
+    for m in &scenario.movements {
+        let _ = writeln!(
+            s,
+            "    <route id=\"{}\" edges=\"{} {}\"/>",
+            m.name, m.from_edge, m.to_edge
+        );
+    }
+    match routes {
+        Routes::Demand(demand) => {
+            for (iv_ix, iv) in demand.intervals.iter().enumerate() {
+                for (f, flow) in demand.flows.iter().enumerate() {
+                    let rate = iv.rate_vps[f];
+                    if rate <= 0.0 {
+                        continue;
+                    }
+                    let m = &scenario.movements[flow.movement];
+                    let _ = writeln!(
+                        s,
+                        "    <flow id=\"{}_{}_{iv_ix}\" type=\"greentime\" route=\"{}\" begin=\"{}\" end=\"{}\" period=\"exp({rate})\" departLane=\"{}\" departSpeed=\"max\" departPos=\"base\"/>",
+                        m.name, flow.depart_lane, m.name, iv.start_s, iv.end_s, flow.depart_lane
+                    );
+                }
+            }
+        }
+        Routes::Vehicles(list) => {
+            let mut sorted: Vec<&RouteVehicle> = list.iter().collect();
+            sorted.sort_by_key(|v| v.depart_s);
+            for v in sorted {
+                let _ = writeln!(
+                    s,
+                    "    <vehicle id=\"{}\" type=\"greentime\" depart=\"{}\" departLane=\"{}\" departSpeed=\"max\" departPos=\"base\"><route edges=\"{} {}\"/></vehicle>",
+                    v.id, v.depart_s, v.depart_lane, v.from_edge, v.to_edge
+                );
+            }
+        }
+    }
+    s += "</routes>\n";
+    s
+}
+
+/// The additional file with a static program for the scenario's traffic light.
+pub fn signal_xml(scenario: &Scenario, program: &SignalProgram) -> String {
+    let mut s = format!(
+        "<?xml version=\"1.0\" encoding=\"UTF-8\"?>\n<additional>\n    <tlLogic id=\"{}\" type=\"static\" programID=\"greentime\" offset=\"0\">\n",
+        scenario.traffic_light
+    );
+    for (state, d) in &program.phases {
+        let _ = writeln!(s, "        <phase duration=\"{d}\" state=\"{state}\"/>");
+    }
+    s += "    </tlLogic>\n</additional>\n";
+    s
+}
+
+fn write(path: &Path, text: &str) -> Result<(), SumoError> {
+    std::fs::write(path, text).map_err(|e| SumoError::Io {
+        path: path.display().to_string(),
+        message: format!("cannot write: {e}"),
+    })
+}
+
+/// Writes net, routes, the signal program (if any) and a `.sumocfg` running to `end_s` into `dir`.
+pub fn export_scenario(
+    dir: &Path,
+    scenario: &Scenario,
+    routes: Routes<'_>,
+    vtype: &VehicleType,
+    program: Option<&SignalProgram>,
+    end_s: u32,
+) -> Result<ExportedScenario, SumoError> {
+    std::fs::create_dir_all(dir).map_err(|e| SumoError::Io {
+        path: dir.display().to_string(),
+        message: format!("cannot create the directory: {e}"),
+    })?;
+    let net = dir.join("net.net.xml");
+    write(&net, &scenario.net_xml)?;
+    let routes_path = dir.join("routes.rou.xml");
+    write(&routes_path, &routes_xml(scenario, routes, vtype))?;
+    let signal = match program {
+        Some(p) => {
+            let path = dir.join("signal.add.xml");
+            write(&path, &signal_xml(scenario, p))?;
+            Some(path)
+        }
+        None => None,
+    };
+    let config = dir.join("scenario.sumocfg");
+    let additional = if signal.is_some() {
+        "        <additional-files value=\"signal.add.xml\"/>\n"
+    } else {
+        ""
+    };
+    write(
+        &config,
+        &format!(
+            "<?xml version=\"1.0\" encoding=\"UTF-8\"?>\n<configuration>\n    <input>\n        <net-file value=\"net.net.xml\"/>\n        <route-files value=\"routes.rou.xml\"/>\n{additional}    </input>\n    <time>\n        <begin value=\"0\"/>\n        <end value=\"{end_s}\"/>\n        <step-length value=\"1\"/>\n    </time>\n</configuration>\n"
+        ),
+    )?;
+    Ok(ExportedScenario {
+        dir: dir.to_path_buf(),
+        net,
+        routes: routes_path,
+        signal,
+        config,
+    })
+}

@@ -1,0 +1,84 @@
+//! Finding the `sumo` binary: `--sumo-bin`, `$SUMO_HOME/bin`, `PATH`, or the `eclipse-sumo`
+//! Python package.
+
+use std::path::{Path, PathBuf};
+use std::process::Command;
+
+/// Errors from locating or running SUMO.
+#[derive(Debug, thiserror::Error)]
+pub enum SumoError {
+    #[error("{0}")]
+    NotFound(String),
+    #[error("{path}: {message}")]
+    Io { path: String, message: String },
+    #[error("sumo failed: {0}")]
+    Failed(String),
+    #[error("{path}: {message}")]
+    Output { path: String, message: String },
+}
+
+/// How to get SUMO, for error messages.
+pub const INSTALL_HINT: &str = "install SUMO 1.28 with `pip install eclipse-sumo==1.28.0` (the project's `scripts/setup.sh` does this), or pass --sumo-bin /path/to/sumo, or set SUMO_HOME";
+
+fn runs(bin: &Path) -> bool {
+    Command::new(bin)
+        .arg("--version")
+        .output()
+        .map(|o| o.status.success())
+        .unwrap_or(false)
+}
+
+/// Finds a runnable `sumo`. `explicit` (from `--sumo-bin`) wins and must work.
+pub fn find_sumo(explicit: Option<&Path>) -> Result<PathBuf, SumoError> {
+    if let Some(p) = explicit {
+        if runs(p) {
+            return Ok(p.to_path_buf());
+        }
+        return Err(SumoError::NotFound(format!(
+            "--sumo-bin {}: not a runnable sumo binary ({}); {INSTALL_HINT}",
+            p.display(),
+            if p.exists() {
+                "it does not run `--version`"
+            } else {
+                "no such file"
+            }
+        )));
+    }
+    let mut candidates = Vec::new();
+    if let Ok(home) = std::env::var("SUMO_HOME") {
+        candidates.push(Path::new(&home).join("bin").join("sumo"));
+    }
+    if let Ok(path) = std::env::var("PATH") {
+        for dir in std::env::split_paths(&path) {
+            candidates.push(dir.join("sumo"));
+        }
+    }
+    if let Ok(out) = Command::new("python3")
+        .args(["-c", "import sumo; print(sumo.SUMO_HOME)"])
+        .output()
+        && out.status.success()
+    {
+        let home = String::from_utf8_lossy(&out.stdout).trim().to_string();
+        candidates.push(Path::new(&home).join("bin").join("sumo"));
+    }
+    candidates
+        .into_iter()
+        .find(|c| c.is_file() && runs(c))
+        .ok_or_else(|| SumoError::NotFound(format!("no sumo binary found on SUMO_HOME, PATH or in the eclipse-sumo Python package; {INSTALL_HINT}")))
+}
+
+/// The version line `sumo --version` prints, e.g. `Eclipse SUMO sumo 1.28.0`.
+pub fn sumo_version(bin: &Path) -> Result<String, SumoError> {
+    let out = Command::new(bin)
+        .arg("--version")
+        .output()
+        .map_err(|e| SumoError::Io {
+            path: bin.display().to_string(),
+            message: e.to_string(),
+        })?;
+    Ok(String::from_utf8_lossy(&out.stdout)
+        .lines()
+        .next()
+        .unwrap_or("")
+        .to_string())
+}

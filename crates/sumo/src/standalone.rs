@@ -1,0 +1,156 @@
+//! Running `sumo` as a standalone process and reading its outputs.
+
+use std::path::{Path, PathBuf};
+use std::process::Command;
+use std::time::Instant;
+
+use crate::export::ExportedScenario;
+use crate::locate::SumoError;
+
+/// Options of a standalone run.
+#[derive(Debug, Clone, Default)]
+pub struct RunOptions {
+    pub seed: u64,
+    pub end_s: u32,
+    /// Write `--fcd-output` (positions and speeds every step) with full precision.
+    pub fcd: bool,
+    /// Write `--tripinfo-output` with the emissions device on every vehicle.
+    pub tripinfo: bool,
+}
+
+/// What a run produced.
+#[derive(Debug, Clone)]
+pub struct RunOutput {
+    pub wall_seconds: f64,
+    pub fcd: Option<PathBuf>,
+    pub tripinfo: Option<PathBuf>,
+}
+
+/// Runs `sumo` on an exported scenario.
+pub fn run(
+    sumo: &Path,
+    scenario: &ExportedScenario,
+    opts: &RunOptions,
+) -> Result<RunOutput, SumoError> {
+    let mut cmd = Command::new(sumo);
+    cmd.arg("-c")
+        .arg(&scenario.config)
+        .args([
+            "--seed",
+            &opts.seed.to_string(),
+            "--end",
+            &opts.end_s.to_string(),
+        ])
+        .args([
+            "--no-step-log",
+            "true",
+            "--duration-log.disable",
+            "true",
+            "--no-warnings",
+            "true",
+        ]);
+    let fcd = opts.fcd.then(|| scenario.dir.join("fcd.xml"));
+    if let Some(f) = &fcd {
+        cmd.arg("--fcd-output").arg(f).args(["--precision", "10"]);
+    }
+    let tripinfo = opts.tripinfo.then(|| scenario.dir.join("tripinfo.xml"));
+    if let Some(t) = &tripinfo {
+        cmd.arg("--tripinfo-output")
+            .arg(t)
+            .args(["--device.emissions.probability", "1"]);
+    }
+    let start = Instant::now();
+    let out = cmd.output().map_err(|e| SumoError::Io {
+        path: sumo.display().to_string(),
+        message: format!("cannot start sumo: {e}"),
+    })?;
+    let wall_seconds = start.elapsed().as_secs_f64();
+    if !out.status.success() {
+        return Err(SumoError::Failed(format!(
+            "{} exited with {}: {}",
+            sumo.display(),
+            out.status,
+            String::from_utf8_lossy(&out.stderr).trim()
+        )));
+    }
+    Ok(RunOutput {
+        wall_seconds,
+        fcd,
+        tripinfo,
+    })
+}
+
+/// One vehicle at one step of an FCD file.
+#[derive(Debug, Clone, PartialEq)]
+pub struct FcdRecord {
+    pub time_s: f64,
+    pub id: String,
+    pub lane: String,
+    pub pos_m: f64,
+    pub speed_mps: f64,
+}
+
+fn read(path: &Path) -> Result<String, SumoError> {
+    std::fs::read_to_string(path).map_err(|e| SumoError::Io {
+        path: path.display().to_string(),
+        message: e.to_string(),
+    })
+}
+
+fn num(path: &Path, n: roxmltree::Node, attr: &str) -> Result<f64, SumoError> {
+    n.attribute(attr)
+        .and_then(|s| s.parse().ok())
+        .ok_or_else(|| SumoError::Output {
+            path: path.display().to_string(),
+            message: format!("<{}> lacks a numeric `{attr}`", n.tag_name().name()),
+        })
+}
+
+/// Reads an `--fcd-output` file.
+pub fn read_fcd(path: &Path) -> Result<Vec<FcdRecord>, SumoError> {
+    let text = read(path)?;
+    let doc = roxmltree::Document::parse(&text).map_err(|e| SumoError::Output {
+        path: path.display().to_string(),
+        message: e.to_string(),
+    })?;
+    let mut out = Vec::new();
+    for step in doc
+        .root_element()
+        .children()
+        .filter(|n| n.has_tag_name("timestep"))
+    {
+        let time_s = num(path, step, "time")?;
+        for v in step.children().filter(|n| n.has_tag_name("vehicle")) {
+            out.push(FcdRecord {
+                time_s,
+                id: v.attribute("id").unwrap_or_default().to_string(),
+                lane: v.attribute("lane").unwrap_or_default().to_string(),
+                pos_m: num(path, v, "pos")?,
+                speed_mps: num(path, v, "speed")?,
+            });
+        }
+    }
+    Ok(out)
+}
+
+/// Totals over a tripinfo file: arrived vehicles, CO2 and fuel (mg).
+pub fn read_tripinfo_emissions(path: &Path) -> Result<(u64, f64, f64), SumoError> {
+    let text = read(path)?;
+    let doc = roxmltree::Document::parse(&text).map_err(|e| SumoError::Output {
+        path: path.display().to_string(),
+        message: e.to_string(),
+    })?;
+    let (mut n, mut co2, mut fuel) = (0u64, 0.0, 0.0);
+    for trip in doc
+        .root_element()
+        .children()
+        .filter(|n| n.has_tag_name("tripinfo"))
+    {
+        n += 1;
+        if let Some(e) = trip.children().find(|c| c.has_tag_name("emissions")) {
+            co2 += num(path, e, "CO2_abs")?;
+            fuel += num(path, e, "fuel_abs")?;
+        }
+    }
+    Ok((n, co2, fuel))
+}
