@@ -31,6 +31,9 @@ fn rate(c: &Coeffs, v: f64, a: f64) -> f64 {
 /// CO2 and fuel rates (mg/s) at speed `v` (m/s) and acceleration `a` (m/s²).
 #[inline]
 pub fn co2_fuel_mg_per_s(v: f64, a: f64) -> (f64, f64) {
+    if v == 0.0 && a == 0.0 {
+        return (CO2[0], FUEL[0]); // standing still: the most common case
+    }
     if v > 0.5 && a < coast_accel(v) {
         return (0.0, 0.0);
     }

@@ -30,6 +30,29 @@ pub fn v_stop(gap: f64, b: f64, headway_s: f64) -> f64 {
     n * b + (g - d) / (n + h)
 }
 
+/// An upper bound on the gap that `v_stop(gap, b, h)` needs to return at least `x`.
+///
+/// `v_stop` maps the gaps [d(n), d(n+1)] linearly onto the speeds [nb, (n+1)b], with
+/// d(n) = n(n−1)b/2 + nbh, the chord of the convex d(x) = x²/2b − x/2 + xh; a chord of a
+/// quadratic exceeds it by at most b/8. So gap ≥ EPS + d(x) + b/8 guarantees v_stop ≥ x.
+#[inline]
+pub fn stop_gap_upper(x: f64, b: f64, h: f64) -> f64 {
+    EPS + x * x * (0.5 / b) + x * (h - 0.5) + b * 0.125 + 1e-9
+}
+
+/// An upper bound on `brake_gap(v, b, h)`: the chord exceeds v²/2b − v/2 by at most b/8.
+#[inline]
+pub fn brake_gap_upper(v: f64, b: f64, h: f64) -> f64 {
+    v * v * (0.5 / b) - 0.5 * v + b * 0.125 + v * h + 1e-9
+}
+
+/// A lower bound on `brake_gap(v, b, 0)`: the piecewise-linear brake gap is a chord of the
+/// convex v²/2b − v/2 and so lies above it.
+#[inline]
+pub fn brake_gap_lower(v: f64, b: f64) -> f64 {
+    (v * v * (0.5 / b) - 0.5 * v).max(0.0)
+}
+
 /// Deceleration needed to avoid a collision (`calculateEmergencyDeceleration`).
 #[inline]
 fn emergency_decel(gap: f64, v: f64, v_leader: f64, b_leader: f64) -> f64 {
@@ -175,6 +198,65 @@ mod tests {
             assert!(w + brake_gap(w, t.decel_mps2, 0.0) > gap - EPS, "gap {gap}");
         }
         assert_eq!(v_stop(0.0005, 4.5, 1.0), 0.0);
+    }
+
+    /// The engine skips a leader or a stop line that cannot bind below the bound it has.
+    #[test]
+    fn skipped_constraints_cannot_bind() {
+        let t = VehicleType::default();
+        let b = t.decel_mps2;
+        for i in 0..=600 {
+            let x = f64::from(i) * 0.05;
+            let g = stop_gap_upper(x, b, t.tau_s);
+            assert!(v_stop(g, b, t.tau_s) >= x, "x={x}");
+            assert!(v_stop(g, b, 1.0) >= x, "x={x}");
+            // and the bound is not wildly loose
+            assert!(v_stop(g, b, t.tau_s) < x + 1.0, "x={x}");
+            assert!(
+                brake_gap(x, b, 0.0) >= brake_gap_lower(x, b) - 1e-12,
+                "x={x}"
+            );
+            for vl in [0.0, 3.0, 9.0, 15.0] {
+                let gap = g - brake_gap_lower(vl, b);
+                if gap < 0.0 {
+                    continue; // the engine never skips a negative gap
+                }
+                for v in [0.0, x, x + 3.0] {
+                    assert!(
+                        t.safe_follow(gap, v, vl, t.apparent_decel_mps2)
+                            >= x.min(v_stop(g, b, t.tau_s)),
+                        "x={x} vl={vl}"
+                    );
+                }
+            }
+        }
+    }
+
+    /// The engine's look-ahead stops at `far = max_v + brakeGap(max_v, b, tau) + 1`: nothing
+    /// farther away may bind below the acceleration bound.
+    #[test]
+    fn nothing_beyond_the_lookahead_binds() {
+        let t = VehicleType::default();
+        for i in 0..=400 {
+            let v = f64::from(i) * 0.1;
+            let max_v = t.max_next_speed(v);
+            let far = max_v + brake_gap(max_v, t.decel_mps2, t.tau_s) + 1.0;
+            for extra in [0.0, 0.5, 3.0, 50.0] {
+                let d = far + extra;
+                assert!(t.follow_speed(d, v, 0.0) >= max_v, "follow v={v} d={d}");
+                assert!(t.stop_speed(d - 1.0, v) >= max_v, "stop v={v} d={d}");
+                for target in [0.0, 6.51, 10.41, 13.89] {
+                    assert!(
+                        t.free_speed(d, target) >= max_v.min(t.free_speed(1e9, target)),
+                        "free v={v} d={d}"
+                    );
+                    assert!(
+                        t.free_speed(d, target) >= max_v,
+                        "free v={v} d={d} target={target}"
+                    );
+                }
+            }
+        }
     }
 
     #[test]

@@ -76,12 +76,13 @@ pub struct ExportedScenario {
 /// vehicles on their lane; see `specs/sumo-model.md` §6).
 pub fn vtype_xml(id: &str, t: &VehicleType) -> String {
     let speed_factor = if t.speed_dev > 0.0 {
-        format!("normc(1,{},0.2,2)", t.speed_dev)
+        format!("speedFactor=\"normc(1,{},0.2,2)\"", t.speed_dev)
     } else {
-        "1".to_string()
+        // `speedFactor="1"` alone keeps SUMO's default deviation of 0.1
+        "speedFactor=\"1\" speedDev=\"0\"".to_string()
     };
     format!(
-        r#"    <vType id="{id}" vClass="passenger" length="{}" minGap="{}" accel="{}" decel="{}" emergencyDecel="{}" apparentDecel="{}" sigma="{}" tau="{}" maxSpeed="{}" speedFactor="{speed_factor}" carFollowModel="Krauss" emissionClass="HBEFA4/PC_petrol_Euro-4" lcStrategic="0" lcSpeedGain="0" lcKeepRight="0" lcCooperative="0"/>
+        r#"    <vType id="{id}" vClass="passenger" length="{}" minGap="{}" accel="{}" decel="{}" emergencyDecel="{}" apparentDecel="{}" sigma="{}" tau="{}" maxSpeed="{}" {speed_factor} carFollowModel="Krauss" emissionClass="HBEFA4/PC_petrol_Euro-4" lcSpeedGain="0" lcKeepRight="0" lcCooperative="0"/>
 "#,
         t.length_m,
         t.min_gap_m,

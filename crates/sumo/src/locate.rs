@@ -1,5 +1,5 @@
-//! Finding the `sumo` binary: `--sumo-bin`, `$SUMO_HOME/bin`, `PATH`, or the `eclipse-sumo`
-//! Python package.
+//! Finding the `sumo` binary: `--sumo-bin`, `$SUMO_HOME/bin`, the `eclipse-sumo` Python
+//! package, or `PATH`.
 
 use std::path::{Path, PathBuf};
 use std::process::Command;
@@ -48,11 +48,7 @@ pub fn find_sumo(explicit: Option<&Path>) -> Result<PathBuf, SumoError> {
     if let Ok(home) = std::env::var("SUMO_HOME") {
         candidates.push(Path::new(&home).join("bin").join("sumo"));
     }
-    if let Ok(path) = std::env::var("PATH") {
-        for dir in std::env::split_paths(&path) {
-            candidates.push(dir.join("sumo"));
-        }
-    }
+    // the eclipse-sumo package's real binary before PATH, whose `sumo` may be a Python wrapper
     if let Ok(out) = Command::new("python3")
         .args(["-c", "import sumo; print(sumo.SUMO_HOME)"])
         .output()
@@ -60,6 +56,11 @@ pub fn find_sumo(explicit: Option<&Path>) -> Result<PathBuf, SumoError> {
     {
         let home = String::from_utf8_lossy(&out.stdout).trim().to_string();
         candidates.push(Path::new(&home).join("bin").join("sumo"));
+    }
+    if let Ok(path) = std::env::var("PATH") {
+        for dir in std::env::split_paths(&path) {
+            candidates.push(dir.join("sumo"));
+        }
     }
     candidates
         .into_iter()
