@@ -1,5 +1,7 @@
 //! HBEFA4 `PC_petrol_Euro-4` emissions, SUMO's default class (`HelpersHBEFA4`); mg/s.
 
+use crate::krauss::MinMax2;
+
 /// Coefficients f0..f6 of one pollutant.
 type Coeffs = [f64; 7];
 
@@ -14,7 +16,7 @@ const COAST_LOW_MPS: f64 = 10.0 / 3.6;
 #[inline]
 fn coast_accel(v: f64) -> f64 {
     let i = (AREA_M2 / MASS_KG) * (-9.053_370_17) - 1.7774e-4;
-    let at = |v: f64| (i * v + 1.066e-5 * MASS_KG - 0.383_471_07 - 20.0 * i).min(0.0);
+    let at = |v: f64| (i * v + 1.066e-5 * MASS_KG - 0.383_471_07 - 20.0 * i).min2(0.0);
     if v < COAST_LOW_MPS {
         at(COAST_LOW_MPS) * v / COAST_LOW_MPS
     } else {
@@ -25,7 +27,7 @@ fn coast_accel(v: f64) -> f64 {
 #[inline]
 fn rate(c: &Coeffs, v: f64, a: f64) -> f64 {
     (c[0] + c[1] * v + c[2] * a + c[3] * v * v + c[4] * v * v * v + c[5] * a * v + c[6] * a * v * v)
-        .max(0.0)
+        .max2(0.0)
 }
 
 /// CO2 and fuel rates (mg/s) at speed `v` (m/s) and acceleration `a` (m/s²).

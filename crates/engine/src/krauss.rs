@@ -3,6 +3,24 @@
 
 pub use greentime_scenario::VehicleType;
 
+/// SUMO's `MIN2`/`MAX2` (`a < b ? a : b`): one instruction each, unlike `f64::min`, which also
+/// handles NaN (no NaN reaches the model).
+pub trait MinMax2 {
+    fn min2(self, other: Self) -> Self;
+    fn max2(self, other: Self) -> Self;
+}
+
+impl MinMax2 for f64 {
+    #[inline(always)]
+    fn min2(self, other: f64) -> f64 {
+        if self < other { self } else { other }
+    }
+    #[inline(always)]
+    fn max2(self, other: f64) -> f64 {
+        if self > other { self } else { other }
+    }
+}
+
 /// SUMO's `NUMERICAL_EPS`.
 pub const EPS: f64 = 0.001;
 /// SUMO's `POSITION_EPS`.
@@ -25,6 +43,11 @@ pub fn v_stop(gap: f64, b: f64, headway_s: f64) -> f64 {
         return 0.0;
     }
     let h = headway_s;
+    if g < b * h {
+        // n = 0: the formula below reduces to g / h (exactly, in floating point too); this is
+        // the case of every vehicle closing up in a queue
+        return g / h;
+    }
     let n = (0.5 - (h - 0.5 * (1.0 + 4.0 * ((2.0 * g / b - h) + h * h)).sqrt())).floor();
     let d = 0.5 * n * (n - 1.0) * b + n * b * h;
     n * b + (g - d) / (n + h)
@@ -37,20 +60,38 @@ pub fn v_stop(gap: f64, b: f64, headway_s: f64) -> f64 {
 /// quadratic exceeds it by at most b/8. So gap ≥ EPS + d(x) + b/8 guarantees v_stop ≥ x.
 #[inline]
 pub fn stop_gap_upper(x: f64, b: f64, h: f64) -> f64 {
-    EPS + x * x * (0.5 / b) + x * (h - 0.5) + b * 0.125 + 1e-9
+    stop_gap_upper_with(x, b, 0.5 / b, h)
+}
+
+/// [`stop_gap_upper`] with `half_inv_b` = 0.5 / b precomputed (a division saved in hot loops).
+#[inline]
+pub fn stop_gap_upper_with(x: f64, b: f64, half_inv_b: f64, h: f64) -> f64 {
+    EPS + x * x * half_inv_b + x * (h - 0.5) + b * 0.125 + 1e-9
 }
 
 /// An upper bound on `brake_gap(v, b, h)`: the chord exceeds v²/2b − v/2 by at most b/8.
 #[inline]
 pub fn brake_gap_upper(v: f64, b: f64, h: f64) -> f64 {
-    v * v * (0.5 / b) - 0.5 * v + b * 0.125 + v * h + 1e-9
+    brake_gap_upper_with(v, b, 0.5 / b, h)
+}
+
+/// [`brake_gap_upper`] with `half_inv_b` = 0.5 / b precomputed.
+#[inline]
+pub fn brake_gap_upper_with(v: f64, b: f64, half_inv_b: f64, h: f64) -> f64 {
+    v * v * half_inv_b - 0.5 * v + b * 0.125 + v * h + 1e-9
 }
 
 /// A lower bound on `brake_gap(v, b, 0)`: the piecewise-linear brake gap is a chord of the
 /// convex v²/2b − v/2 and so lies above it.
 #[inline]
 pub fn brake_gap_lower(v: f64, b: f64) -> f64 {
-    (v * v * (0.5 / b) - 0.5 * v).max(0.0)
+    brake_gap_lower_with(v, 0.5 / b)
+}
+
+/// [`brake_gap_lower`] with `half_inv_b` = 0.5 / b precomputed.
+#[inline]
+pub fn brake_gap_lower_with(v: f64, half_inv_b: f64) -> f64 {
+    (v * v * half_inv_b - 0.5 * v).max2(0.0)
 }
 
 /// Deceleration needed to avoid a collision (`calculateEmergencyDeceleration`).
@@ -85,18 +126,18 @@ impl Krauss for VehicleType {
         let b = self.decel_mps2;
         let mut x = if gap >= 0.0 {
             v_stop(
-                gap + brake_gap(v_leader, b.max(b_leader), 0.0),
+                gap + brake_gap(v_leader, b.max2(b_leader), 0.0),
                 b,
                 self.tau_s,
             )
         } else {
-            (v - self.emergency_decel_mps2).max(0.0)
+            (v - self.emergency_decel_mps2).max2(0.0)
         };
         if v - x > b + EPS {
             let e = (1.2 * emergency_decel(gap, v, v_leader, b_leader))
-                .max(b)
-                .min(v - x);
-            x = (v - e).max(0.0);
+                .max2(b)
+                .min2(v - x);
+            x = (v - e).max2(0.0);
         }
         x
     }
@@ -105,7 +146,7 @@ impl Krauss for VehicleType {
     #[inline]
     fn follow_speed(&self, gap: f64, v: f64, v_leader: f64) -> f64 {
         self.safe_follow(gap, v, v_leader, self.apparent_decel_mps2)
-            .min(self.max_next_speed(v))
+            .min2(self.max_next_speed(v))
     }
 
     /// Krauss `stopSpeed`: the speed to stop within `gap`.
@@ -114,16 +155,18 @@ impl Krauss for VehicleType {
         let b = self.decel_mps2;
         let mut x = v_stop(gap, b, 1.0);
         if v - x > b + EPS {
-            let e = (1.2 * emergency_decel(gap, v, 0.0, 1.0)).max(b).min(v - x);
-            x = (v - e).max(0.0);
+            let e = (1.2 * emergency_decel(gap, v, 0.0, 1.0))
+                .max2(b)
+                .min2(v - x);
+            x = (v - e).max2(0.0);
         }
-        x.min(self.max_next_speed(v))
+        x.min2(self.max_next_speed(v))
     }
 
     /// `maxNextSpeed`: accelerate with `a` up to the type's maximum speed.
     #[inline]
     fn max_next_speed(&self, v: f64) -> f64 {
-        (v + self.accel_mps2).min(self.max_speed_mps)
+        (v + self.accel_mps2).min2(self.max_speed_mps)
     }
 
     /// `freeSpeed`: the speed that reaches `target` after `dist` metres braking with `b`.
@@ -136,12 +179,12 @@ impl Krauss for VehicleType {
         let y = ((((b + 2.0 * target) * (b + 2.0 * target) + 8.0 * b * dist).sqrt() - b) * 0.5
             - target)
             / b;
-        let y = y.max(0.0);
+        let y = y.max2(0.0);
         let y_full = y.floor();
         let exact = (y_full * y_full + y_full) * 0.5 * b
             + y_full * target
             + if y > y_full { target } else { 0.0 };
-        (dist - exact).max(0.0) / (y_full + 1.0) + y_full * b + target
+        (dist - exact).max2(0.0) / (y_full + 1.0) + y_full * b + target
     }
 
     /// Safe insertion speed behind a leader at `gap` driving `v_leader`.
@@ -149,7 +192,7 @@ impl Krauss for VehicleType {
     fn insertion_follow(&self, gap: f64, v_leader: f64) -> f64 {
         let b = self.decel_mps2;
         v_stop(
-            gap + brake_gap(v_leader, b.max(self.apparent_decel_mps2), 0.0),
+            gap + brake_gap(v_leader, b.max2(self.apparent_decel_mps2), 0.0),
             b,
             self.tau_s,
         )
@@ -160,12 +203,12 @@ impl Krauss for VehicleType {
     #[inline]
     fn finalize(&self, v: f64, v_pos: f64, r: f64) -> f64 {
         let v_min = (v - self.decel_mps2)
-            .max(0.0)
-            .min(v_pos.max((v - self.emergency_decel_mps2).max(0.0)));
-        let v_max = v_min.max(self.max_next_speed(v).min(v_pos));
+            .max2(0.0)
+            .min2(v_pos.max2((v - self.emergency_decel_mps2).max2(0.0)));
+        let v_max = v_min.max2(self.max_next_speed(v).min2(v_pos));
         let a = self.accel_mps2;
         let dawdled = v_max - self.sigma * r * if v_max < a { v_max } else { a };
-        let v_next = v_min.max(dawdled.max(0.0));
+        let v_next = v_min.max2(dawdled.max2(0.0));
         // SUMO snaps speeds below NUMERICAL_EPS_SPEED to a standstill
         if v_next < 1e-4 { 0.0 } else { v_next }
     }
@@ -198,6 +241,15 @@ mod tests {
             assert!(w + brake_gap(w, t.decel_mps2, 0.0) > gap - EPS, "gap {gap}");
         }
         assert_eq!(v_stop(0.0005, 4.5, 1.0), 0.0);
+        // both sides of the n = 0 shortcut agree with the closed form
+        for gap in [0.002, 1.0, 4.4, 4.5009, 4.501, 4.5011, 6.0] {
+            let g: f64 = gap - EPS;
+            let h: f64 = 1.0;
+            let n = (0.5 - (h - 0.5 * (1.0 + 4.0 * ((2.0 * g / 4.5 - h) + h * h)).sqrt())).floor();
+            let d = 0.5 * n * (n - 1.0) * 4.5 + n * 4.5 * h;
+            let closed = n * 4.5 + (g - d) / (n + h);
+            assert!((v_stop(gap, 4.5, 1.0) - closed).abs() < 1e-12, "gap {gap}");
+        }
     }
 
     /// The engine skips a leader or a stop line that cannot bind below the bound it has.
@@ -224,7 +276,7 @@ mod tests {
                 for v in [0.0, x, x + 3.0] {
                     assert!(
                         t.safe_follow(gap, v, vl, t.apparent_decel_mps2)
-                            >= x.min(v_stop(g, b, t.tau_s)),
+                            >= x.min2(v_stop(g, b, t.tau_s)),
                         "x={x} vl={vl}"
                     );
                 }
@@ -247,7 +299,7 @@ mod tests {
                 assert!(t.stop_speed(d - 1.0, v) >= max_v, "stop v={v} d={d}");
                 for target in [0.0, 6.51, 10.41, 13.89] {
                     assert!(
-                        t.free_speed(d, target) >= max_v.min(t.free_speed(1e9, target)),
+                        t.free_speed(d, target) >= max_v.min2(t.free_speed(1e9, target)),
                         "free v={v} d={d}"
                     );
                     assert!(

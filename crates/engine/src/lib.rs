@@ -10,6 +10,7 @@
 
 pub mod emissions;
 mod engine;
+pub mod junction;
 pub mod krauss;
 
 pub use engine::{Departures, Engine, EngineConfig, ExplicitDeparture, VehicleState};

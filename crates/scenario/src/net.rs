@@ -25,6 +25,10 @@ pub struct Lane {
     pub speed_mps: f64,
     /// True for internal junction lanes (edge `function="internal"`).
     pub internal: bool,
+    /// The lane's centre line, (x, y) in metres.
+    pub shape: Vec<(f64, f64)>,
+    /// Lane width (SUMO's default 3.2 m when the net does not say).
+    pub width_m: f64,
 }
 
 /// A lane-to-lane connection. Connections from a normal lane go through `via` (the first internal
@@ -118,6 +122,24 @@ impl Net {
                         format!("lane `{id}` needs a positive length and speed"),
                     ));
                 }
+                let shape_text = attr(lane, "shape")?;
+                let shape: Option<Vec<(f64, f64)>> = shape_text
+                    .split_whitespace()
+                    .map(|p| {
+                        let (x, y) = p.split_once(',')?;
+                        Some((x.parse().ok()?, y.parse().ok()?))
+                    })
+                    .collect();
+                let shape = shape.filter(|s| s.len() >= 2).ok_or_else(|| {
+                    err(
+                        lane,
+                        format!("lane `{id}` has a malformed shape; expected \"x,y x,y ...\""),
+                    )
+                })?;
+                let width_m = match lane.attribute("width") {
+                    Some(_) => num(lane, "width")?,
+                    None => 3.2,
+                };
                 lane_index.insert(id.clone(), lanes.len());
                 lanes.push(Lane {
                     id,
@@ -126,6 +148,8 @@ impl Net {
                     length_m,
                     speed_mps,
                     internal,
+                    shape,
+                    width_m,
                 });
             }
         }

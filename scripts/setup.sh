@@ -1,0 +1,11 @@
+#!/usr/bin/env bash
+# Installs what greentime's tests need beyond Rust crates: SUMO 1.28 from the `eclipse-sumo`
+# PyPI package (its `sumo` binary is the reference simulator the tests compare against).
+set -euo pipefail
+want="1.28.0"
+have=$(python3 -c "import sumo, importlib.metadata as m; print(m.version('eclipse-sumo'))" 2>/dev/null || true)
+if [ "$have" != "$want" ]; then
+  python3 -m pip install --quiet --disable-pip-version-check "eclipse-sumo==$want"
+fi
+home=$(python3 -c "import sumo; print(sumo.SUMO_HOME)")
+"$home/bin/sumo" --version | head -n 1
