@@ -11,7 +11,7 @@ use rand_pcg::Pcg64Mcg;
 use crate::emissions::co2_fuel_mg_per_s;
 use crate::junction::{Sibling, siblings};
 use crate::krauss::{
-    EPS, HALTING_SPEED_MPS, Krauss, MinMax2, POSITION_EPS, VehicleType, brake_gap,
+    EPS, HALTING_SPEED_MPS, Krauss, MinMax2, POSITION_EPS, SPEED_SNAP_MPS, VehicleType, brake_gap,
     brake_gap_lower_with, brake_gap_upper_with, stop_gap_upper_with,
 };
 
@@ -99,8 +99,6 @@ struct Vehicle {
     idx: u32,
     pos_m: f64,
     speed_mps: f64,
-    /// The speed planned for the step being executed.
-    next_speed_mps: f64,
     speed_factor: f64,
     /// When the vehicle entered the junction (its first internal lane), s.
     entered_junction_s: u32,
@@ -166,6 +164,8 @@ struct FlowClock {
 /// The native engine.
 pub struct Engine {
     vtype: VehicleType,
+    /// Safe speed bounds planned this step, in lane-then-queue order (a reused buffer).
+    planned: Vec<f64>,
     /// 0.5 / decel, for the cheap bounds in the plan.
     half_inv_decel: f64,
     lanes: Vec<LaneState>,
@@ -246,6 +246,7 @@ impl Engine {
 
         let mut engine = Engine {
             vtype: config.vtype,
+            planned: Vec::new(),
             half_inv_decel: 0.5 / config.vtype.decel_mps2,
             lanes,
             paths: Vec::new(),
@@ -518,10 +519,8 @@ impl Engine {
         let path = &self.paths[me.path as usize];
         let max_v = t.max_next_speed(v);
         let v_min_comfort = (v - t.decel_mps2).max2(0.0);
-        // beyond `far` nothing can bind below max_v (see the krauss tests)
         let b = t.decel_mps2;
         let hib = self.half_inv_decel;
-        let far = max_v + brake_gap_upper_with(max_v, b, hib, t.tau_s) + 1.0;
         // whether a leader at `gap` driving `v_leader` can lower the bound `bound`: a cheap test
         // that skips the square root and divisions of the exact rule when it cannot
         let binds = |gap: f64, v_leader: f64, bound: f64| {
@@ -535,6 +534,12 @@ impl Engine {
         if k > 0 {
             let leader = &vehicles[k - 1];
             let gap = leader.pos_m - t.length_m - me.pos_m - t.min_gap_m;
+            if v == 0.0 && leader.speed_mps == 0.0 && gap < EPS + SPEED_SNAP_MPS {
+                // standing closed up behind a standing leader: v_stop(gap) < the snap speed, and
+                // every other bound can only be lower, so the vehicle stays put (the most common
+                // vehicle-step of a congested day)
+                return 0.0;
+            }
             if binds(gap, leader.speed_mps, v_pos) {
                 v_pos = v_pos.min2(t.follow_speed(gap, v, leader.speed_mps));
             }
@@ -556,6 +561,11 @@ impl Engine {
             v_pos = self.adapt_to_siblings(me, path, me.idx as usize, seen, v_pos, None);
         }
         let mut i = me.idx as usize;
+        if i + 1 == path.lanes.len() {
+            return v_pos; // on the last lane: nothing lies ahead but the route's end
+        }
+        // beyond `far` nothing can bind below max_v (see the krauss tests)
+        let far = max_v + brake_gap_upper_with(max_v, b, hib, t.tau_s) + 1.0;
         // distance to the stop line when the signal link ahead was passed open (for the floor below)
         let mut entry_seen = None;
         // nothing beyond `far` can bind (see the krauss tests), so the look-ahead stops there
@@ -639,27 +649,32 @@ impl Engine {
     /// on to the next lane or let them arrive, then insert.
     fn advance(&mut self) -> StepStats {
         let t = self.vtype;
-        // plan (Jacobi): all from the previous step's state; dawdle draws in lane order
+        // plan (Jacobi): every vehicle from the previous step's state
+        let mut planned = std::mem::take(&mut self.planned);
+        planned.clear();
         for lane in 0..self.lanes.len() {
             for k in 0..self.lanes[lane].vehicles.len() {
-                let v_pos = self.plan(lane, k);
-                let r = if t.sigma > 0.0 {
-                    self.rng_dawdle.random::<f64>()
-                } else {
-                    0.0
-                };
-                let veh = &mut self.lanes[lane].vehicles.as_mut_slice()[k];
-                veh.next_speed_mps = t.finalize(veh.speed_mps, v_pos, r);
+                planned.push(self.plan(lane, k));
             }
         }
-        // move
+        // move: dawdle (draws in lane order), then advance
         let mut halting = 0u32;
         let mut arrived = 0u32;
         let wait_accel = 0.5 * t.accel_mps2;
+        let mut planned_iter = planned.iter();
         for lane in 0..self.lanes.len() {
             let l = &mut self.lanes[lane];
-            for veh in l.vehicles.as_mut_slice() {
-                let v_next = veh.next_speed_mps;
+            for (veh, &v_pos) in l.vehicles.as_mut_slice().iter_mut().zip(&mut planned_iter) {
+                let v_next = if v_pos == 0.0 && veh.speed_mps == 0.0 {
+                    0.0 // stays standing whatever the dawdle draw (so none is drawn)
+                } else {
+                    let r = if t.sigma > 0.0 {
+                        self.rng_dawdle.random::<f64>()
+                    } else {
+                        0.0
+                    };
+                    t.finalize(veh.speed_mps, v_pos, r)
+                };
                 let accel = v_next - veh.speed_mps;
                 veh.speed_mps = v_next;
                 veh.pos_m += v_next;
@@ -721,6 +736,7 @@ impl Engine {
             list.insert(at, veh);
         }
         self.transfers = transfers;
+        self.planned = planned;
         self.generate(self.time_s);
         let (departed, inserted_halting) = self.insert();
         halting += inserted_halting;

@@ -23,6 +23,8 @@ impl MinMax2 for f64 {
 
 /// SUMO's `NUMERICAL_EPS`.
 pub const EPS: f64 = 0.001;
+/// SUMO's `NUMERICAL_EPS_SPEED`: planned speeds below it become a standstill.
+pub const SPEED_SNAP_MPS: f64 = 1e-4;
 /// SUMO's `POSITION_EPS`.
 pub const POSITION_EPS: f64 = 0.1;
 /// Halting threshold, m/s (strict `<` for halting, `<=` for waiting time).
@@ -210,7 +212,7 @@ impl Krauss for VehicleType {
         let dawdled = v_max - self.sigma * r * if v_max < a { v_max } else { a };
         let v_next = v_min.max2(dawdled.max2(0.0));
         // SUMO snaps speeds below NUMERICAL_EPS_SPEED to a standstill
-        if v_next < 1e-4 { 0.0 } else { v_next }
+        if v_next < SPEED_SNAP_MPS { 0.0 } else { v_next }
     }
 }
 
