@@ -7,6 +7,7 @@ use clap::{Args, ValueEnum};
 use greentime_control::{Actuated, Controller, DayRun, FixedTime, run_day};
 use greentime_engine::{Departures, Engine, EngineConfig};
 use greentime_simulator::Metrics;
+use greentime_sumo::{SumoOptions, SumoSim};
 use indicatif::{ProgressBar, ProgressStyle};
 use rayon::prelude::*;
 
@@ -18,6 +19,34 @@ pub enum ControllerKind {
     Fixed,
     /// The study's queue-proportional rule, Eq. 2 (`--threshold`).
     Actuated,
+}
+
+/// Which simulator runs the day.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
+pub enum Backend {
+    /// greentime's native engine (SUMO's models, re-implemented).
+    Native,
+    /// SUMO 1.28 over TraCI.
+    Sumo,
+}
+
+impl std::fmt::Display for Backend {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(match self {
+            Backend::Native => "native",
+            Backend::Sumo => "sumo",
+        })
+    }
+}
+
+/// Backend options shared by the commands.
+#[derive(Debug, Clone, Args)]
+pub struct BackendArgs {
+    #[arg(long, value_enum, default_value = "native")]
+    pub backend: Backend,
+    /// Path of the sumo binary (default: SUMO_HOME, the eclipse-sumo Python package, PATH).
+    #[arg(long)]
+    pub sumo_bin: Option<PathBuf>,
 }
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
@@ -74,6 +103,8 @@ pub struct SimulateArgs {
     pub inputs: ScenarioArgs,
     #[command(flatten)]
     pub controller: ControllerArgs,
+    #[command(flatten)]
+    pub backend: BackendArgs,
     /// Seed of the run's random streams (arrivals, speed factors, dawdling).
     #[arg(long, default_value_t = 0)]
     pub seed: u64,
@@ -86,36 +117,48 @@ pub struct SimulateArgs {
 
 /// Runs one day of `controller` on the native engine.
 pub fn run_native(inputs: &Inputs, controller: &mut dyn Controller, seed: u64) -> Result<DayRun> {
+    run_on(Backend::Native, None, inputs, controller, seed)
+}
+
+/// Runs one day of `controller` on `backend`.
+pub fn run_on(
+    backend: Backend,
+    sumo_bin: Option<&Path>,
+    inputs: &Inputs,
+    controller: &mut dyn Controller,
+    seed: u64,
+) -> Result<DayRun> {
     let demand = inputs.demand(seed)?;
-    let mut engine = Engine::new(
-        &inputs.scenario,
-        Departures::Poisson(demand),
-        EngineConfig {
-            seed,
-            ..EngineConfig::default()
-        },
-    );
-    Ok(run_day(
-        &mut engine,
-        &inputs.scenario.signal,
-        controller,
-        inputs.horizon_s,
-    )?)
+    let plan = &inputs.scenario.signal;
+    Ok(match backend {
+        Backend::Native => {
+            let config = EngineConfig { seed, ..EngineConfig::default() };
+            let mut engine = Engine::new(&inputs.scenario, Departures::Poisson(demand), config);
+            run_day(&mut engine, plan, controller, inputs.horizon_s)?
+        }
+        Backend::Sumo => {
+            let opts = SumoOptions { sumo_bin: sumo_bin.map(Path::to_path_buf), seed, ..SumoOptions::default() };
+            let mut sumo = SumoSim::launch(&inputs.scenario, &demand, &opts)?;
+            run_day(&mut sumo, plan, controller, inputs.horizon_s)?
+        }
+    })
 }
 
 pub fn simulate(args: &SimulateArgs) -> Result<()> {
     let inputs = args.inputs.load()?;
     let mut controller = args.controller.build(&inputs)?;
-    let run = run_native(&inputs, controller.as_mut(), args.seed)?;
+    let b = &args.backend;
+    let run = run_on(b.backend, b.sumo_bin.as_deref(), &inputs, controller.as_mut(), args.seed)?;
     match args.format {
         Format::Json => println!("{}", serde_json::to_string(&run.metrics)?),
         Format::Text => print_metrics(
             &format!(
-                "{} on {} ×{} seed {}",
+                "{} on {} ×{} seed {} ({} backend)",
                 controller.name(),
                 inputs.day,
                 inputs.scale,
-                args.seed
+                args.seed,
+                b.backend
             ),
             &run.metrics,
         ),

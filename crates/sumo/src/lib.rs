@@ -4,9 +4,11 @@
 //! ([`locate`]), writing a self-contained SUMO scenario from the same demand the native engine
 //! uses ([`export`]), and running `sumo` standalone and reading its outputs ([`standalone`]).
 
+pub mod backend;
 pub mod export;
 pub mod locate;
 pub mod standalone;
 
+pub use backend::{SUMO_VERSION, SumoOptions, SumoSim};
 pub use export::{ExportedScenario, RouteVehicle, Routes, SignalProgram, export_scenario};
 pub use locate::{SumoError, find_sumo};

@@ -1,0 +1,287 @@
+//! The SUMO backend: `sumo` driven over TraCI behind the same [`Simulator`] trait as the native
+//! engine. The route file comes from the same demand; the signal is set per decision; per-lane
+//! readings arrive by subscription in one round trip per step; CO2 and fuel come from tripinfo.
+
+use std::collections::HashSet;
+use std::path::{Path, PathBuf};
+use std::process::{Child, Command, Stdio};
+use std::time::Duration;
+
+use greentime_scenario::{Demand, Scenario, VehicleType};
+use greentime_simulator::{EmissionTotals, LaneReading, SimError, Simulator, StepStats};
+use greentime_traci::constants::{
+    CMD_SET_TL_VARIABLE, CMD_SUBSCRIBE_LANE_VARIABLE, CMD_SUBSCRIBE_SIM_VARIABLE, INVALID_DOUBLE_VALUE,
+    LAST_STEP_VEHICLE_HALTING_NUMBER, LAST_STEP_VEHICLE_ID_LIST, LAST_STEP_VEHICLE_NUMBER,
+    RESPONSE_SUBSCRIBE_LANE_VARIABLE, RESPONSE_SUBSCRIBE_SIM_VARIABLE, TL_RED_YELLOW_GREEN_STATE,
+    VAR_ARRIVED_VEHICLES_NUMBER, VAR_DEPARTED_VEHICLES_NUMBER, VAR_WAITING_TIME,
+};
+use greentime_traci::{Batch, Connection, Value, connect_with_retry, free_port};
+
+use crate::export::{Routes, export_scenario};
+use crate::locate::{find_sumo, sumo_version};
+use crate::standalone::read_tripinfo_emissions;
+
+/// The SUMO release the backend is validated against.
+pub const SUMO_VERSION: &str = "1.28.0";
+
+/// How to run SUMO.
+#[derive(Debug, Clone, Default)]
+pub struct SumoOptions {
+    /// Path of the `sumo` binary (default: found by [`find_sumo`]).
+    pub sumo_bin: Option<PathBuf>,
+    pub seed: u64,
+    pub vtype: VehicleType,
+    /// Keep SUMO's files (routes, tripinfo, stderr) here instead of a temporary directory.
+    pub keep_dir: Option<PathBuf>,
+}
+
+enum WorkDir {
+    Temp(tempfile::TempDir),
+    Kept(PathBuf),
+}
+
+impl WorkDir {
+    fn path(&self) -> &Path {
+        match self {
+            WorkDir::Temp(t) => t.path(),
+            WorkDir::Kept(p) => p,
+        }
+    }
+}
+
+/// A running SUMO instance.
+pub struct SumoSim {
+    child: Child,
+    conn: Option<Connection>,
+    dir: WorkDir,
+    traffic_light: String,
+    controlled: Vec<String>,
+    /// Every lane of the net (for network-wide halting).
+    lanes: Vec<String>,
+    readings: Vec<LaneReading>,
+    /// Vehicles on each controlled lane last step (a vehicle that left crossed the stop line).
+    on_lane: Vec<HashSet<String>>,
+    signal: String,
+    pending_signal: Option<String>,
+    time_s: u32,
+}
+
+fn err(e: impl std::fmt::Display) -> SimError {
+    SimError(e.to_string())
+}
+
+impl SumoSim {
+    /// Writes the scenario for `demand`, starts `sumo`, connects and subscribes.
+    pub fn launch(scenario: &Scenario, demand: &Demand, opts: &SumoOptions) -> Result<SumoSim, SimError> {
+        let bin = find_sumo(opts.sumo_bin.as_deref()).map_err(err)?;
+        let version = sumo_version(&bin).map_err(err)?;
+        if !version.contains(SUMO_VERSION) {
+            return Err(SimError(format!(
+                "{} is `{version}`; greentime's SUMO backend needs SUMO {SUMO_VERSION} (pip install eclipse-sumo=={SUMO_VERSION})",
+                bin.display()
+            )));
+        }
+        let dir = match &opts.keep_dir {
+            Some(p) => WorkDir::Kept(p.clone()),
+            None => WorkDir::Temp(tempfile::tempdir().map_err(|e| SimError(format!("cannot create a temporary directory: {e}")))?),
+        };
+        let exported = export_scenario(dir.path(), scenario, Routes::Demand(demand), &opts.vtype, None, u32::MAX).map_err(err)?;
+        let stderr_path = dir.path().join("sumo.stderr");
+        let mut last_error = None;
+        // the port may be taken between picking and SUMO binding it: retry on a new port
+        for _attempt in 0..3 {
+            let port = free_port().map_err(err)?;
+            let stderr = std::fs::File::create(&stderr_path).map_err(|e| SimError(format!("{}: {e}", stderr_path.display())))?;
+            let mut child = Command::new(&bin)
+                .arg("-n")
+                .arg(&exported.net)
+                .arg("-r")
+                .arg(&exported.routes)
+                .args(["--remote-port", &port.to_string(), "--num-clients", "1", "--seed", &opts.seed.to_string()])
+                .args(["--step-length", "1", "--no-step-log", "true", "--duration-log.disable", "true", "--no-warnings", "true"])
+                .arg("--tripinfo-output")
+                .arg(dir.path().join("tripinfo.xml"))
+                .args(["--device.emissions.probability", "1"])
+                .stdin(Stdio::null())
+                .stdout(Stdio::null())
+                .stderr(stderr)
+                .spawn()
+                .map_err(|e| SimError(format!("cannot start {}: {e}", bin.display())))?;
+            match connect_with_retry(port, &mut child, Duration::from_secs(30)) {
+                Ok(conn) => return Self::start(child, conn, dir, scenario),
+                Err(e) => {
+                    let _ = child.kill();
+                    let _ = child.wait();
+                    last_error = Some(format!("{e}; sumo said: {}", read_tail(&stderr_path)));
+                }
+            }
+        }
+        Err(SimError(format!("could not connect to sumo: {}", last_error.unwrap_or_default())))
+    }
+
+    fn start(child: Child, mut conn: Connection, dir: WorkDir, scenario: &Scenario) -> Result<SumoSim, SimError> {
+        let controlled: Vec<String> = scenario.controlled_lane_ids().into_iter().map(str::to_string).collect();
+        let lanes: Vec<String> = scenario.net.lanes.iter().map(|l| l.id.clone()).collect();
+        let mut sim = SumoSim {
+            child,
+            conn: None,
+            dir,
+            traffic_light: scenario.traffic_light.clone(),
+            readings: vec![LaneReading::default(); controlled.len()],
+            on_lane: vec![HashSet::new(); controlled.len()],
+            controlled,
+            lanes,
+            signal: String::new(),
+            pending_signal: None,
+            time_s: 0,
+        };
+        let result = (|| -> Result<(), SimError> {
+            let (api, software) = conn.get_version().map_err(err)?;
+            if !software.contains(SUMO_VERSION) {
+                return Err(SimError(format!("TraCI server is `{software}` (API {api}); expected SUMO {SUMO_VERSION}")));
+            }
+            let (begin, end) = (INVALID_DOUBLE_VALUE, INVALID_DOUBLE_VALUE);
+            let mut batch = Batch::new();
+            batch.subscribe(CMD_SUBSCRIBE_SIM_VARIABLE, "", &[VAR_DEPARTED_VEHICLES_NUMBER, VAR_ARRIVED_VEHICLES_NUMBER], begin, end);
+            for lane in &sim.lanes {
+                if sim.controlled.contains(lane) {
+                    batch.subscribe(
+                        CMD_SUBSCRIBE_LANE_VARIABLE,
+                        lane,
+                        &[LAST_STEP_VEHICLE_HALTING_NUMBER, VAR_WAITING_TIME, LAST_STEP_VEHICLE_NUMBER, LAST_STEP_VEHICLE_ID_LIST],
+                        begin,
+                        end,
+                    );
+                } else {
+                    batch.subscribe(CMD_SUBSCRIBE_LANE_VARIABLE, lane, &[LAST_STEP_VEHICLE_HALTING_NUMBER], begin, end);
+                }
+            }
+            for reply in conn.send_batch(&batch).map_err(err)? {
+                reply.map_err(err)?;
+            }
+            Ok(())
+        })();
+        sim.conn = Some(conn);
+        match result {
+            Ok(()) => Ok(sim),
+            Err(e) => Err(sim.fail(e)),
+        }
+    }
+
+    /// Turns an error into one that says what SUMO reported, after stopping it.
+    fn fail(&mut self, e: SimError) -> SimError {
+        self.conn = None;
+        let _ = self.child.kill();
+        let status = self.child.wait().map(|s| s.to_string()).unwrap_or_default();
+        let said = read_tail(&self.dir.path().join("sumo.stderr"));
+        let said = if said.is_empty() { String::new() } else { format!("; sumo said: {said}") };
+        SimError(format!("SUMO backend at t = {} s: {} (sumo {status}){said}", self.time_s, e.0))
+    }
+
+    /// The directory holding SUMO's files.
+    pub fn dir(&self) -> &Path {
+        self.dir.path()
+    }
+}
+
+fn read_tail(path: &Path) -> String {
+    let text = std::fs::read_to_string(path).unwrap_or_default();
+    let lines: Vec<&str> = text.lines().filter(|l| !l.trim().is_empty()).collect();
+    lines[lines.len().saturating_sub(5)..].join(" | ")
+}
+
+impl Simulator for SumoSim {
+    fn lane_ids(&self) -> Vec<String> {
+        self.controlled.clone()
+    }
+
+    fn set_signal(&mut self, state: &str) -> Result<(), SimError> {
+        if state != self.signal {
+            self.signal = state.to_string();
+            self.pending_signal = Some(state.to_string());
+        }
+        Ok(())
+    }
+
+    fn step(&mut self) -> Result<StepStats, SimError> {
+        let Some(conn) = self.conn.as_mut() else {
+            return Err(SimError("the SUMO connection is closed".into()));
+        };
+        let result = (|| -> Result<StepStats, SimError> {
+            if let Some(state) = self.pending_signal.take() {
+                conn.set(CMD_SET_TL_VARIABLE, TL_RED_YELLOW_GREEN_STATE, &self.traffic_light, &Value::String(state)).map_err(err)?;
+            }
+            let results = conn.simulation_step(0.0).map_err(err)?;
+            let mut stats = StepStats::default();
+            for r in results {
+                if r.domain_response == RESPONSE_SUBSCRIBE_SIM_VARIABLE {
+                    stats.departed = r.i32(VAR_DEPARTED_VEHICLES_NUMBER).unwrap_or(0).max(0) as u32;
+                    stats.arrived = r.i32(VAR_ARRIVED_VEHICLES_NUMBER).unwrap_or(0).max(0) as u32;
+                } else if r.domain_response == RESPONSE_SUBSCRIBE_LANE_VARIABLE {
+                    let halting = r.i32(LAST_STEP_VEHICLE_HALTING_NUMBER).unwrap_or(0).max(0) as u32;
+                    stats.halting += halting;
+                    if let Some(i) = self.controlled.iter().position(|l| *l == r.id) {
+                        let ids: HashSet<String> = r
+                            .get(LAST_STEP_VEHICLE_ID_LIST)
+                            .and_then(Value::as_string_list)
+                            .map(|l| l.iter().cloned().collect())
+                            .unwrap_or_default();
+                        let left = self.on_lane[i].iter().filter(|id| !ids.contains(*id)).count() as u64;
+                        let reading = &mut self.readings[i];
+                        reading.crossed += left;
+                        reading.halting = halting;
+                        reading.waiting_s = r.f64(VAR_WAITING_TIME).unwrap_or(0.0);
+                        reading.vehicles = r.i32(LAST_STEP_VEHICLE_NUMBER).unwrap_or(0).max(0) as u32;
+                        self.on_lane[i] = ids;
+                    }
+                }
+            }
+            Ok(stats)
+        })();
+        match result {
+            Ok(stats) => {
+                self.time_s += 1;
+                Ok(stats)
+            }
+            Err(e) => Err(self.fail(e)),
+        }
+    }
+
+    fn time_s(&self) -> u32 {
+        self.time_s
+    }
+
+    fn readings(&self) -> &[LaneReading] {
+        &self.readings
+    }
+
+    fn finish(&mut self) -> Result<EmissionTotals, SimError> {
+        let Some(conn) = self.conn.take() else {
+            return Err(SimError("the SUMO connection is already closed".into()));
+        };
+        if let Err(e) = conn.close() {
+            return Err(self.fail(err(e)));
+        }
+        let status = self.child.wait().map_err(|e| SimError(format!("waiting for sumo: {e}")))?;
+        if !status.success() {
+            return Err(SimError(format!(
+                "sumo exited with {status}: {}",
+                read_tail(&self.dir.path().join("sumo.stderr"))
+            )));
+        }
+        // tripinfo is complete only once SUMO has exited
+        let (arrived, co2_mg, fuel_mg) = read_tripinfo_emissions(&self.dir.path().join("tripinfo.xml")).map_err(err)?;
+        Ok(EmissionTotals { arrived, co2_mg, fuel_mg })
+    }
+}
+
+impl Drop for SumoSim {
+    fn drop(&mut self) {
+        // never leave a sumo process behind, whatever path led here
+        self.conn = None;
+        if let Ok(None) = self.child.try_wait() {
+            let _ = self.child.kill();
+        }
+        let _ = self.child.wait();
+    }
+}
