@@ -1,8 +1,10 @@
 //! `greentime`: simulate, tune and benchmark signal controllers on the native engine and SUMO.
 
 mod bench;
+mod export;
 mod inputs;
 mod simulate;
+mod validate;
 
 use clap::{Parser, Subcommand};
 
@@ -22,6 +24,10 @@ enum Command {
     TuneActuated(simulate::TuneArgs),
     /// Time the same day on the native engine and on `sumo` standalone.
     Bench(bench::BenchArgs),
+    /// Native engine vs SUMO: every case, several seeds, a table with PASS/FAIL.
+    Validate(validate::ValidateArgs),
+    /// Write a self-contained SUMO scenario (net, routes, fixed-time program, .sumocfg).
+    ExportSumo(export::ExportArgs),
 }
 
 fn main() {
@@ -30,6 +36,8 @@ fn main() {
         Command::Simulate(a) => simulate::simulate(&a),
         Command::TuneActuated(a) => simulate::tune_actuated(&a),
         Command::Bench(a) => bench::bench(&a),
+        Command::ExportSumo(a) => export::export_sumo(&a),
+        Command::Validate(a) => validate::validate(&a),
     };
     if let Err(e) = result {
         eprintln!("error: {e:#}");

@@ -132,12 +132,20 @@ pub fn run_on(
     let plan = &inputs.scenario.signal;
     Ok(match backend {
         Backend::Native => {
-            let config = EngineConfig { seed, ..EngineConfig::default() };
+            let config = EngineConfig {
+                seed,
+                ..EngineConfig::default()
+            };
             let mut engine = Engine::new(&inputs.scenario, Departures::Poisson(demand), config);
             run_day(&mut engine, plan, controller, inputs.horizon_s)?
         }
         Backend::Sumo => {
-            let opts = SumoOptions { sumo_bin: sumo_bin.map(Path::to_path_buf), seed, ..SumoOptions::default() };
+            let opts = SumoOptions {
+                sumo_bin: sumo_bin.map(Path::to_path_buf),
+                seed,
+                horizon_s: inputs.horizon_s,
+                ..SumoOptions::default()
+            };
             let mut sumo = SumoSim::launch(&inputs.scenario, &demand, &opts)?;
             run_day(&mut sumo, plan, controller, inputs.horizon_s)?
         }
@@ -148,7 +156,13 @@ pub fn simulate(args: &SimulateArgs) -> Result<()> {
     let inputs = args.inputs.load()?;
     let mut controller = args.controller.build(&inputs)?;
     let b = &args.backend;
-    let run = run_on(b.backend, b.sumo_bin.as_deref(), &inputs, controller.as_mut(), args.seed)?;
+    let run = run_on(
+        b.backend,
+        b.sumo_bin.as_deref(),
+        &inputs,
+        controller.as_mut(),
+        args.seed,
+    )?;
     match args.format {
         Format::Json => println!("{}", serde_json::to_string(&run.metrics)?),
         Format::Text => print_metrics(

@@ -4,12 +4,14 @@
 //! and the movement map ([`scenario`]), and demand built from turning-movement counts ([`demand`]).
 //! Everything here is shared by the native engine and the SUMO backend.
 
+pub mod arrivals;
 pub mod demand;
 pub mod error;
 pub mod net;
 pub mod scenario;
 pub mod vtype;
 
+pub use arrivals::{Arrival, ArrivalStream};
 pub use demand::{Counts, Day, DayProfile, DaySpec, Demand, DemandInterval, Flow, check_scale};
 pub use error::ScenarioError;
 pub use net::{Connection, Lane, LaneId, Net};
@@ -36,4 +38,15 @@ impl Fnv {
     pub fn finish(&self) -> u64 {
         self.0
     }
+}
+
+/// Derives the seed of random stream `stream` of a run from the run's seed (SplitMix64), so that
+/// the streams (arrivals, speed factors, dawdling) are independent.
+pub fn mix_seed(seed: u64, stream: u64) -> u64 {
+    let mut z = seed
+        .wrapping_add(stream.wrapping_mul(0x9E37_79B9_7F4A_7C15))
+        .wrapping_add(0x9E37_79B9_7F4A_7C15);
+    z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
+    z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
+    z ^ (z >> 31)
 }

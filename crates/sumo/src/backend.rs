@@ -7,13 +7,14 @@ use std::path::{Path, PathBuf};
 use std::process::{Child, Command, Stdio};
 use std::time::Duration;
 
-use greentime_scenario::{Demand, Scenario, VehicleType};
+use greentime_scenario::{ArrivalStream, Demand, Scenario, VehicleType};
 use greentime_simulator::{EmissionTotals, LaneReading, SimError, Simulator, StepStats};
 use greentime_traci::constants::{
-    CMD_SET_TL_VARIABLE, CMD_SUBSCRIBE_LANE_VARIABLE, CMD_SUBSCRIBE_SIM_VARIABLE, INVALID_DOUBLE_VALUE,
-    LAST_STEP_VEHICLE_HALTING_NUMBER, LAST_STEP_VEHICLE_ID_LIST, LAST_STEP_VEHICLE_NUMBER,
-    RESPONSE_SUBSCRIBE_LANE_VARIABLE, RESPONSE_SUBSCRIBE_SIM_VARIABLE, TL_RED_YELLOW_GREEN_STATE,
-    VAR_ARRIVED_VEHICLES_NUMBER, VAR_DEPARTED_VEHICLES_NUMBER, VAR_WAITING_TIME,
+    CMD_SET_TL_VARIABLE, CMD_SUBSCRIBE_LANE_VARIABLE, CMD_SUBSCRIBE_SIM_VARIABLE,
+    INVALID_DOUBLE_VALUE, LAST_STEP_VEHICLE_HALTING_NUMBER, LAST_STEP_VEHICLE_ID_LIST,
+    LAST_STEP_VEHICLE_NUMBER, RESPONSE_SUBSCRIBE_LANE_VARIABLE, RESPONSE_SUBSCRIBE_SIM_VARIABLE,
+    TL_RED_YELLOW_GREEN_STATE, VAR_ARRIVED_VEHICLES_NUMBER, VAR_DEPARTED_VEHICLES_NUMBER,
+    VAR_WAITING_TIME,
 };
 use greentime_traci::{Batch, Connection, Value, connect_with_retry, free_port};
 
@@ -24,12 +25,26 @@ use crate::standalone::read_tripinfo_emissions;
 /// The SUMO release the backend is validated against.
 pub const SUMO_VERSION: &str = "1.28.0";
 
+/// Where SUMO's vehicles come from.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
+pub enum SumoArrivals {
+    /// The arrival times greentime draws for the run's seed, the same the native engine uses
+    /// (common random numbers: the two simulators differ only in their models).
+    #[default]
+    Shared,
+    /// SUMO's own Poisson flows (`period="exp(rate)"`), drawn by SUMO from its seed.
+    Flows,
+}
+
 /// How to run SUMO.
 #[derive(Debug, Clone, Default)]
 pub struct SumoOptions {
+    pub arrivals: SumoArrivals,
     /// Path of the `sumo` binary (default: found by [`find_sumo`]).
     pub sumo_bin: Option<PathBuf>,
     pub seed: u64,
+    /// Arrivals are generated up to this time, s.
+    pub horizon_s: u32,
     pub vtype: VehicleType,
     /// Keep SUMO's files (routes, tripinfo, stderr) here instead of a temporary directory.
     pub keep_dir: Option<PathBuf>,
@@ -72,7 +87,11 @@ fn err(e: impl std::fmt::Display) -> SimError {
 
 impl SumoSim {
     /// Writes the scenario for `demand`, starts `sumo`, connects and subscribes.
-    pub fn launch(scenario: &Scenario, demand: &Demand, opts: &SumoOptions) -> Result<SumoSim, SimError> {
+    pub fn launch(
+        scenario: &Scenario,
+        demand: &Demand,
+        opts: &SumoOptions,
+    ) -> Result<SumoSim, SimError> {
         let bin = find_sumo(opts.sumo_bin.as_deref()).map_err(err)?;
         let version = sumo_version(&bin).map_err(err)?;
         if !version.contains(SUMO_VERSION) {
@@ -83,22 +102,58 @@ impl SumoSim {
         }
         let dir = match &opts.keep_dir {
             Some(p) => WorkDir::Kept(p.clone()),
-            None => WorkDir::Temp(tempfile::tempdir().map_err(|e| SimError(format!("cannot create a temporary directory: {e}")))?),
+            None => WorkDir::Temp(
+                tempfile::tempdir()
+                    .map_err(|e| SimError(format!("cannot create a temporary directory: {e}")))?,
+            ),
         };
-        let exported = export_scenario(dir.path(), scenario, Routes::Demand(demand), &opts.vtype, None, u32::MAX).map_err(err)?;
+        let arrivals;
+        let routes = match opts.arrivals {
+            SumoArrivals::Flows => Routes::Demand(demand),
+            SumoArrivals::Shared => {
+                arrivals = ArrivalStream::new(demand.clone(), opts.seed).collect(opts.horizon_s);
+                Routes::Arrivals(demand, &arrivals)
+            }
+        };
+        let exported = export_scenario(
+            dir.path(),
+            scenario,
+            routes,
+            &opts.vtype,
+            None,
+            opts.horizon_s,
+        )
+        .map_err(err)?;
         let stderr_path = dir.path().join("sumo.stderr");
         let mut last_error = None;
         // the port may be taken between picking and SUMO binding it: retry on a new port
         for _attempt in 0..3 {
             let port = free_port().map_err(err)?;
-            let stderr = std::fs::File::create(&stderr_path).map_err(|e| SimError(format!("{}: {e}", stderr_path.display())))?;
+            let stderr = std::fs::File::create(&stderr_path)
+                .map_err(|e| SimError(format!("{}: {e}", stderr_path.display())))?;
             let mut child = Command::new(&bin)
                 .arg("-n")
                 .arg(&exported.net)
                 .arg("-r")
                 .arg(&exported.routes)
-                .args(["--remote-port", &port.to_string(), "--num-clients", "1", "--seed", &opts.seed.to_string()])
-                .args(["--step-length", "1", "--no-step-log", "true", "--duration-log.disable", "true", "--no-warnings", "true"])
+                .args([
+                    "--remote-port",
+                    &port.to_string(),
+                    "--num-clients",
+                    "1",
+                    "--seed",
+                    &opts.seed.to_string(),
+                ])
+                .args([
+                    "--step-length",
+                    "1",
+                    "--no-step-log",
+                    "true",
+                    "--duration-log.disable",
+                    "true",
+                    "--no-warnings",
+                    "true",
+                ])
                 .arg("--tripinfo-output")
                 .arg(dir.path().join("tripinfo.xml"))
                 .args(["--device.emissions.probability", "1"])
@@ -116,11 +171,23 @@ impl SumoSim {
                 }
             }
         }
-        Err(SimError(format!("could not connect to sumo: {}", last_error.unwrap_or_default())))
+        Err(SimError(format!(
+            "could not connect to sumo: {}",
+            last_error.unwrap_or_default()
+        )))
     }
 
-    fn start(child: Child, mut conn: Connection, dir: WorkDir, scenario: &Scenario) -> Result<SumoSim, SimError> {
-        let controlled: Vec<String> = scenario.controlled_lane_ids().into_iter().map(str::to_string).collect();
+    fn start(
+        child: Child,
+        mut conn: Connection,
+        dir: WorkDir,
+        scenario: &Scenario,
+    ) -> Result<SumoSim, SimError> {
+        let controlled: Vec<String> = scenario
+            .controlled_lane_ids()
+            .into_iter()
+            .map(str::to_string)
+            .collect();
         let lanes: Vec<String> = scenario.net.lanes.iter().map(|l| l.id.clone()).collect();
         let mut sim = SumoSim {
             child,
@@ -138,22 +205,41 @@ impl SumoSim {
         let result = (|| -> Result<(), SimError> {
             let (api, software) = conn.get_version().map_err(err)?;
             if !software.contains(SUMO_VERSION) {
-                return Err(SimError(format!("TraCI server is `{software}` (API {api}); expected SUMO {SUMO_VERSION}")));
+                return Err(SimError(format!(
+                    "TraCI server is `{software}` (API {api}); expected SUMO {SUMO_VERSION}"
+                )));
             }
             let (begin, end) = (INVALID_DOUBLE_VALUE, INVALID_DOUBLE_VALUE);
             let mut batch = Batch::new();
-            batch.subscribe(CMD_SUBSCRIBE_SIM_VARIABLE, "", &[VAR_DEPARTED_VEHICLES_NUMBER, VAR_ARRIVED_VEHICLES_NUMBER], begin, end);
+            batch.subscribe(
+                CMD_SUBSCRIBE_SIM_VARIABLE,
+                "",
+                &[VAR_DEPARTED_VEHICLES_NUMBER, VAR_ARRIVED_VEHICLES_NUMBER],
+                begin,
+                end,
+            );
             for lane in &sim.lanes {
                 if sim.controlled.contains(lane) {
                     batch.subscribe(
                         CMD_SUBSCRIBE_LANE_VARIABLE,
                         lane,
-                        &[LAST_STEP_VEHICLE_HALTING_NUMBER, VAR_WAITING_TIME, LAST_STEP_VEHICLE_NUMBER, LAST_STEP_VEHICLE_ID_LIST],
+                        &[
+                            LAST_STEP_VEHICLE_HALTING_NUMBER,
+                            VAR_WAITING_TIME,
+                            LAST_STEP_VEHICLE_NUMBER,
+                            LAST_STEP_VEHICLE_ID_LIST,
+                        ],
                         begin,
                         end,
                     );
                 } else {
-                    batch.subscribe(CMD_SUBSCRIBE_LANE_VARIABLE, lane, &[LAST_STEP_VEHICLE_HALTING_NUMBER], begin, end);
+                    batch.subscribe(
+                        CMD_SUBSCRIBE_LANE_VARIABLE,
+                        lane,
+                        &[LAST_STEP_VEHICLE_HALTING_NUMBER],
+                        begin,
+                        end,
+                    );
                 }
             }
             for reply in conn.send_batch(&batch).map_err(err)? {
@@ -174,8 +260,15 @@ impl SumoSim {
         let _ = self.child.kill();
         let status = self.child.wait().map(|s| s.to_string()).unwrap_or_default();
         let said = read_tail(&self.dir.path().join("sumo.stderr"));
-        let said = if said.is_empty() { String::new() } else { format!("; sumo said: {said}") };
-        SimError(format!("SUMO backend at t = {} s: {} (sumo {status}){said}", self.time_s, e.0))
+        let said = if said.is_empty() {
+            String::new()
+        } else {
+            format!("; sumo said: {said}")
+        };
+        SimError(format!(
+            "SUMO backend at t = {} s: {} (sumo {status}){said}",
+            self.time_s, e.0
+        ))
     }
 
     /// The directory holding SUMO's files.
@@ -209,7 +302,13 @@ impl Simulator for SumoSim {
         };
         let result = (|| -> Result<StepStats, SimError> {
             if let Some(state) = self.pending_signal.take() {
-                conn.set(CMD_SET_TL_VARIABLE, TL_RED_YELLOW_GREEN_STATE, &self.traffic_light, &Value::String(state)).map_err(err)?;
+                conn.set(
+                    CMD_SET_TL_VARIABLE,
+                    TL_RED_YELLOW_GREEN_STATE,
+                    &self.traffic_light,
+                    &Value::String(state),
+                )
+                .map_err(err)?;
             }
             let results = conn.simulation_step(0.0).map_err(err)?;
             let mut stats = StepStats::default();
@@ -218,7 +317,8 @@ impl Simulator for SumoSim {
                     stats.departed = r.i32(VAR_DEPARTED_VEHICLES_NUMBER).unwrap_or(0).max(0) as u32;
                     stats.arrived = r.i32(VAR_ARRIVED_VEHICLES_NUMBER).unwrap_or(0).max(0) as u32;
                 } else if r.domain_response == RESPONSE_SUBSCRIBE_LANE_VARIABLE {
-                    let halting = r.i32(LAST_STEP_VEHICLE_HALTING_NUMBER).unwrap_or(0).max(0) as u32;
+                    let halting =
+                        r.i32(LAST_STEP_VEHICLE_HALTING_NUMBER).unwrap_or(0).max(0) as u32;
                     stats.halting += halting;
                     if let Some(i) = self.controlled.iter().position(|l| *l == r.id) {
                         let ids: HashSet<String> = r
@@ -226,12 +326,16 @@ impl Simulator for SumoSim {
                             .and_then(Value::as_string_list)
                             .map(|l| l.iter().cloned().collect())
                             .unwrap_or_default();
-                        let left = self.on_lane[i].iter().filter(|id| !ids.contains(*id)).count() as u64;
+                        let left = self.on_lane[i]
+                            .iter()
+                            .filter(|id| !ids.contains(*id))
+                            .count() as u64;
                         let reading = &mut self.readings[i];
                         reading.crossed += left;
                         reading.halting = halting;
                         reading.waiting_s = r.f64(VAR_WAITING_TIME).unwrap_or(0.0);
-                        reading.vehicles = r.i32(LAST_STEP_VEHICLE_NUMBER).unwrap_or(0).max(0) as u32;
+                        reading.vehicles =
+                            r.i32(LAST_STEP_VEHICLE_NUMBER).unwrap_or(0).max(0) as u32;
                         self.on_lane[i] = ids;
                     }
                 }
@@ -262,7 +366,10 @@ impl Simulator for SumoSim {
         if let Err(e) = conn.close() {
             return Err(self.fail(err(e)));
         }
-        let status = self.child.wait().map_err(|e| SimError(format!("waiting for sumo: {e}")))?;
+        let status = self
+            .child
+            .wait()
+            .map_err(|e| SimError(format!("waiting for sumo: {e}")))?;
         if !status.success() {
             return Err(SimError(format!(
                 "sumo exited with {status}: {}",
@@ -270,8 +377,13 @@ impl Simulator for SumoSim {
             )));
         }
         // tripinfo is complete only once SUMO has exited
-        let (arrived, co2_mg, fuel_mg) = read_tripinfo_emissions(&self.dir.path().join("tripinfo.xml")).map_err(err)?;
-        Ok(EmissionTotals { arrived, co2_mg, fuel_mg })
+        let (arrived, co2_mg, fuel_mg) =
+            read_tripinfo_emissions(&self.dir.path().join("tripinfo.xml")).map_err(err)?;
+        Ok(EmissionTotals {
+            arrived,
+            co2_mg,
+            fuel_mg,
+        })
     }
 }
 

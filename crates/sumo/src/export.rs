@@ -4,7 +4,7 @@
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
 
-use greentime_scenario::{Demand, Scenario, SignalPlan, VehicleType};
+use greentime_scenario::{Arrival, Demand, Scenario, SignalPlan, VehicleType};
 
 use crate::locate::SumoError;
 
@@ -60,6 +60,9 @@ pub enum Routes<'a> {
     Demand(&'a Demand),
     /// Individual vehicles.
     Vehicles(&'a [RouteVehicle]),
+    /// A realisation of the demand's arrival process (the one the native engine draws for the
+    /// same seed): one `<vehicle>` per arrival.
+    Arrivals(&'a Demand, &'a [Arrival]),
 }
 
 /// Paths of an exported scenario.
@@ -124,6 +127,17 @@ pub fn routes_xml(scenario: &Scenario, routes: Routes<'_>, t: &VehicleType) -> S
                         m.name, flow.depart_lane, m.name, iv.start_s, iv.end_s, flow.depart_lane
                     );
                 }
+            }
+        }
+        Routes::Arrivals(demand, arrivals) => {
+            for (n, a) in arrivals.iter().enumerate() {
+                let flow = &demand.flows[a.flow];
+                let m = &scenario.movements[flow.movement];
+                let _ = writeln!(
+                    s,
+                    "    <vehicle id=\"{}_{}.{n}\" type=\"greentime\" route=\"{}\" depart=\"{}\" departLane=\"{}\" departSpeed=\"max\" departPos=\"base\"/>",
+                    m.name, flow.depart_lane, m.name, a.time_s, flow.depart_lane
+                );
             }
         }
         Routes::Vehicles(list) => {

@@ -9,6 +9,6 @@ pub mod export;
 pub mod locate;
 pub mod standalone;
 
-pub use backend::{SUMO_VERSION, SumoOptions, SumoSim};
+pub use backend::{SUMO_VERSION, SumoArrivals, SumoOptions, SumoSim};
 pub use export::{ExportedScenario, RouteVehicle, Routes, SignalProgram, export_scenario};
 pub use locate::{SumoError, find_sumo};

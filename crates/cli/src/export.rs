@@ -1,0 +1,58 @@
+//! `export-sumo`: a self-contained SUMO scenario (net, routes, fixed-time program, .sumocfg).
+
+use std::path::PathBuf;
+
+use anyhow::Result;
+use clap::Args;
+use greentime_scenario::VehicleType;
+use greentime_sumo::{Routes, SignalProgram, export_scenario};
+
+use crate::inputs::ScenarioArgs;
+
+#[derive(Debug, Clone, Args)]
+pub struct ExportArgs {
+    #[command(flatten)]
+    pub inputs: ScenarioArgs,
+    /// Directory to write into (created if missing).
+    #[arg(long)]
+    pub out: PathBuf,
+    /// Seed that picks the day of a `weekdays` mix.
+    #[arg(long, default_value_t = 0)]
+    pub seed: u64,
+    /// Green of the fixed-time program written with the scenario, s (default: the scenario's).
+    #[arg(long)]
+    pub green: Option<u32>,
+}
+
+pub fn export_sumo(args: &ExportArgs) -> Result<()> {
+    let inputs = args.inputs.load()?;
+    let plan = &inputs.scenario.signal;
+    let green = args.green.unwrap_or(plan.fixed_green_s);
+    if !(plan.min_green_s..=plan.max_green_s).contains(&green) {
+        anyhow::bail!(
+            "--green: {green} s lies outside [{}, {}] s",
+            plan.min_green_s,
+            plan.max_green_s
+        );
+    }
+    let demand = inputs.demand(args.seed)?;
+    let program = SignalProgram::fixed_time(plan, green);
+    let out = export_scenario(
+        &args.out,
+        &inputs.scenario,
+        Routes::Demand(&demand),
+        &VehicleType::default(),
+        Some(&program),
+        inputs.horizon_s,
+    )?;
+    println!(
+        "wrote {} ({} ×{}, {:.0} vehicles expected, fixed-time {} s); run: sumo-gui -c {}",
+        out.dir.display(),
+        demand.label,
+        demand.scale,
+        demand.expected_veh(inputs.horizon_s),
+        green,
+        out.config.display()
+    );
+    Ok(())
+}

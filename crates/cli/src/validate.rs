@@ -1,0 +1,258 @@
+//! `validate`: the native engine against SUMO on the same cases and seeds, side by side.
+
+use std::fmt::Write as _;
+use std::path::PathBuf;
+
+use anyhow::{Context, Result};
+use clap::Args;
+use greentime_control::{Actuated, Controller, FixedTime};
+use greentime_scenario::DaySpec;
+use greentime_simulator::Metrics;
+use indicatif::{ProgressBar, ProgressStyle};
+use rayon::prelude::*;
+
+use crate::inputs::{ScenarioArgs, parse_seeds};
+use crate::simulate::{Backend, mean_std, run_on};
+
+#[derive(Debug, Clone, Args)]
+pub struct ValidateArgs {
+    /// Fewer cases (weekday ×1 only), two seeds and a 6-hour horizon.
+    #[arg(long)]
+    pub quick: bool,
+    /// Evaluation seeds (default 0-4; --quick: 0-1).
+    #[arg(long, value_parser = parse_seeds)]
+    pub seeds: Option<std::vec::Vec<u64>>,
+    /// Simulated seconds per run (default 24 h; --quick: 6 h).
+    #[arg(long)]
+    pub horizon: Option<u32>,
+    /// Scenario file (default: the embedded intersection).
+    #[arg(long)]
+    pub scenario: Option<PathBuf>,
+    /// Counts file (default: the embedded week).
+    #[arg(long)]
+    pub counts: Option<PathBuf>,
+    /// Directory for validation.md and validation.csv.
+    #[arg(long, default_value = "results/validate")]
+    pub out: PathBuf,
+    /// Path of the sumo binary.
+    #[arg(long)]
+    pub sumo_bin: Option<PathBuf>,
+    /// Parallel runs (default: the number of cores).
+    #[arg(long)]
+    pub jobs: Option<usize>,
+}
+
+/// Metric, relative tolerance.
+const CHECKS: [(&str, f64); 5] = [
+    ("delay_s_per_veh", 0.03),
+    ("queue_veh", 0.03),
+    ("throughput_veh", 0.003),
+    ("co2_g_per_veh", 0.03),
+    ("fuel_g_per_veh", 0.03),
+];
+
+fn metric(m: &Metrics, name: &str) -> f64 {
+    match name {
+        "delay_s_per_veh" => m.delay_s_per_veh,
+        "queue_veh" => m.queue_veh,
+        "throughput_veh" => m.throughput_veh,
+        "co2_g_per_veh" => m.co2_g_per_veh,
+        "fuel_g_per_veh" => m.fuel_g_per_veh,
+        _ => unreachable!("known metric"),
+    }
+}
+
+#[derive(Debug, Clone)]
+struct Case {
+    controller: &'static str,
+    day: &'static str,
+    scale: f64,
+}
+
+pub fn validate(args: &ValidateArgs) -> Result<()> {
+    let seeds = args.seeds.clone().unwrap_or_else(|| {
+        if args.quick {
+            vec![0, 1]
+        } else {
+            (0..5).collect()
+        }
+    });
+    let horizon = args
+        .horizon
+        .unwrap_or(if args.quick { 6 * 3600 } else { 86_400 });
+    let mut cases = Vec::new();
+    for controller in ["fixed", "actuated"] {
+        let days: &[(&str, f64)] = if args.quick {
+            &[("weekday", 1.0)]
+        } else {
+            &[
+                ("weekday", 0.85),
+                ("weekday", 1.0),
+                ("weekday", 1.15),
+                ("fri", 1.0),
+                ("sat", 1.0),
+            ]
+        };
+        for &(day, scale) in days {
+            cases.push(Case {
+                controller,
+                day,
+                scale,
+            });
+        }
+    }
+    let jobs: Vec<(usize, Backend, u64)> = (0..cases.len())
+        .flat_map(|c| {
+            seeds
+                .iter()
+                .flat_map(move |&s| [Backend::Sumo, Backend::Native].map(|b| (c, b, s)))
+        })
+        .collect();
+    let threads = args
+        .jobs
+        .unwrap_or_else(|| std::thread::available_parallelism().map_or(1, usize::from))
+        .max(1);
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(threads)
+        .build()?;
+    let bar = ProgressBar::new(jobs.len() as u64).with_style(
+        ProgressStyle::with_template(
+            "validate [{bar:40}] {pos}/{len} runs, {elapsed} elapsed, ETA {eta} {msg}",
+        )
+        .expect("valid template"),
+    );
+    let inputs_for = |case: &Case| {
+        ScenarioArgs {
+            scenario: args.scenario.clone(),
+            counts: args.counts.clone(),
+            day: case.day.to_string(),
+            scale: case.scale,
+            horizon,
+        }
+        .load()
+    };
+    // fail early on bad inputs, before starting any simulator
+    for c in &cases {
+        inputs_for(c)?;
+        let _: DaySpec = c.day.parse()?;
+    }
+    let results: Vec<Result<(usize, Backend, u64, Metrics)>> = pool.install(|| {
+        jobs.par_iter()
+            .map(|&(c, backend, seed)| {
+                let case = &cases[c];
+                let inputs = inputs_for(case)?;
+                let mut controller: Box<dyn Controller> = match case.controller {
+                    "fixed" => Box::new(FixedTime {
+                        green_s: f64::from(inputs.scenario.signal.fixed_green_s),
+                    }),
+                    _ => Box::new(Actuated {
+                        threshold_veh: 50.0,
+                    }),
+                };
+                let run = run_on(
+                    backend,
+                    args.sumo_bin.as_deref(),
+                    &inputs,
+                    controller.as_mut(),
+                    seed,
+                )
+                .with_context(|| {
+                    format!(
+                        "{} {} ×{} seed {seed} on {backend}",
+                        case.controller, case.day, case.scale
+                    )
+                })?;
+                bar.inc(1);
+                Ok((c, backend, seed, run.metrics))
+            })
+            .collect()
+    });
+    bar.finish_and_clear();
+    let results: Vec<(usize, Backend, u64, Metrics)> =
+        results.into_iter().collect::<Result<_>>()?;
+
+    let mut md = String::new();
+    let mut csv = csv::Writer::from_writer(Vec::new());
+    csv.write_record([
+        "controller",
+        "day",
+        "scale",
+        "metric",
+        "native_mean",
+        "native_std",
+        "sumo_mean",
+        "sumo_std",
+        "rel_diff",
+        "tolerance",
+        "result",
+    ])?;
+    let _ = writeln!(
+        md,
+        "# Native engine vs SUMO {}\n\nSeeds {:?}, horizon {} s; both simulators get the same arrival times per seed (common random numbers); tolerances: 3% delay, queue, CO2, fuel; 0.3% throughput.\n",
+        greentime_sumo::SUMO_VERSION,
+        seeds,
+        horizon
+    );
+    let _ = writeln!(
+        md,
+        "| controller | day | metric | native mean ± std | SUMO mean ± std | diff | result |\n|---|---|---|---|---|---|---|"
+    );
+    let mut failures = 0;
+    for (ci, case) in cases.iter().enumerate() {
+        for (name, tol) in CHECKS {
+            let of = |b: Backend| -> Vec<f64> {
+                results
+                    .iter()
+                    .filter(|r| r.0 == ci && r.1 == b)
+                    .map(|r| metric(&r.3, name))
+                    .collect()
+            };
+            let (nm, ns) = mean_std(&of(Backend::Native));
+            let (sm, ss) = mean_std(&of(Backend::Sumo));
+            let rel = if sm != 0.0 { (nm - sm) / sm } else { 0.0 };
+            let pass = rel.abs() <= tol;
+            failures += usize::from(!pass);
+            let day = format!("{} ×{}", case.day, case.scale);
+            let verdict = if pass { "PASS" } else { "FAIL" };
+            let _ = writeln!(
+                md,
+                "| {} | {day} | {name} | {nm:.3} ± {ns:.3} | {sm:.3} ± {ss:.3} | {:+.2}% | {verdict} |",
+                case.controller,
+                rel * 100.0
+            );
+            csv.write_record([
+                case.controller.to_string(),
+                case.day.to_string(),
+                case.scale.to_string(),
+                name.to_string(),
+                nm.to_string(),
+                ns.to_string(),
+                sm.to_string(),
+                ss.to_string(),
+                rel.to_string(),
+                tol.to_string(),
+                verdict.to_string(),
+            ])?;
+        }
+    }
+    let _ = writeln!(
+        md,
+        "\n{} of {} checks pass.",
+        CHECKS.len() * cases.len() - failures,
+        CHECKS.len() * cases.len()
+    );
+    std::fs::create_dir_all(&args.out)
+        .with_context(|| format!("cannot create {}", args.out.display()))?;
+    std::fs::write(args.out.join("validation.md"), &md)
+        .with_context(|| format!("cannot write into {}", args.out.display()))?;
+    std::fs::write(args.out.join("validation.csv"), csv.into_inner()?)?;
+    print!("{md}");
+    println!(
+        "wrote {}/validation.md and validation.csv",
+        args.out.display()
+    );
+    if failures > 0 {
+        anyhow::bail!("{failures} checks FAIL");
+    }
+    Ok(())
+}
