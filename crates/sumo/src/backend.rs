@@ -271,6 +271,11 @@ impl SumoSim {
         ))
     }
 
+    /// Process id of the `sumo` child.
+    pub fn pid(&self) -> u32 {
+        self.child.id()
+    }
+
     /// The directory holding SUMO's files.
     pub fn dir(&self) -> &Path {
         self.dir.path()

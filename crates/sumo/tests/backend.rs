@@ -1,0 +1,178 @@
+//! The SUMO backend against real SUMO: the same simulation as `sumo` standalone, clean failure
+//! when SUMO dies, and a clear error for a wrong binary.
+
+use std::path::Path;
+use std::process::Command;
+
+use greentime_scenario::{ArrivalStream, Counts, DaySpec, Demand, Scenario, VehicleType};
+use greentime_simulator::{SimError, Simulator};
+use greentime_sumo::standalone::{RunOptions, run};
+use greentime_sumo::{Routes, SignalProgram, SumoOptions, SumoSim, export_scenario, find_sumo};
+
+const HORIZON_S: u32 = 2 * 3600;
+
+fn demand(s: &Scenario) -> Demand {
+    let counts = Counts::default_counts(s);
+    // the morning peak, so that queues form
+    let mut p = counts.profile(DaySpec::AverageWeekday, || 0).unwrap();
+    p.intervals.retain(|iv| iv.start_s >= 6 * 3600);
+    for iv in &mut p.intervals {
+        iv.start_s -= 6 * 3600;
+        iv.end_s -= 6 * 3600;
+    }
+    Demand::new(s, &p, 1.0).unwrap()
+}
+
+/// Sum over the steps of SUMO's `--summary-output` halting count, and vehicles inserted.
+fn standalone_totals(summary: &Path) -> (u64, u64) {
+    let text = std::fs::read_to_string(summary).unwrap();
+    let doc = roxmltree::Document::parse(&text).unwrap();
+    let (mut halting, mut inserted) = (0u64, 0u64);
+    for step in doc
+        .root_element()
+        .children()
+        .filter(|n| n.has_tag_name("step"))
+    {
+        halting += step.attribute("halting").unwrap().parse::<u64>().unwrap();
+        inserted = step.attribute("inserted").unwrap().parse().unwrap();
+    }
+    (halting, inserted)
+}
+
+#[test]
+fn backend_equals_sumo_standalone() {
+    let sumo = find_sumo(None).unwrap_or_else(|e| panic!("this test needs SUMO: {e}"));
+    let s = Scenario::default_scenario();
+    let d = demand(&s);
+    let seed = 7;
+    let program = SignalProgram::fixed_time(&s.signal, 30);
+
+    // the backend, driven step by step with the fixed-time plan's states
+    let opts = SumoOptions {
+        seed,
+        horizon_s: HORIZON_S,
+        ..SumoOptions::default()
+    };
+    let mut sim = SumoSim::launch(&s, &d, &opts).unwrap();
+    let (mut halting, mut departed) = (0u64, 0u64);
+    for t in 0..HORIZON_S {
+        sim.set_signal(program.state_at(t)).unwrap();
+        let st = sim.step().unwrap();
+        halting += u64::from(st.halting);
+        departed += u64::from(st.departed);
+    }
+    let emissions = sim.finish().unwrap();
+
+    // sumo standalone on the exported scenario: same routes, the plan as a static program
+    let dir = tempfile::tempdir().unwrap();
+    let arrivals = ArrivalStream::new(d.clone(), seed).collect(HORIZON_S);
+    let exported = export_scenario(
+        dir.path(),
+        &s,
+        Routes::Arrivals(&d, &arrivals),
+        &VehicleType::default(),
+        Some(&program),
+        HORIZON_S,
+    )
+    .unwrap();
+    let summary = dir.path().join("summary.xml");
+    let status = Command::new(&sumo)
+        .arg("-c")
+        .arg(&exported.config)
+        .args([
+            "--seed",
+            &seed.to_string(),
+            "--end",
+            &HORIZON_S.to_string(),
+            "--no-step-log",
+            "true",
+            "--no-warnings",
+            "true",
+        ])
+        .arg("--summary-output")
+        .arg(&summary)
+        .status()
+        .unwrap();
+    assert!(status.success());
+    let (sa_halting, sa_inserted) = standalone_totals(&summary);
+    assert!(departed > 1500, "a busy two hours: {departed}");
+    assert!(
+        halting > 10_000,
+        "queues formed: {halting} halting vehicle-steps"
+    );
+    assert_eq!(departed, sa_inserted, "throughput");
+    assert_eq!(halting, sa_halting, "halting vehicle-steps");
+    assert!(emissions.arrived > 1000 && emissions.co2_mg > 0.0);
+
+    // and the standalone runner (tripinfo) agrees on the emissions of the arrived vehicles
+    let out = run(
+        &sumo,
+        &exported,
+        &RunOptions {
+            seed,
+            end_s: HORIZON_S,
+            fcd: false,
+            tripinfo: true,
+        },
+    )
+    .unwrap();
+    let (n, co2, _fuel) =
+        greentime_sumo::standalone::read_tripinfo_emissions(&out.tripinfo.unwrap()).unwrap();
+    assert_eq!(n, emissions.arrived);
+    assert!(
+        (co2 - emissions.co2_mg).abs() < 1e-6 * co2,
+        "{co2} vs {}",
+        emissions.co2_mg
+    );
+}
+
+#[test]
+fn killed_sumo_gives_an_error_and_no_leftover_process() {
+    let s = Scenario::default_scenario();
+    let d = demand(&s);
+    let dir = tempfile::tempdir().unwrap();
+    let opts = SumoOptions {
+        seed: 1,
+        horizon_s: 600,
+        keep_dir: Some(dir.path().to_path_buf()),
+        ..SumoOptions::default()
+    };
+    let mut sim = SumoSim::launch(&s, &d, &opts).unwrap();
+    for _ in 0..20 {
+        sim.step().unwrap();
+    }
+    let pid = sim.pid();
+    Command::new("kill")
+        .args(["-9", &pid.to_string()])
+        .status()
+        .unwrap();
+    let e: SimError = (0..5)
+        .find_map(|_| sim.step().err())
+        .expect("stepping a killed SUMO fails");
+    let m = e.to_string();
+    assert!(m.contains("SUMO backend at t = 20 s"), "{m}");
+    assert!(
+        m.to_lowercase().contains("closed") || m.contains("signal: 9"),
+        "{m}"
+    );
+    drop(sim);
+    // the killed child was reaped: no zombie or live sumo with this pid
+    let alive = Path::new(&format!("/proc/{pid}")).exists();
+    assert!(!alive, "sumo {pid} left behind");
+}
+
+#[test]
+fn wrong_sumo_bin_names_the_fix() {
+    let s = Scenario::default_scenario();
+    let d = demand(&s);
+    let opts = SumoOptions {
+        sumo_bin: Some("/nonexistent/sumo".into()),
+        ..SumoOptions::default()
+    };
+    let m = SumoSim::launch(&s, &d, &opts)
+        .err()
+        .expect("no such binary")
+        .to_string();
+    assert!(m.contains("/nonexistent/sumo"), "{m}");
+    assert!(m.contains("pip install eclipse-sumo==1.28.0"), "{m}");
+}
