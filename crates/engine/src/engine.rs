@@ -16,20 +16,11 @@ use crate::krauss::{
 };
 
 /// Engine settings.
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
 pub struct EngineConfig {
     pub vtype: VehicleType,
-    /// Seeds three independent streams: arrivals, speed factors, dawdling.
+    /// Seeds the run's independent streams: arrivals, speed factors, dawdling.
     pub seed: u64,
-}
-
-impl Default for EngineConfig {
-    fn default() -> Self {
-        EngineConfig {
-            vtype: VehicleType::default(),
-            seed: 0,
-        }
-    }
 }
 
 /// A vehicle with a given departure time and lane path (for replays and tests).
@@ -469,12 +460,12 @@ impl Engine {
         } else {
             // vehicles that have left this lane but still overhang it (partial occupation)
             for &s in &here.successors {
-                if let Some(leader) = self.lanes[s].vehicles.back() {
-                    if leader.pos_m < t.length_m {
-                        let gap = seen + leader.pos_m - t.length_m - t.min_gap_m;
-                        if binds(gap, leader.speed_mps, v_pos) {
-                            v_pos = v_pos.min2(t.follow_speed(gap, v, leader.speed_mps));
-                        }
+                if let Some(leader) = self.lanes[s].vehicles.back()
+                    && leader.pos_m < t.length_m
+                {
+                    let gap = seen + leader.pos_m - t.length_m - t.min_gap_m;
+                    if binds(gap, leader.speed_mps, v_pos) {
+                        v_pos = v_pos.min2(t.follow_speed(gap, v, leader.speed_mps));
                     }
                 }
             }
