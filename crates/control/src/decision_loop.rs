@@ -1,9 +1,13 @@
-//! The decision loop: decide at each green start; run the green; run the yellow; next phase.
+//! The decision loop, written once: decide at each green start; run the green; run the yellow;
+//! next phase of the fixed cycle. [`run_day`] drives it with a [`Controller`]; the learning
+//! environment drives it with the policy's actions.
 
 use std::time::Instant;
 
 use greentime_scenario::SignalPlan;
-use greentime_simulator::{HourMetrics, Metrics, MetricsRecorder, SimError, Simulator};
+use greentime_simulator::{
+    HourMetrics, LaneReading, Metrics, MetricsRecorder, SimError, Simulator,
+};
 use serde::Serialize;
 
 use crate::controllers::{Controller, Decision};
@@ -24,6 +28,154 @@ pub struct DayRun {
     pub greens: Vec<GreenRecord>,
 }
 
+/// What happened during one decision interval (a green and its yellow).
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct Interval {
+    /// The green actually run, s (clamped and rounded).
+    pub green_s: u32,
+    /// Seconds simulated in the interval (green + yellow, less if the horizon cut it).
+    pub duration_s: u32,
+    /// Vehicles that crossed a controlled stop line during the interval.
+    pub crossed: u64,
+    /// Halting vehicles on the controlled lanes at the interval's end.
+    pub halting_end: u32,
+    /// Total waiting time on the controlled lanes at the interval's end, s.
+    pub waiting_end_s: f64,
+    /// Sums over the interval's seconds of the controlled lanes' halting count and waiting time.
+    pub halting_sum: f64,
+    pub waiting_sum_s: f64,
+}
+
+/// The decision process over a simulator.
+pub struct DecisionLoop<S: Simulator> {
+    sim: S,
+    plan: SignalPlan,
+    horizon_s: u32,
+    phase: usize,
+    last_green_end: Vec<Option<u32>>,
+    recorder: MetricsRecorder,
+    greens: Vec<GreenRecord>,
+    started: Instant,
+}
+
+fn totals(readings: &[LaneReading]) -> (u32, f64, u64) {
+    readings.iter().fold((0, 0.0, 0), |(h, w, c), r| {
+        (h + r.halting, w + r.waiting_s, c + r.crossed)
+    })
+}
+
+impl<S: Simulator> DecisionLoop<S> {
+    pub fn new(sim: S, plan: &SignalPlan, horizon_s: u32) -> Self {
+        DecisionLoop {
+            sim,
+            plan: plan.clone(),
+            horizon_s,
+            phase: 0,
+            last_green_end: vec![None; plan.phases.len()],
+            recorder: MetricsRecorder::new(),
+            greens: Vec::new(),
+            started: Instant::now(),
+        }
+    }
+
+    /// Whether the horizon has been reached.
+    pub fn done(&self) -> bool {
+        self.sim.time_s() >= self.horizon_s
+    }
+
+    /// The decision due now: the phase about to be served and the detector readings.
+    pub fn decision(&self) -> Decision<'_> {
+        let now = self.sim.time_s();
+        Decision {
+            time_s: now,
+            phase: self.phase,
+            readings: self.sim.readings(),
+            since_last_green_s: self.last_green_end[self.phase].map_or(0.0, |t| f64::from(now - t)),
+            plan: &self.plan,
+        }
+    }
+
+    /// The signal plan.
+    pub fn plan(&self) -> &SignalPlan {
+        &self.plan
+    }
+
+    fn step(&mut self, interval: &mut Interval) -> Result<(), SimError> {
+        let t = self.sim.time_s();
+        let stats = self.sim.step()?;
+        self.recorder.record_step(t, &stats, self.sim.readings());
+        let (h, w, _) = totals(self.sim.readings());
+        interval.duration_s += 1;
+        interval.halting_sum += f64::from(h);
+        interval.waiting_sum_s += w;
+        Ok(())
+    }
+
+    /// Runs the current phase's green for `wanted_s` (clamped to the plan's bounds, rounded to
+    /// whole steps), then its yellow, and moves on to the next phase. `who` names the decider in
+    /// errors.
+    pub fn run_green(&mut self, wanted_s: f64, who: &str) -> Result<Interval, SimError> {
+        let now = self.sim.time_s();
+        if !wanted_s.is_finite() {
+            return Err(SimError(format!(
+                "{who} chose a green of {wanted_s} s at t = {now} s; expected a finite duration"
+            )));
+        }
+        let plan = &self.plan;
+        let green_s = (wanted_s.round() as i64)
+            .clamp(i64::from(plan.min_green_s), i64::from(plan.max_green_s))
+            as u32;
+        self.recorder.record_green(now, f64::from(green_s));
+        self.greens.push(GreenRecord {
+            time_s: now,
+            phase: self.phase,
+            green_s,
+        });
+        let (_, _, crossed_before) = totals(self.sim.readings());
+        let mut interval = Interval {
+            green_s,
+            ..Interval::default()
+        };
+        let (green, yellow, yellow_s) = {
+            let p = &self.plan.phases[self.phase];
+            (p.green.clone(), p.yellow.clone(), self.plan.yellow_s)
+        };
+        self.sim.set_signal(&green)?;
+        for _ in 0..green_s {
+            if self.done() {
+                break;
+            }
+            self.step(&mut interval)?;
+        }
+        self.last_green_end[self.phase] = Some(self.sim.time_s());
+        self.sim.set_signal(&yellow)?;
+        for _ in 0..yellow_s {
+            if self.done() {
+                break;
+            }
+            self.step(&mut interval)?;
+        }
+        let (h, w, crossed) = totals(self.sim.readings());
+        interval.crossed = crossed - crossed_before;
+        interval.halting_end = h;
+        interval.waiting_end_s = w;
+        self.phase = (self.phase + 1) % self.plan.phases.len();
+        Ok(interval)
+    }
+
+    /// The metrics so far, ending the simulation (emissions are read at the end).
+    pub fn finish(mut self) -> Result<DayRun, SimError> {
+        let emissions = self.sim.finish()?;
+        Ok(DayRun {
+            metrics: self
+                .recorder
+                .finish(&emissions, self.started.elapsed().as_secs_f64()),
+            hourly: self.recorder.hourly(),
+            greens: self.greens,
+        })
+    }
+}
+
 /// Runs `controller` on `sim` for `horizon_s` one-second steps and measures the study's metrics.
 /// A green or yellow cut by the horizon ends there.
 pub fn run_day(
@@ -32,63 +184,11 @@ pub fn run_day(
     controller: &mut dyn Controller,
     horizon_s: u32,
 ) -> Result<DayRun, SimError> {
-    let start = Instant::now();
-    let mut recorder = MetricsRecorder::new();
-    let mut greens = Vec::new();
-    let mut last_green_end: Vec<Option<u32>> = vec![None; plan.phases.len()];
-    let mut phase = 0;
-    let step = |sim: &mut dyn Simulator, rec: &mut MetricsRecorder| -> Result<(), SimError> {
-        let t = sim.time_s();
-        let stats = sim.step()?;
-        rec.record_step(t, &stats, sim.readings());
-        Ok(())
-    };
-    while sim.time_s() < horizon_s {
-        let now = sim.time_s();
-        let decision = Decision {
-            time_s: now,
-            phase,
-            readings: sim.readings(),
-            since_last_green_s: last_green_end[phase].map_or(0.0, |t| f64::from(now - t)),
-            plan,
-        };
-        let wanted = controller.green_s(&decision);
-        let green_s = if wanted.is_finite() {
-            (wanted.round() as i64).clamp(i64::from(plan.min_green_s), i64::from(plan.max_green_s))
-                as u32
-        } else {
-            return Err(SimError(format!(
-                "controller `{}` chose a green of {wanted} s at t = {now} s; expected a finite duration",
-                controller.name()
-            )));
-        };
-        recorder.record_green(now, f64::from(green_s));
-        greens.push(GreenRecord {
-            time_s: now,
-            phase,
-            green_s,
-        });
-        sim.set_signal(&plan.phases[phase].green)?;
-        for _ in 0..green_s {
-            if sim.time_s() >= horizon_s {
-                break;
-            }
-            step(sim, &mut recorder)?;
-        }
-        last_green_end[phase] = Some(sim.time_s());
-        sim.set_signal(&plan.phases[phase].yellow)?;
-        for _ in 0..plan.yellow_s {
-            if sim.time_s() >= horizon_s {
-                break;
-            }
-            step(sim, &mut recorder)?;
-        }
-        phase = (phase + 1) % plan.phases.len();
+    let mut day = DecisionLoop::new(sim, plan, horizon_s);
+    let name = controller.name();
+    while !day.done() {
+        let green = controller.green_s(&day.decision());
+        day.run_green(green, &format!("controller `{name}`"))?;
     }
-    let emissions = sim.finish()?;
-    Ok(DayRun {
-        metrics: recorder.finish(&emissions, start.elapsed().as_secs_f64()),
-        hourly: recorder.hourly(),
-        greens,
-    })
+    day.finish()
 }

@@ -7,6 +7,7 @@
 
 mod controllers;
 mod decision_loop;
+pub mod env;
 
 pub use controllers::{Actuated, Controller, Decision, FixedTime};
-pub use decision_loop::{DayRun, GreenRecord, run_day};
+pub use decision_loop::{DayRun, DecisionLoop, GreenRecord, Interval, run_day};

@@ -61,3 +61,45 @@ pub trait Simulator {
     /// Ends the run and returns the emission totals of arrived vehicles.
     fn finish(&mut self) -> Result<EmissionTotals, SimError>;
 }
+
+impl<T: Simulator + ?Sized> Simulator for &mut T {
+    fn lane_ids(&self) -> Vec<String> {
+        (**self).lane_ids()
+    }
+    fn set_signal(&mut self, state: &str) -> Result<(), SimError> {
+        (**self).set_signal(state)
+    }
+    fn step(&mut self) -> Result<StepStats, SimError> {
+        (**self).step()
+    }
+    fn time_s(&self) -> u32 {
+        (**self).time_s()
+    }
+    fn readings(&self) -> &[LaneReading] {
+        (**self).readings()
+    }
+    fn finish(&mut self) -> Result<EmissionTotals, SimError> {
+        (**self).finish()
+    }
+}
+
+impl<T: Simulator + ?Sized> Simulator for Box<T> {
+    fn lane_ids(&self) -> Vec<String> {
+        (**self).lane_ids()
+    }
+    fn set_signal(&mut self, state: &str) -> Result<(), SimError> {
+        (**self).set_signal(state)
+    }
+    fn step(&mut self) -> Result<StepStats, SimError> {
+        (**self).step()
+    }
+    fn time_s(&self) -> u32 {
+        (**self).time_s()
+    }
+    fn readings(&self) -> &[LaneReading] {
+        (**self).readings()
+    }
+    fn finish(&mut self) -> Result<EmissionTotals, SimError> {
+        (**self).finish()
+    }
+}

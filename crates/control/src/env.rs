@@ -1,0 +1,276 @@
+//! The learning environment: the study's decision process as an MDP over any [`Simulator`].
+//!
+//! Observation at a decision (the start of a green), as `specs/scenario.md` makes it precise:
+//! per controlled lane the halting vehicles and the total waiting time, the one-hot of the phase
+//! about to be served, and the seconds since that phase's last green ended (the study's "elapsed
+//! time spent in that phase" would always be 0 at a green's start). Action: one value in
+//! [−1, 1] mapped linearly to the green in [min, max]. Reward: the study's Eq. 1, or a
+//! time-consistent form; see [`RewardForm`].
+
+use greentime_simulator::{SimError, Simulator};
+use serde::{Deserialize, Serialize};
+
+use crate::decision_loop::{DayRun, DecisionLoop, Interval};
+use greentime_scenario::SignalPlan;
+
+/// The study's reward ablation presets (experiment 4).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum RewardPreset {
+    /// w_a = w_q = w_w = 0.3.
+    Full,
+    /// w_w = 0.
+    NoWaiting,
+    /// w_q = 0.
+    NoQueue,
+    /// w_q = w_w = 0 (throughput only).
+    None,
+}
+
+/// How Eq. 1 is turned into per-decision rewards.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum RewardForm {
+    /// Exactly as the study: once per decision, the queue and waiting terms read at the
+    /// interval's end, clipped; the discount is per decision. A return then counts the
+    /// penalties once per green whatever its length.
+    Study,
+    /// Consistent in time: the queue and waiting terms integrated over the interval's seconds
+    /// (so a return is the integral of the cost over the day however it is cut into greens),
+    /// no clipping, and the discount applied per second (γ^Δt per decision).
+    PerSecond,
+}
+
+/// Eq. 1: r = w_a·N − w_q·Q/L − w_w·W/(κ·L), clipped to ±clip.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct RewardConfig {
+    pub w_throughput: f64,
+    pub w_queue: f64,
+    pub w_waiting: f64,
+    pub kappa: f64,
+    pub clip: f64,
+    pub form: RewardForm,
+}
+
+impl RewardConfig {
+    /// The study's weights (0.3 each, κ = 10, clip 100) with a preset's terms removed.
+    pub fn preset(preset: RewardPreset, form: RewardForm) -> RewardConfig {
+        let (q, w) = match preset {
+            RewardPreset::Full => (0.3, 0.3),
+            RewardPreset::NoWaiting => (0.3, 0.0),
+            RewardPreset::NoQueue => (0.0, 0.3),
+            RewardPreset::None => (0.0, 0.0),
+        };
+        RewardConfig {
+            w_throughput: 0.3,
+            w_queue: q,
+            w_waiting: w,
+            kappa: 10.0,
+            clip: 100.0,
+            form,
+        }
+    }
+
+    /// The reward of one interval over `lanes` controlled lanes, and the discount exponent
+    /// (decisions for the study form, seconds for the per-second form).
+    pub fn reward(&self, iv: &Interval, lanes: usize) -> (f64, f64) {
+        let l = lanes as f64;
+        let throughput = self.w_throughput * iv.crossed as f64;
+        match self.form {
+            RewardForm::Study => {
+                let penalty = self.w_queue * f64::from(iv.halting_end) / l
+                    + self.w_waiting * iv.waiting_end_s / (self.kappa * l);
+                ((throughput - penalty).clamp(-self.clip, self.clip), 1.0)
+            }
+            RewardForm::PerSecond => {
+                let penalty = self.w_queue * iv.halting_sum / l
+                    + self.w_waiting * iv.waiting_sum_s / (self.kappa * l);
+                (throughput - penalty, f64::from(iv.duration_s.max(1)))
+            }
+        }
+    }
+}
+
+/// One environment step.
+#[derive(Debug, Clone)]
+pub struct EnvStep {
+    pub obs: Vec<f32>,
+    pub reward: f64,
+    /// Discount exponent of this transition (see [`RewardConfig::reward`]).
+    pub dt: f64,
+    /// The horizon was reached (a time limit: bootstrap, do not treat as terminal).
+    pub truncated: bool,
+    /// The finished day's metrics, on the last step of an episode.
+    pub episode: Option<DayRun>,
+    /// The green run, s.
+    pub green_s: u32,
+}
+
+/// Builds the simulator of an episode from its seed.
+pub type SimFactory<S> = Box<dyn FnMut(u64) -> Result<S, SimError> + Send>;
+
+/// The environment.
+pub struct SignalEnv<S: Simulator> {
+    factory: SimFactory<S>,
+    plan: SignalPlan,
+    horizon_s: u32,
+    reward: RewardConfig,
+    lanes: usize,
+    day: Option<DecisionLoop<S>>,
+}
+
+impl<S: Simulator> SignalEnv<S> {
+    pub fn new(
+        factory: SimFactory<S>,
+        plan: &SignalPlan,
+        lanes: usize,
+        horizon_s: u32,
+        reward: RewardConfig,
+    ) -> Self {
+        SignalEnv {
+            factory,
+            plan: plan.clone(),
+            horizon_s,
+            reward,
+            lanes,
+            day: None,
+        }
+    }
+
+    /// Observation size: 2 per controlled lane, one per phase, one elapsed-time feature.
+    pub fn obs_dim(&self) -> usize {
+        observation_dim(self.lanes, self.plan.phases.len())
+    }
+
+    pub fn reward_config(&self) -> &RewardConfig {
+        &self.reward
+    }
+
+    /// Starts a new episode on a fresh simulation with `seed`.
+    pub fn reset(&mut self, seed: u64) -> Result<Vec<f32>, SimError> {
+        let sim = (self.factory)(seed)?;
+        let day = DecisionLoop::new(sim, &self.plan, self.horizon_s);
+        let obs = observe(&day);
+        self.day = Some(day);
+        Ok(obs)
+    }
+
+    /// Applies `action` (clipped to [−1, 1]) as the green of the phase due.
+    pub fn step(&mut self, action: f64) -> Result<EnvStep, SimError> {
+        let day = self
+            .day
+            .as_mut()
+            .ok_or_else(|| SimError("step before reset".into()))?;
+        let green = action_to_green(action, &self.plan);
+        let iv = day.run_green(green, "the policy")?;
+        let (reward, dt) = self.reward.reward(&iv, self.lanes);
+        if day.done() {
+            let obs = observe(day);
+            let run = self.day.take().expect("present").finish()?;
+            return Ok(EnvStep {
+                obs,
+                reward,
+                dt,
+                truncated: true,
+                episode: Some(run),
+                green_s: iv.green_s,
+            });
+        }
+        Ok(EnvStep {
+            obs: observe(day),
+            reward,
+            dt,
+            truncated: false,
+            episode: None,
+            green_s: iv.green_s,
+        })
+    }
+}
+
+/// Observation size for `lanes` controlled lanes and `phases` phases.
+pub fn observation_dim(lanes: usize, phases: usize) -> usize {
+    2 * lanes + phases + 1
+}
+
+/// Maps an action in [−1, 1] (clipped) to a green in [min, max] s.
+pub fn action_to_green(action: f64, plan: &SignalPlan) -> f64 {
+    let a = if action.is_finite() {
+        action.clamp(-1.0, 1.0)
+    } else {
+        0.0
+    };
+    let (lo, hi) = (f64::from(plan.min_green_s), f64::from(plan.max_green_s));
+    lo + (a + 1.0) / 2.0 * (hi - lo)
+}
+
+/// The observation of the decision due.
+pub fn observe<S: Simulator>(day: &DecisionLoop<S>) -> Vec<f32> {
+    let d = day.decision();
+    let mut obs = Vec::with_capacity(observation_dim(d.readings.len(), d.plan.phases.len()));
+    for r in d.readings {
+        obs.push(r.halting as f32);
+        obs.push(r.waiting_s as f32);
+    }
+    for p in 0..d.plan.phases.len() {
+        obs.push(if p == d.phase { 1.0 } else { 0.0 });
+    }
+    obs.push(d.since_last_green_s as f32);
+    obs
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn iv() -> Interval {
+        Interval {
+            green_s: 30,
+            duration_s: 33,
+            crossed: 40,
+            halting_end: 24,
+            waiting_end_s: 600.0,
+            halting_sum: 33.0 * 20.0,
+            waiting_sum_s: 33.0 * 500.0,
+        }
+    }
+
+    #[test]
+    fn eq1_by_hand() {
+        let r = RewardConfig::preset(RewardPreset::Full, RewardForm::Study);
+        // 0.3·40 − 0.3·24/12 − 0.3·600/(10·12) = 12 − 0.6 − 1.5
+        let (x, dt) = r.reward(&iv(), 12);
+        assert!((x - 9.9).abs() < 1e-12 && dt == 1.0, "{x}");
+        let r = RewardConfig::preset(RewardPreset::NoQueue, RewardForm::Study);
+        assert!((r.reward(&iv(), 12).0 - 10.5).abs() < 1e-12);
+        let r = RewardConfig::preset(RewardPreset::None, RewardForm::Study);
+        assert!((r.reward(&iv(), 12).0 - 12.0).abs() < 1e-12);
+        // clipping
+        let big = Interval {
+            waiting_end_s: 1e6,
+            ..iv()
+        };
+        assert_eq!(
+            RewardConfig::preset(RewardPreset::Full, RewardForm::Study)
+                .reward(&big, 12)
+                .0,
+            -100.0
+        );
+        // per second: 12 − 0.3·660/12 − 0.3·16500/120 = 12 − 16.5 − 41.25
+        let r = RewardConfig::preset(RewardPreset::Full, RewardForm::PerSecond);
+        let (x, dt) = r.reward(&iv(), 12);
+        assert!(
+            (x - (12.0 - 16.5 - 41.25)).abs() < 1e-9 && dt == 33.0,
+            "{x}"
+        );
+    }
+
+    #[test]
+    fn action_maps_to_green_bounds() {
+        let plan = greentime_scenario::Scenario::default_scenario().signal;
+        assert_eq!(action_to_green(-1.0, &plan), 15.0);
+        assert_eq!(action_to_green(1.0, &plan), 60.0);
+        assert_eq!(action_to_green(0.0, &plan), 37.5);
+        assert_eq!(action_to_green(7.0, &plan), 60.0);
+        assert_eq!(action_to_green(f64::NAN, &plan), 37.5);
+    }
+}
