@@ -1,16 +1,18 @@
-//! `bench`: the same 24-h day on the native engine and on `sumo` standalone, side by side.
+//! `bench`: the same 24-h day on the native engine, on `sumo` standalone and on the SUMO
+//! backend (TraCI), side by side in one run.
 
 use std::path::PathBuf;
 use std::time::Instant;
 
 use anyhow::Result;
 use clap::Args;
-use greentime_control::FixedTime;
+use greentime_control::{Actuated, FixedTime};
+use greentime_scenario::{ArrivalStream, VehicleType};
 use greentime_sumo::standalone::{RunOptions, run};
 use greentime_sumo::{Routes, SignalProgram, export_scenario, find_sumo};
 
 use crate::inputs::ScenarioArgs;
-use crate::simulate::run_native;
+use crate::simulate::{Backend, run_on};
 
 #[derive(Debug, Clone, Args)]
 pub struct BenchArgs {
@@ -18,74 +20,71 @@ pub struct BenchArgs {
     pub inputs: ScenarioArgs,
     #[arg(long, default_value_t = 0)]
     pub seed: u64,
-    /// Native repetitions (the fastest is reported).
-    #[arg(long, default_value_t = 5)]
+    /// Repetitions of each measurement (the fastest is reported, with the mean).
+    #[arg(long, default_value_t = 3)]
     pub repeat: u32,
-    /// Path of the sumo binary (default: SUMO_HOME, PATH, or the eclipse-sumo Python package).
+    /// Also time the SUMO backend (TraCI) with the actuated controller.
+    #[arg(long)]
+    pub traci: bool,
+    /// Path of the sumo binary (default: SUMO_HOME, the eclipse-sumo Python package, PATH).
     #[arg(long)]
     pub sumo_bin: Option<PathBuf>,
+}
+
+/// Fastest and mean of `n` timings of `f`.
+fn time_it(n: u32, mut f: impl FnMut() -> Result<()>) -> Result<(f64, f64)> {
+    let mut times = Vec::new();
+    for _ in 0..n.max(1) {
+        let t = Instant::now();
+        f()?;
+        times.push(t.elapsed().as_secs_f64());
+    }
+    let min = times.iter().copied().fold(f64::INFINITY, f64::min);
+    Ok((min, times.iter().sum::<f64>() / times.len() as f64))
 }
 
 pub fn bench(args: &BenchArgs) -> Result<()> {
     let inputs = args.inputs.load()?;
     let sumo = find_sumo(args.sumo_bin.as_deref())?;
-    let green = inputs.scenario.signal.fixed_green_s;
-    let mut native_s = f64::INFINITY;
-    let mut metrics = None;
-    for _ in 0..args.repeat.max(1) {
-        let t = Instant::now();
-        let run = run_native(
-            &inputs,
-            &mut FixedTime {
-                green_s: f64::from(green),
-            },
-            args.seed,
-        )?;
-        native_s = native_s.min(t.elapsed().as_secs_f64());
-        metrics = Some(run.metrics);
-    }
-    let metrics = metrics.expect("ran at least once");
-    let dir = tempfile_dir()?;
+    let plan = &inputs.scenario.signal;
+    let green = plan.fixed_green_s;
+    let mut departed = 0.0;
+    let native = time_it(args.repeat, || {
+        let run = run_on(Backend::Native, None, &inputs, &mut FixedTime { green_s: f64::from(green) }, args.seed)?;
+        departed = run.metrics.throughput_veh;
+        Ok(())
+    })?;
+    let native_act = time_it(args.repeat, || {
+        run_on(Backend::Native, None, &inputs, &mut Actuated { threshold_veh: 50.0 }, args.seed).map(|_| ())
+    })?;
+    // sumo standalone on the same day: same arrivals, the fixed-time plan as a static program
+    let dir = tempfile::tempdir()?;
     let demand = inputs.demand(args.seed)?;
+    let arrivals = ArrivalStream::new(demand.clone(), args.seed).collect(inputs.horizon_s);
     let exported = export_scenario(
-        &dir,
+        dir.path(),
         &inputs.scenario,
-        Routes::Demand(&demand),
-        &greentime_scenario::VehicleType::default(),
-        Some(&SignalProgram::fixed_time(&inputs.scenario.signal, green)),
+        Routes::Arrivals(&demand, &arrivals),
+        &VehicleType::default(),
+        Some(&SignalProgram::fixed_time(plan, green)),
         inputs.horizon_s,
     )?;
-    let sumo_run = run(
-        &sumo,
-        &exported,
-        &RunOptions {
-            seed: args.seed,
-            end_s: inputs.horizon_s,
-            ..RunOptions::default()
-        },
-    )?;
-    let _ = std::fs::remove_dir_all(&dir);
+    let opts = RunOptions { seed: args.seed, end_s: inputs.horizon_s, ..RunOptions::default() };
+    let standalone = time_it(args.repeat, || run(&sumo, &exported, &opts).map(|_| ()).map_err(Into::into))?;
     println!(
-        "same day ({} ×{}, {} s, fixed-time {} s, seed {})",
-        inputs.day, inputs.scale, inputs.horizon_s, green, args.seed
+        "same day: {} ×{}, {} s, seed {}, {departed:.0} vehicles; fastest (mean) of {} runs",
+        inputs.day, inputs.scale, inputs.horizon_s, args.seed, args.repeat
     );
-    println!(
-        "  native engine   {:>9.3} s wall  ({:.0} vehicles departed)",
-        native_s, metrics.throughput_veh
-    );
-    println!(
-        "  sumo standalone {:>9.3} s wall  ({})",
-        sumo_run.wall_seconds,
-        sumo.display()
-    );
-    println!(
-        "  speed-up        {:>9.1}×",
-        sumo_run.wall_seconds / native_s
-    );
+    println!("  native engine, fixed-time     {:>9.3} s ({:.3})", native.0, native.1);
+    println!("  native engine, actuated       {:>9.3} s ({:.3})", native_act.0, native_act.1);
+    println!("  sumo standalone, fixed-time   {:>9.3} s ({:.3})  {}", standalone.0, standalone.1, sumo.display());
+    println!("  speed-up native vs sumo       {:>9.1}×", standalone.0 / native.0);
+    if args.traci {
+        let backend = time_it(args.repeat, || {
+            run_on(Backend::Sumo, Some(&sumo), &inputs, &mut Actuated { threshold_veh: 50.0 }, args.seed).map(|_| ())
+        })?;
+        println!("  SUMO backend (TraCI), actuated{:>9.3} s ({:.3})", backend.0, backend.1);
+        println!("  backend / standalone          {:>9.2}×", backend.0 / standalone.0);
+    }
     Ok(())
-}
-
-fn tempfile_dir() -> Result<PathBuf> {
-    let dir = std::env::temp_dir().join(format!("greentime-bench-{}", std::process::id()));
-    Ok(dir)
 }
