@@ -50,12 +50,29 @@ pub fn bench(args: &BenchArgs) -> Result<()> {
     let green = plan.fixed_green_s;
     let mut departed = 0.0;
     let native = time_it(args.repeat, || {
-        let run = run_on(Backend::Native, None, &inputs, &mut FixedTime { green_s: f64::from(green) }, args.seed)?;
+        let run = run_on(
+            Backend::Native,
+            None,
+            &inputs,
+            &mut FixedTime {
+                green_s: f64::from(green),
+            },
+            args.seed,
+        )?;
         departed = run.metrics.throughput_veh;
         Ok(())
     })?;
     let native_act = time_it(args.repeat, || {
-        run_on(Backend::Native, None, &inputs, &mut Actuated { threshold_veh: 50.0 }, args.seed).map(|_| ())
+        run_on(
+            Backend::Native,
+            None,
+            &inputs,
+            &mut Actuated {
+                threshold_veh: 50.0,
+            },
+            args.seed,
+        )
+        .map(|_| ())
     })?;
     // sumo standalone on the same day: same arrivals, the fixed-time plan as a static program
     let dir = tempfile::tempdir()?;
@@ -69,22 +86,57 @@ pub fn bench(args: &BenchArgs) -> Result<()> {
         Some(&SignalProgram::fixed_time(plan, green)),
         inputs.horizon_s,
     )?;
-    let opts = RunOptions { seed: args.seed, end_s: inputs.horizon_s, ..RunOptions::default() };
-    let standalone = time_it(args.repeat, || run(&sumo, &exported, &opts).map(|_| ()).map_err(Into::into))?;
+    let opts = RunOptions {
+        seed: args.seed,
+        end_s: inputs.horizon_s,
+        ..RunOptions::default()
+    };
+    let standalone = time_it(args.repeat, || {
+        run(&sumo, &exported, &opts).map(|_| ()).map_err(Into::into)
+    })?;
     println!(
         "same day: {} ×{}, {} s, seed {}, {departed:.0} vehicles; fastest (mean) of {} runs",
         inputs.day, inputs.scale, inputs.horizon_s, args.seed, args.repeat
     );
-    println!("  native engine, fixed-time     {:>9.3} s ({:.3})", native.0, native.1);
-    println!("  native engine, actuated       {:>9.3} s ({:.3})", native_act.0, native_act.1);
-    println!("  sumo standalone, fixed-time   {:>9.3} s ({:.3})  {}", standalone.0, standalone.1, sumo.display());
-    println!("  speed-up native vs sumo       {:>9.1}×", standalone.0 / native.0);
+    println!(
+        "  native engine, fixed-time     {:>9.3} s ({:.3})",
+        native.0, native.1
+    );
+    println!(
+        "  native engine, actuated       {:>9.3} s ({:.3})",
+        native_act.0, native_act.1
+    );
+    println!(
+        "  sumo standalone, fixed-time   {:>9.3} s ({:.3})  {}",
+        standalone.0,
+        standalone.1,
+        sumo.display()
+    );
+    println!(
+        "  speed-up native vs sumo       {:>9.1}×",
+        standalone.0 / native.0
+    );
     if args.traci {
         let backend = time_it(args.repeat, || {
-            run_on(Backend::Sumo, Some(&sumo), &inputs, &mut Actuated { threshold_veh: 50.0 }, args.seed).map(|_| ())
+            run_on(
+                Backend::Sumo,
+                Some(&sumo),
+                &inputs,
+                &mut Actuated {
+                    threshold_veh: 50.0,
+                },
+                args.seed,
+            )
+            .map(|_| ())
         })?;
-        println!("  SUMO backend (TraCI), actuated{:>9.3} s ({:.3})", backend.0, backend.1);
-        println!("  backend / standalone          {:>9.2}×", backend.0 / standalone.0);
+        println!(
+            "  SUMO backend (TraCI), actuated{:>9.3} s ({:.3})",
+            backend.0, backend.1
+        );
+        println!(
+            "  backend / standalone          {:>9.2}×",
+            backend.0 / standalone.0
+        );
     }
     Ok(())
 }

@@ -112,7 +112,10 @@ impl PpoConfig {
     pub fn validate(&self) -> Result<()> {
         let bad = |m: String| Err(RlError::Config(m));
         if !(self.learning_rate > 0.0 && self.learning_rate.is_finite()) {
-            return bad(format!("learning_rate must be > 0, got {}", self.learning_rate));
+            return bad(format!(
+                "learning_rate must be > 0, got {}",
+                self.learning_rate
+            ));
         }
         if self.n_steps == 0 || self.batch_size == 0 || self.n_epochs == 0 || self.n_envs == 0 {
             return bad("n_steps, batch_size, n_epochs and n_envs must be >= 1".into());
@@ -127,7 +130,10 @@ impl PpoConfig {
             return bad(format!("clip_range must be > 0, got {}", self.clip_range));
         }
         if !(self.max_grad_norm > 0.0) {
-            return bad(format!("max_grad_norm must be > 0, got {}", self.max_grad_norm));
+            return bad(format!(
+                "max_grad_norm must be > 0, got {}",
+                self.max_grad_norm
+            ));
         }
         if self.pi_layers.contains(&0) || self.vf_layers.contains(&0) {
             return bad("hidden layer sizes must be >= 1".into());

@@ -193,7 +193,11 @@ impl<E: Env> VecEnv<E> {
             return Err(RlError::Env("VecEnv needs at least one environment".into()));
         };
         let obs_dim = first.obs_dim();
-        if let Some((i, e)) = envs.iter().enumerate().find(|(_, e)| e.obs_dim() != obs_dim) {
+        if let Some((i, e)) = envs
+            .iter()
+            .enumerate()
+            .find(|(_, e)| e.obs_dim() != obs_dim)
+        {
             return Err(RlError::Env(format!(
                 "env {i} has observation size {}, env 0 has {obs_dim}",
                 e.obs_dim()

@@ -178,7 +178,9 @@ mod tests {
 
     #[test]
     fn running_stats_match_the_whole_sample() {
-        let data: Vec<f32> = (0..40).map(|i| (i as f32 * 0.37).sin() * 5.0 + 2.0).collect();
+        let data: Vec<f32> = (0..40)
+            .map(|i| (i as f32 * 0.37).sin() * 5.0 + 2.0)
+            .collect();
         let mut rms = RunningMeanStd::new(2);
         for chunk in data.chunks(6) {
             rms.update(chunk);
@@ -189,7 +191,11 @@ mod tests {
             let v = xs.iter().map(|x| (x - m).powi(2)).sum::<f64>() / xs.len() as f64;
             // The 1e-4 prior count shifts the result very slightly.
             assert!((rms.mean[d] - m).abs() < 1e-4, "{} vs {m}", rms.mean[d]);
-            assert!((rms.var[d] - v).abs() < 1e-3 * v.max(1.0), "{} vs {v}", rms.var[d]);
+            assert!(
+                (rms.var[d] - v).abs() < 1e-3 * v.max(1.0),
+                "{} vs {v}",
+                rms.var[d]
+            );
         }
     }
 }

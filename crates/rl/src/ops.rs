@@ -76,7 +76,7 @@ impl CustomOp1 for FastTanh {
                 CpuStorage::F32(dst)
             }
             CpuStorage::F64(v) => CpuStorage::F64(v[start..end].iter().map(|x| x.tanh()).collect()),
-            other => candle_core::bail!("fast-tanh: unsupported dtype {:?}", other.dtype()),
+            _ => candle_core::bail!("fast-tanh: only f32 and f64 are supported"),
         };
         Ok((out, layout.shape().clone()))
     }
@@ -131,8 +131,16 @@ mod tests {
         let w = Tensor::arange(0f32, 64.0, &dev)?.reshape((8, 8))?;
         let g_fast = tanh(v.as_tensor(), true)?.mul(&w)?.sum_all()?.backward()?;
         let g_ref = v.as_tensor().tanh()?.mul(&w)?.sum_all()?.backward()?;
-        let a = g_fast.get(v.as_tensor()).unwrap().flatten_all()?.to_vec1::<f32>()?;
-        let b = g_ref.get(v.as_tensor()).unwrap().flatten_all()?.to_vec1::<f32>()?;
+        let a = g_fast
+            .get(v.as_tensor())
+            .unwrap()
+            .flatten_all()?
+            .to_vec1::<f32>()?;
+        let b = g_ref
+            .get(v.as_tensor())
+            .unwrap()
+            .flatten_all()?
+            .to_vec1::<f32>()?;
         for (x, y) in a.iter().zip(&b) {
             assert!((x - y).abs() < 1e-4 * y.abs().max(1.0), "{x} vs {y}");
         }

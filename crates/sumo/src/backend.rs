@@ -2,7 +2,7 @@
 //! engine. The route file comes from the same demand; the signal is set per decision; per-lane
 //! readings arrive by subscription in one round trip per step; CO2 and fuel come from tripinfo.
 
-use std::collections::HashSet;
+use std::collections::HashMap;
 use std::path::{Path, PathBuf};
 use std::process::{Child, Command, Stdio};
 use std::time::Duration;
@@ -11,10 +11,9 @@ use greentime_scenario::{ArrivalStream, Demand, Scenario, VehicleType};
 use greentime_simulator::{EmissionTotals, LaneReading, SimError, Simulator, StepStats};
 use greentime_traci::constants::{
     CMD_SET_TL_VARIABLE, CMD_SUBSCRIBE_LANE_VARIABLE, CMD_SUBSCRIBE_SIM_VARIABLE,
-    INVALID_DOUBLE_VALUE, LAST_STEP_VEHICLE_HALTING_NUMBER, LAST_STEP_VEHICLE_ID_LIST,
-    LAST_STEP_VEHICLE_NUMBER, RESPONSE_SUBSCRIBE_LANE_VARIABLE, RESPONSE_SUBSCRIBE_SIM_VARIABLE,
-    TL_RED_YELLOW_GREEN_STATE, VAR_ARRIVED_VEHICLES_NUMBER, VAR_DEPARTED_VEHICLES_NUMBER,
-    VAR_WAITING_TIME,
+    INVALID_DOUBLE_VALUE, LAST_STEP_VEHICLE_HALTING_NUMBER, LAST_STEP_VEHICLE_NUMBER,
+    RESPONSE_SUBSCRIBE_LANE_VARIABLE, RESPONSE_SUBSCRIBE_SIM_VARIABLE, TL_RED_YELLOW_GREEN_STATE,
+    VAR_ARRIVED_VEHICLES_NUMBER, VAR_DEPARTED_VEHICLES_IDS, VAR_WAITING_TIME,
 };
 use greentime_traci::{Batch, Connection, Value, connect_with_retry, free_port};
 
@@ -74,8 +73,14 @@ pub struct SumoSim {
     /// Every lane of the net (for network-wide halting).
     lanes: Vec<String>,
     readings: Vec<LaneReading>,
-    /// Vehicles on each controlled lane last step (a vehicle that left crossed the stop line).
-    on_lane: Vec<HashSet<String>>,
+    /// Vehicles on each controlled lane after the last step. Vehicles enter a controlled
+    /// (incoming) lane only by insertion and leave it only across its stop line, so the
+    /// crossings of a step are: before + inserted − after.
+    on_lane: Vec<u32>,
+    /// Controlled-lane index of each lane id (None for the other lanes).
+    lane_index: HashMap<String, Option<usize>>,
+    /// Controlled-lane index of the vehicles of each route-file flow (the id up to the last '.').
+    flow_lane: HashMap<String, usize>,
     signal: String,
     pending_signal: Option<String>,
     time_s: u32,
@@ -163,7 +168,7 @@ impl SumoSim {
                 .spawn()
                 .map_err(|e| SimError(format!("cannot start {}: {e}", bin.display())))?;
             match connect_with_retry(port, &mut child, Duration::from_secs(30)) {
-                Ok(conn) => return Self::start(child, conn, dir, scenario),
+                Ok(conn) => return Self::start(child, conn, dir, scenario, demand),
                 Err(e) => {
                     let _ = child.kill();
                     let _ = child.wait();
@@ -182,6 +187,7 @@ impl SumoSim {
         mut conn: Connection,
         dir: WorkDir,
         scenario: &Scenario,
+        demand: &Demand,
     ) -> Result<SumoSim, SimError> {
         let controlled: Vec<String> = scenario
             .controlled_lane_ids()
@@ -189,13 +195,19 @@ impl SumoSim {
             .map(str::to_string)
             .collect();
         let lanes: Vec<String> = scenario.net.lanes.iter().map(|l| l.id.clone()).collect();
+        let flow_lane = flow_lanes(scenario, demand, &controlled);
         let mut sim = SumoSim {
             child,
             conn: None,
             dir,
             traffic_light: scenario.traffic_light.clone(),
             readings: vec![LaneReading::default(); controlled.len()],
-            on_lane: vec![HashSet::new(); controlled.len()],
+            on_lane: vec![0; controlled.len()],
+            lane_index: lanes
+                .iter()
+                .map(|l| (l.clone(), controlled.iter().position(|c| c == l)))
+                .collect(),
+            flow_lane,
             controlled,
             lanes,
             signal: String::new(),
@@ -214,7 +226,7 @@ impl SumoSim {
             batch.subscribe(
                 CMD_SUBSCRIBE_SIM_VARIABLE,
                 "",
-                &[VAR_DEPARTED_VEHICLES_NUMBER, VAR_ARRIVED_VEHICLES_NUMBER],
+                &[VAR_DEPARTED_VEHICLES_IDS, VAR_ARRIVED_VEHICLES_NUMBER],
                 begin,
                 end,
             );
@@ -227,7 +239,6 @@ impl SumoSim {
                             LAST_STEP_VEHICLE_HALTING_NUMBER,
                             VAR_WAITING_TIME,
                             LAST_STEP_VEHICLE_NUMBER,
-                            LAST_STEP_VEHICLE_ID_LIST,
                         ],
                         begin,
                         end,
@@ -282,6 +293,26 @@ impl SumoSim {
     }
 }
 
+/// The controlled-lane index of every flow id prefix the route file uses.
+fn flow_lanes(
+    scenario: &Scenario,
+    demand: &Demand,
+    controlled: &[String],
+) -> HashMap<String, usize> {
+    let mut out = HashMap::new();
+    for flow in &demand.flows {
+        let m = &scenario.movements[flow.movement];
+        let lane = format!("{}_{}", m.from_edge, flow.depart_lane);
+        if let Some(i) = controlled.iter().position(|c| *c == lane) {
+            out.insert(format!("{}_{}", m.name, flow.depart_lane), i);
+            for iv in 0..demand.intervals.len() {
+                out.insert(format!("{}_{}_{iv}", m.name, flow.depart_lane), i);
+            }
+        }
+    }
+    out
+}
+
 fn read_tail(path: &Path) -> String {
     let text = std::fs::read_to_string(path).unwrap_or_default();
     let lines: Vec<&str> = text.lines().filter(|l| !l.trim().is_empty()).collect();
@@ -317,32 +348,39 @@ impl Simulator for SumoSim {
             }
             let results = conn.simulation_step(0.0).map_err(err)?;
             let mut stats = StepStats::default();
-            for r in results {
-                if r.domain_response == RESPONSE_SUBSCRIBE_SIM_VARIABLE {
-                    stats.departed = r.i32(VAR_DEPARTED_VEHICLES_NUMBER).unwrap_or(0).max(0) as u32;
-                    stats.arrived = r.i32(VAR_ARRIVED_VEHICLES_NUMBER).unwrap_or(0).max(0) as u32;
-                } else if r.domain_response == RESPONSE_SUBSCRIBE_LANE_VARIABLE {
-                    let halting =
-                        r.i32(LAST_STEP_VEHICLE_HALTING_NUMBER).unwrap_or(0).max(0) as u32;
-                    stats.halting += halting;
-                    if let Some(i) = self.controlled.iter().position(|l| *l == r.id) {
-                        let ids: HashSet<String> = r
-                            .get(LAST_STEP_VEHICLE_ID_LIST)
-                            .and_then(Value::as_string_list)
-                            .map(|l| l.iter().cloned().collect())
-                            .unwrap_or_default();
-                        let left = self.on_lane[i]
-                            .iter()
-                            .filter(|id| !ids.contains(*id))
-                            .count() as u64;
-                        let reading = &mut self.readings[i];
-                        reading.crossed += left;
-                        reading.halting = halting;
-                        reading.waiting_s = r.f64(VAR_WAITING_TIME).unwrap_or(0.0);
-                        reading.vehicles =
-                            r.i32(LAST_STEP_VEHICLE_NUMBER).unwrap_or(0).max(0) as u32;
-                        self.on_lane[i] = ids;
+            let mut inserted = vec![0u32; self.on_lane.len()];
+            for r in results
+                .iter()
+                .filter(|r| r.domain_response == RESPONSE_SUBSCRIBE_SIM_VARIABLE)
+            {
+                let ids = r
+                    .get(VAR_DEPARTED_VEHICLES_IDS)
+                    .and_then(Value::as_string_list)
+                    .unwrap_or(&[]);
+                stats.departed = ids.len() as u32;
+                for id in ids {
+                    let flow = id.rsplit_once('.').map_or(id.as_str(), |(f, _)| f);
+                    if let Some(&i) = self.flow_lane.get(flow) {
+                        inserted[i] += 1;
                     }
+                }
+                stats.arrived = r.i32(VAR_ARRIVED_VEHICLES_NUMBER).unwrap_or(0).max(0) as u32;
+            }
+            for r in results
+                .iter()
+                .filter(|r| r.domain_response == RESPONSE_SUBSCRIBE_LANE_VARIABLE)
+            {
+                let halting = r.i32(LAST_STEP_VEHICLE_HALTING_NUMBER).unwrap_or(0).max(0) as u32;
+                stats.halting += halting;
+                if let Some(&Some(i)) = self.lane_index.get(&r.id) {
+                    let vehicles = r.i32(LAST_STEP_VEHICLE_NUMBER).unwrap_or(0).max(0) as u32;
+                    let reading = &mut self.readings[i];
+                    reading.crossed +=
+                        u64::from((self.on_lane[i] + inserted[i]).saturating_sub(vehicles));
+                    reading.halting = halting;
+                    reading.waiting_s = r.f64(VAR_WAITING_TIME).unwrap_or(0.0);
+                    reading.vehicles = vehicles;
+                    self.on_lane[i] = vehicles;
                 }
             }
             Ok(stats)

@@ -92,6 +92,8 @@ pub const VAR_DELTA_T: u8 = 0x7B;
 pub const VAR_LOADED_VEHICLES_NUMBER: u8 = 0x71;
 /// Vehicles departed in the last step (int; per step, not a running total).
 pub const VAR_DEPARTED_VEHICLES_NUMBER: u8 = 0x73;
+/// Ids of the vehicles departed in the last step (string list).
+pub const VAR_DEPARTED_VEHICLES_IDS: u8 = 0x74;
 /// Vehicles arrived in the last step (int; per step, not a running total).
 pub const VAR_ARRIVED_VEHICLES_NUMBER: u8 = 0x79;
 /// Vehicles still running or waiting to be inserted (int).
