@@ -91,6 +91,9 @@ struct Vehicle {
     pos_m: f64,
     speed_mps: f64,
     speed_factor: f64,
+    /// The front position past which the vehicle leaves its lane (the lane's length), or
+    /// arrives (on the route's last lane: length − POSITION_EPS).
+    leave_at_m: f64,
     /// When the vehicle entered the junction (its first internal lane), s.
     entered_junction_s: u32,
     waiting_s: f64,
@@ -116,6 +119,9 @@ impl LaneQueue {
     }
     fn len(&self) -> usize {
         self.buf.len() - self.head
+    }
+    fn is_empty(&self) -> bool {
+        self.buf.len() == self.head
     }
     fn front(&self) -> Option<&Vehicle> {
         self.buf.get(self.head)
@@ -174,6 +180,16 @@ pub struct Engine {
     readings: Vec<LaneReading>,
     emissions: EmissionTotals,
     transfers: Vec<(Vehicle, LaneId)>,
+}
+
+/// See [`Vehicle::leave_at_m`].
+#[inline]
+fn leave_at(lane_length_m: f64, last_lane: bool) -> f64 {
+    if last_lane {
+        lane_length_m - POSITION_EPS
+    } else {
+        lane_length_m
+    }
 }
 
 /// Where a vehicle `seen` metres before the stop line aims to stop: 1 m before it, less when it
@@ -424,10 +440,8 @@ impl Engine {
     }
 
     /// The safe upper bound on the next speed of the `k`-th vehicle from the front of `lane`.
-    fn plan(&self, lane: LaneId, k: usize) -> f64 {
+    fn plan(&self, here: &LaneState, vehicles: &[Vehicle], k: usize) -> f64 {
         let t = &self.vtype;
-        let here = &self.lanes[lane];
-        let vehicles = here.vehicles.as_slice();
         let me = &vehicles[k];
         let v = me.speed_mps;
         let path = &self.paths[me.path as usize];
@@ -442,7 +456,8 @@ impl Engine {
                 || gap + brake_gap_lower_with(v_leader, hib)
                     < stop_gap_upper_with(bound, b, hib, t.tau_s)
         };
-        let mut v_pos = max_v.min2(self.lane_limit(lane, me.speed_factor).max2(v_min_comfort));
+        let own_limit = (here.speed_mps * me.speed_factor).min2(t.max_speed_mps);
+        let mut v_pos = max_v.min2(own_limit.max2(v_min_comfort));
 
         let mut seen = here.length_m - me.pos_m;
         if k > 0 {
@@ -542,9 +557,12 @@ impl Engine {
                 speed = speed.min2(t.insertion_follow(gap, leader.speed_mps));
             }
             let p = self.lanes[lane].backlog.pop_front().expect("checked");
+            let last_lane = self.paths[p.path as usize].lanes.len() == 1;
+            let leave_at_m = leave_at(self.lanes[lane].length_m, last_lane);
             self.lanes[lane].vehicles.push_back(Vehicle {
                 path: p.path,
                 idx: 0,
+                leave_at_m,
                 pos_m: depart_pos,
                 speed_mps: speed,
                 speed_factor: p.speed_factor,
@@ -566,9 +584,10 @@ impl Engine {
         // plan (Jacobi): every vehicle from the previous step's state
         let mut planned = std::mem::take(&mut self.planned);
         planned.clear();
-        for lane in 0..self.lanes.len() {
-            for k in 0..self.lanes[lane].vehicles.len() {
-                planned.push(self.plan(lane, k));
+        for here in &self.lanes {
+            let vehicles = here.vehicles.as_slice();
+            for k in 0..vehicles.len() {
+                planned.push(self.plan(here, vehicles, k));
             }
         }
         // move: dawdle (draws in lane order), then advance
@@ -578,6 +597,9 @@ impl Engine {
         let mut planned_iter = planned.iter();
         for lane in 0..self.lanes.len() {
             let l = &mut self.lanes[lane];
+            if l.vehicles.is_empty() {
+                continue; // most lanes are empty most of the time
+            }
             for (veh, &v_pos) in l.vehicles.as_mut_slice().iter_mut().zip(&mut planned_iter) {
                 let v_next = if v_pos == 0.0 && veh.speed_mps == 0.0 {
                     0.0 // stays standing whatever the dawdle draw (so none is drawn)
@@ -605,17 +627,15 @@ impl Engine {
                 }
             }
             // hand over vehicles whose front passed the lane end (front first, order is kept)
-            while let Some(veh) = self.lanes[lane].vehicles.front() {
+            while self.lanes[lane]
+                .vehicles
+                .front()
+                .is_some_and(|v| v.pos_m > v.leave_at_m)
+            {
+                let mut veh = self.lanes[lane].vehicles.pop_front().expect("checked");
                 let path = &self.paths[veh.path as usize];
                 let last = path.lanes.len() - 1;
-                let idx = veh.idx as usize;
-                let len = self.lanes[lane].length_m;
-                let arrives_here = idx == last && veh.pos_m > len - POSITION_EPS;
-                if !arrives_here && veh.pos_m <= len {
-                    break;
-                }
-                let mut veh = self.lanes[lane].vehicles.pop_front().expect("checked");
-                let mut idx = idx;
+                let mut idx = veh.idx as usize;
                 if idx < last {
                     self.lanes[lane].crossed += 1;
                 }
@@ -627,7 +647,9 @@ impl Engine {
                     veh.entered_junction_s = self.time_s;
                 }
                 veh.idx = idx as u32;
-                if idx == last && veh.pos_m > self.lanes[path.lanes[idx]].length_m - POSITION_EPS {
+                veh.leave_at_m = leave_at(self.lanes[path.lanes[idx]].length_m, idx == last);
+                if veh.pos_m > veh.leave_at_m {
+                    // arrived: the front passed the end of the route (SUMO: pos > length − POSITION_EPS)
                     arrived += 1;
                     if veh.speed_mps < HALTING_SPEED_MPS {
                         halting -= 1;
