@@ -12,34 +12,29 @@ const MASS_KG: f64 = 1500.0;
 const AREA_M2: f64 = 1.8 * 1.5 * std::f64::consts::PI / 4.0;
 const COAST_LOW_MPS: f64 = 10.0 / 3.6;
 
-/// Acceleration below which the engine is cut off while coasting (fuel cut), m/s².
+/// Acceleration below which the engine is cut off while coasting (fuel cut), m/s²:
+/// min(0, i·v + 1.066e-5·m − 0.38347107 − 20·i), scaled linearly to 0 below 10 km/h.
 #[inline]
 fn coast_accel(v: f64) -> f64 {
     let i = (AREA_M2 / MASS_KG) * (-9.053_370_17) - 1.7774e-4;
     let at = |v: f64| (i * v + 1.066e-5 * MASS_KG - 0.383_471_07 - 20.0 * i).min2(0.0);
-    if v < COAST_LOW_MPS {
-        at(COAST_LOW_MPS) * v / COAST_LOW_MPS
-    } else {
-        at(v)
-    }
-}
-
-#[inline]
-fn rate(c: &Coeffs, v: f64, a: f64) -> f64 {
-    (c[0] + c[1] * v + c[2] * a + c[3] * v * v + c[4] * v * v * v + c[5] * a * v + c[6] * a * v * v)
-        .max2(0.0)
+    // both branches computed, then selected: this runs for every moving vehicle every second
+    let low = at(COAST_LOW_MPS) * v / COAST_LOW_MPS;
+    let high = at(v);
+    if v < COAST_LOW_MPS { low } else { high }
 }
 
 /// CO2 and fuel rates (mg/s) at speed `v` (m/s) and acceleration `a` (m/s²).
 #[inline]
 pub fn co2_fuel_mg_per_s(v: f64, a: f64) -> (f64, f64) {
-    if v == 0.0 && a == 0.0 {
-        return (CO2[0], FUEL[0]); // standing still: the most common case
-    }
-    if v > 0.5 && a < coast_accel(v) {
-        return (0.0, 0.0);
-    }
-    (rate(&CO2, v, a), rate(&FUEL, v, a))
+    let (v2, av) = (v * v, a * v);
+    let (v3, av2) = (v2 * v, av * v);
+    let rate = |c: &Coeffs| {
+        (c[0] + c[1] * v + c[2] * a + c[3] * v2 + c[4] * v3 + c[5] * av + c[6] * av2).max2(0.0)
+    };
+    let (co2, fuel) = (rate(&CO2), rate(&FUEL));
+    let cut_off = v > 0.5 && a < coast_accel(v);
+    if cut_off { (0.0, 0.0) } else { (co2, fuel) }
 }
 
 #[cfg(test)]

@@ -209,7 +209,7 @@ impl Krauss for VehicleType {
             .min2(v_pos.max2((v - self.emergency_decel_mps2).max2(0.0)));
         let v_max = v_min.max2(self.max_next_speed(v).min2(v_pos));
         let a = self.accel_mps2;
-        let dawdled = v_max - self.sigma * r * if v_max < a { v_max } else { a };
+        let dawdled = v_max - self.sigma * r * v_max.min2(a);
         let v_next = v_min.max2(dawdled.max2(0.0));
         // SUMO snaps speeds below NUMERICAL_EPS_SPEED to a standstill
         if v_next < SPEED_SNAP_MPS { 0.0 } else { v_next }
