@@ -27,6 +27,9 @@ fn coast_accel(v: f64) -> f64 {
 /// CO2 and fuel rates (mg/s) at speed `v` (m/s) and acceleration `a` (m/s²).
 #[inline]
 pub fn co2_fuel_mg_per_s(v: f64, a: f64) -> (f64, f64) {
+    if v == 0.0 && a == 0.0 {
+        return (CO2[0], FUEL[0]); // standing still: a third of all vehicle-seconds
+    }
     let (v2, av) = (v * v, a * v);
     let (v3, av2) = (v2 * v, av * v);
     let rate = |c: &Coeffs| {
