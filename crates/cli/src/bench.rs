@@ -86,10 +86,12 @@ pub fn bench(args: &BenchArgs) -> Result<()> {
         Some(&SignalProgram::fixed_time(plan, green)),
         inputs.horizon_s,
     )?;
+    // the same outputs as greentime's runs: trip info with the emissions device on every vehicle
     let opts = RunOptions {
         seed: args.seed,
         end_s: inputs.horizon_s,
-        ..RunOptions::default()
+        tripinfo: true,
+        fcd: false,
     };
     let standalone = time_it(args.repeat, || {
         run(&sumo, &exported, &opts).map(|_| ()).map_err(Into::into)
@@ -107,7 +109,7 @@ pub fn bench(args: &BenchArgs) -> Result<()> {
         native_act.0, native_act.1
     );
     println!(
-        "  sumo standalone, fixed-time   {:>9.3} s ({:.3})  {}",
+        "  sumo standalone, fixed-time   {:>9.3} s ({:.3})  {} with tripinfo + emissions",
         standalone.0,
         standalone.1,
         sumo.display()
