@@ -140,7 +140,10 @@ impl<S: Simulator> DecisionLoop<S> {
             let p = &self.plan.phases[self.phase];
             (p.green.clone(), p.yellow.clone(), self.plan.yellow_s)
         };
+        let left = |sim: &S, horizon: u32| horizon.saturating_sub(sim.time_s());
         self.sim.set_signal(&green)?;
+        self.sim
+            .hold_signal(green_s.min(left(&self.sim, self.horizon_s)));
         for _ in 0..green_s {
             if self.done() {
                 break;
@@ -149,6 +152,8 @@ impl<S: Simulator> DecisionLoop<S> {
         }
         self.last_green_end[self.phase] = Some(self.sim.time_s());
         self.sim.set_signal(&yellow)?;
+        self.sim
+            .hold_signal(yellow_s.min(left(&self.sim, self.horizon_s)));
         for _ in 0..yellow_s {
             if self.done() {
                 break;
@@ -166,6 +171,7 @@ impl<S: Simulator> DecisionLoop<S> {
     /// The metrics so far, ending the simulation (emissions are read at the end).
     pub fn finish(mut self) -> Result<DayRun, SimError> {
         let emissions = self.sim.finish()?;
+        self.recorder.apply_totals(&emissions);
         Ok(DayRun {
             metrics: self
                 .recorder

@@ -3,7 +3,7 @@
 use std::collections::{HashMap, VecDeque};
 
 use greentime_scenario::{ArrivalStream, Demand, LaneId, Scenario, mix_seed};
-use greentime_simulator::{EmissionTotals, LaneReading, SimError, Simulator, StepStats};
+use greentime_simulator::{LaneReading, RunTotals, SimError, Simulator, StepStats};
 use rand::{RngExt, SeedableRng};
 use rand_distr::{Distribution, Normal};
 use rand_pcg::Pcg64Mcg;
@@ -178,7 +178,7 @@ pub struct Engine {
     // detectors
     controlled: Vec<LaneId>,
     readings: Vec<LaneReading>,
-    emissions: EmissionTotals,
+    emissions: RunTotals,
     transfers: Vec<(Vehicle, LaneId)>,
 }
 
@@ -251,7 +251,7 @@ impl Engine {
             rng_dawdle: Pcg64Mcg::seed_from_u64(mix_seed(config.seed, 3)),
             controlled: scenario.controlled_lanes.clone(),
             readings: vec![LaneReading::default(); scenario.controlled_lanes.len()],
-            emissions: EmissionTotals::default(),
+            emissions: RunTotals::default(),
             transfers: Vec::new(),
         };
         let mut path_ids: HashMap<Vec<LaneId>, u32> = HashMap::new();
@@ -759,7 +759,7 @@ impl Simulator for Engine {
         &self.readings
     }
 
-    fn finish(&mut self) -> Result<EmissionTotals, SimError> {
-        Ok(self.emissions)
+    fn finish(&mut self) -> Result<RunTotals, SimError> {
+        Ok(self.emissions.clone())
     }
 }

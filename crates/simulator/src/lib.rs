@@ -25,7 +25,8 @@ pub struct LaneReading {
 /// What one simulation step did, network-wide.
 #[derive(Debug, Clone, Copy, Default, PartialEq)]
 pub struct StepStats {
-    /// Vehicles in the network (all lanes) with speed < 0.1 m/s after the step.
+    /// Vehicles in the network (all lanes) with speed < 0.1 m/s after the step (a simulator
+    /// that reports it only at the end, in [`RunTotals::halting_per_step`], may put 0).
     pub halting: u32,
     /// Vehicles inserted during the step.
     pub departed: u32,
@@ -33,12 +34,17 @@ pub struct StepStats {
     pub arrived: u32,
 }
 
-/// Emission totals over the vehicles that arrived within the horizon.
-#[derive(Debug, Clone, Copy, Default, PartialEq)]
-pub struct EmissionTotals {
+/// What a simulator reports at the end of a run: emission totals over the vehicles that
+/// arrived within the horizon and, from a simulator that cannot report it every step, the
+/// network's halting count per step.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct RunTotals {
     pub arrived: u64,
     pub co2_mg: f64,
     pub fuel_mg: f64,
+    /// Halting vehicles in the whole network after each step (step 0 first); replaces
+    /// [`StepStats::halting`] for the delay metric when present.
+    pub halting_per_step: Option<Vec<u32>>,
 }
 
 /// A simulator failure: the message says what happened and, where it can, how to fix it.
@@ -52,14 +58,19 @@ pub trait Simulator {
     fn lane_ids(&self) -> Vec<String>;
     /// Sets the junction's signal state, one SUMO character (`G g y r`) per link index.
     fn set_signal(&mut self, state: &str) -> Result<(), SimError>;
+    /// A promise that the signal state just set stays for the next `steps` steps, so that the
+    /// simulator may prepare them ahead (the SUMO backend pipelines its requests). Optional;
+    /// the default ignores it.
+    fn hold_signal(&mut self, _steps: u32) {}
     /// Advances one 1-s step.
     fn step(&mut self) -> Result<StepStats, SimError>;
     /// Seconds simulated so far (steps executed).
     fn time_s(&self) -> u32;
     /// Per-lane detector readings after the last step, in [`Simulator::lane_ids`] order.
     fn readings(&self) -> &[LaneReading];
-    /// Ends the run and returns the emission totals of arrived vehicles.
-    fn finish(&mut self) -> Result<EmissionTotals, SimError>;
+    /// Ends the run and returns the emission totals of arrived vehicles (and what else the
+    /// simulator could only report at the end).
+    fn finish(&mut self) -> Result<RunTotals, SimError>;
 }
 
 impl<T: Simulator + ?Sized> Simulator for &mut T {
@@ -68,6 +79,9 @@ impl<T: Simulator + ?Sized> Simulator for &mut T {
     }
     fn set_signal(&mut self, state: &str) -> Result<(), SimError> {
         (**self).set_signal(state)
+    }
+    fn hold_signal(&mut self, steps: u32) {
+        (**self).hold_signal(steps)
     }
     fn step(&mut self) -> Result<StepStats, SimError> {
         (**self).step()
@@ -78,7 +92,7 @@ impl<T: Simulator + ?Sized> Simulator for &mut T {
     fn readings(&self) -> &[LaneReading] {
         (**self).readings()
     }
-    fn finish(&mut self) -> Result<EmissionTotals, SimError> {
+    fn finish(&mut self) -> Result<RunTotals, SimError> {
         (**self).finish()
     }
 }
@@ -90,6 +104,9 @@ impl<T: Simulator + ?Sized> Simulator for Box<T> {
     fn set_signal(&mut self, state: &str) -> Result<(), SimError> {
         (**self).set_signal(state)
     }
+    fn hold_signal(&mut self, steps: u32) {
+        (**self).hold_signal(steps)
+    }
     fn step(&mut self) -> Result<StepStats, SimError> {
         (**self).step()
     }
@@ -99,7 +116,7 @@ impl<T: Simulator + ?Sized> Simulator for Box<T> {
     fn readings(&self) -> &[LaneReading] {
         (**self).readings()
     }
-    fn finish(&mut self) -> Result<EmissionTotals, SimError> {
+    fn finish(&mut self) -> Result<RunTotals, SimError> {
         (**self).finish()
     }
 }

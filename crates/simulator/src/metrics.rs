@@ -2,7 +2,7 @@
 
 use serde::Serialize;
 
-use crate::{EmissionTotals, LaneReading, StepStats};
+use crate::{LaneReading, RunTotals, StepStats};
 
 /// Summary metrics of one run (the `simulate --format json` keys).
 #[derive(Debug, Clone, PartialEq, Serialize)]
@@ -91,8 +91,24 @@ impl MetricsRecorder {
         h.greens += 1;
     }
 
-    /// Final metrics, given the emission totals and the wall time.
-    pub fn finish(&self, emissions: &EmissionTotals, wall_seconds: f64) -> Metrics {
+    /// Takes the network halting counts a simulator reported at the end instead of those of
+    /// the steps (see [`RunTotals::halting_per_step`]).
+    pub fn apply_totals(&mut self, totals: &RunTotals) {
+        let Some(per_step) = &totals.halting_per_step else {
+            return;
+        };
+        self.total.halting_veh_s = 0.0;
+        for h in &mut self.hours {
+            h.halting_veh_s = 0.0;
+        }
+        for (t, &h) in per_step.iter().enumerate().take(self.total.steps as usize) {
+            self.total.halting_veh_s += f64::from(h);
+            self.hour(t as u32).halting_veh_s += f64::from(h);
+        }
+    }
+
+    /// Final metrics, given the run's totals and the wall time.
+    pub fn finish(&self, emissions: &RunTotals, wall_seconds: f64) -> Metrics {
         let t = &self.total;
         let per = |x: f64, n: f64| if n > 0.0 { x / n } else { 0.0 };
         let arrived = emissions.arrived as f64;

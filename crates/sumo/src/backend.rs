@@ -2,24 +2,27 @@
 //! engine. The route file comes from the same demand; the signal is set per decision; per-lane
 //! readings arrive by subscription in one round trip per step; CO2 and fuel come from tripinfo.
 
-use std::collections::HashMap;
+use std::collections::{HashMap, VecDeque};
 use std::path::{Path, PathBuf};
 use std::process::{Child, Command, Stdio};
 use std::time::Duration;
 
 use greentime_scenario::{ArrivalStream, Demand, Scenario, VehicleType};
-use greentime_simulator::{EmissionTotals, LaneReading, SimError, Simulator, StepStats};
+use greentime_simulator::{LaneReading, RunTotals, SimError, Simulator, StepStats};
 use greentime_traci::constants::{
     CMD_SET_TL_VARIABLE, CMD_SUBSCRIBE_LANE_VARIABLE, CMD_SUBSCRIBE_SIM_VARIABLE,
     INVALID_DOUBLE_VALUE, LAST_STEP_VEHICLE_HALTING_NUMBER, LAST_STEP_VEHICLE_NUMBER,
     RESPONSE_SUBSCRIBE_LANE_VARIABLE, RESPONSE_SUBSCRIBE_SIM_VARIABLE, TL_RED_YELLOW_GREEN_STATE,
     VAR_ARRIVED_VEHICLES_NUMBER, VAR_DEPARTED_VEHICLES_IDS, VAR_WAITING_TIME,
 };
-use greentime_traci::{Batch, Connection, Value, connect_with_retry, free_port};
+use greentime_traci::{Batch, Connection, InFlight, Value, connect_with_retry, free_port};
 
 use crate::export::{Routes, export_scenario};
 use crate::locate::{find_sumo, sumo_version};
-use crate::standalone::read_tripinfo_emissions;
+use crate::standalone::{read_summary_halting, read_tripinfo_emissions};
+
+/// Most step requests in flight at once.
+const PIPELINE_DEPTH: u32 = 64;
 
 /// The SUMO release the backend is validated against.
 pub const SUMO_VERSION: &str = "1.28.0";
@@ -70,19 +73,22 @@ pub struct SumoSim {
     dir: WorkDir,
     traffic_light: String,
     controlled: Vec<String>,
-    /// Every lane of the net (for network-wide halting).
-    lanes: Vec<String>,
     readings: Vec<LaneReading>,
     /// Vehicles on each controlled lane after the last step. Vehicles enter a controlled
     /// (incoming) lane only by insertion and leave it only across its stop line, so the
     /// crossings of a step are: before + inserted − after.
     on_lane: Vec<u32>,
-    /// Controlled-lane index of each lane id (None for the other lanes).
-    lane_index: HashMap<String, Option<usize>>,
+    /// Index of each controlled lane id.
+    lane_index: HashMap<String, usize>,
     /// Controlled-lane index of the vehicles of each route-file flow (the id up to the last '.').
     flow_lane: HashMap<String, usize>,
     signal: String,
     pending_signal: Option<String>,
+    /// Steps the current signal state is known to hold for (see `Simulator::hold_signal`).
+    held: u32,
+    /// Requests sent whose replies are not read yet, oldest first.
+    in_flight: VecDeque<InFlight>,
+    steps_in_flight: u32,
     time_s: u32,
 }
 
@@ -161,6 +167,8 @@ impl SumoSim {
                 ])
                 .arg("--tripinfo-output")
                 .arg(dir.path().join("tripinfo.xml"))
+                .arg("--summary-output")
+                .arg(dir.path().join("summary.xml"))
                 .args(["--device.emissions.probability", "1"])
                 .stdin(Stdio::null())
                 .stdout(Stdio::null())
@@ -194,7 +202,6 @@ impl SumoSim {
             .into_iter()
             .map(str::to_string)
             .collect();
-        let lanes: Vec<String> = scenario.net.lanes.iter().map(|l| l.id.clone()).collect();
         let flow_lane = flow_lanes(scenario, demand, &controlled);
         let mut sim = SumoSim {
             child,
@@ -203,15 +210,18 @@ impl SumoSim {
             traffic_light: scenario.traffic_light.clone(),
             readings: vec![LaneReading::default(); controlled.len()],
             on_lane: vec![0; controlled.len()],
-            lane_index: lanes
+            lane_index: controlled
                 .iter()
-                .map(|l| (l.clone(), controlled.iter().position(|c| c == l)))
+                .enumerate()
+                .map(|(i, l)| (l.clone(), i))
                 .collect(),
             flow_lane,
             controlled,
-            lanes,
             signal: String::new(),
             pending_signal: None,
+            held: 0,
+            in_flight: VecDeque::new(),
+            steps_in_flight: 0,
             time_s: 0,
         };
         let result = (|| -> Result<(), SimError> {
@@ -230,28 +240,21 @@ impl SumoSim {
                 begin,
                 end,
             );
-            for lane in &sim.lanes {
-                if sim.controlled.contains(lane) {
-                    batch.subscribe(
-                        CMD_SUBSCRIBE_LANE_VARIABLE,
-                        lane,
-                        &[
-                            LAST_STEP_VEHICLE_HALTING_NUMBER,
-                            VAR_WAITING_TIME,
-                            LAST_STEP_VEHICLE_NUMBER,
-                        ],
-                        begin,
-                        end,
-                    );
-                } else {
-                    batch.subscribe(
-                        CMD_SUBSCRIBE_LANE_VARIABLE,
-                        lane,
-                        &[LAST_STEP_VEHICLE_HALTING_NUMBER],
-                        begin,
-                        end,
-                    );
-                }
+            // the controlled lanes only: the network-wide halting count per step comes from
+            // SUMO's summary output at the end (a subscription per lane of the net costs more
+            // per step than SUMO's own step does)
+            for lane in &sim.controlled {
+                batch.subscribe(
+                    CMD_SUBSCRIBE_LANE_VARIABLE,
+                    lane,
+                    &[
+                        LAST_STEP_VEHICLE_HALTING_NUMBER,
+                        VAR_WAITING_TIME,
+                        LAST_STEP_VEHICLE_NUMBER,
+                    ],
+                    begin,
+                    end,
+                );
             }
             for reply in conn.send_batch(&batch).map_err(err)? {
                 reply.map_err(err)?;
@@ -332,21 +335,48 @@ impl Simulator for SumoSim {
         Ok(())
     }
 
+    fn hold_signal(&mut self, steps: u32) {
+        self.held = steps;
+    }
+
     fn step(&mut self) -> Result<StepStats, SimError> {
         let Some(conn) = self.conn.as_mut() else {
             return Err(SimError("the SUMO connection is closed".into()));
         };
         let result = (|| -> Result<StepStats, SimError> {
             if let Some(state) = self.pending_signal.take() {
-                conn.set(
+                let mut set = Batch::new();
+                set.set(
                     CMD_SET_TL_VARIABLE,
                     TL_RED_YELLOW_GREEN_STATE,
                     &self.traffic_light,
                     &Value::String(state),
-                )
-                .map_err(err)?;
+                );
+                self.in_flight.push_back(conn.send(&set).map_err(err)?);
             }
-            let results = conn.simulation_step(0.0).map_err(err)?;
+            // pipeline the steps the signal is known to hold for, so that SUMO never waits for
+            // a round trip in the middle of a green (see `Connection::send`)
+            let wanted = self.held.clamp(1, PIPELINE_DEPTH);
+            while self.steps_in_flight < wanted {
+                let mut step = Batch::new();
+                step.step(0.0);
+                self.in_flight.push_back(conn.send(&step).map_err(err)?);
+                self.steps_in_flight += 1;
+            }
+            self.held = self.held.saturating_sub(1);
+            // replies come in order: the signal's status, then this step's results
+            loop {
+                let in_flight = self.in_flight.pop_front().expect("a step was sent");
+                let is_step = in_flight.is_step();
+                for reply in conn.receive(in_flight).map_err(err)? {
+                    reply.map_err(err)?;
+                }
+                if is_step {
+                    self.steps_in_flight -= 1;
+                    break;
+                }
+            }
+            let results = conn.subscription_results();
             let mut stats = StepStats::default();
             let mut inserted = vec![0u32; self.on_lane.len()];
             for r in results
@@ -371,8 +401,10 @@ impl Simulator for SumoSim {
                 .filter(|r| r.domain_response == RESPONSE_SUBSCRIBE_LANE_VARIABLE)
             {
                 let halting = r.i32(LAST_STEP_VEHICLE_HALTING_NUMBER).unwrap_or(0).max(0) as u32;
+                // provisional (the controlled lanes only): finish() reports the network's count
+                // per step from SUMO's summary output
                 stats.halting += halting;
-                if let Some(&Some(i)) = self.lane_index.get(&r.id) {
+                if let Some(&i) = self.lane_index.get(&r.id) {
                     let vehicles = r.i32(LAST_STEP_VEHICLE_NUMBER).unwrap_or(0).max(0) as u32;
                     let reading = &mut self.readings[i];
                     reading.crossed +=
@@ -402,7 +434,7 @@ impl Simulator for SumoSim {
         &self.readings
     }
 
-    fn finish(&mut self) -> Result<EmissionTotals, SimError> {
+    fn finish(&mut self) -> Result<RunTotals, SimError> {
         let Some(conn) = self.conn.take() else {
             return Err(SimError("the SUMO connection is already closed".into()));
         };
@@ -422,10 +454,12 @@ impl Simulator for SumoSim {
         // tripinfo is complete only once SUMO has exited
         let (arrived, co2_mg, fuel_mg) =
             read_tripinfo_emissions(&self.dir.path().join("tripinfo.xml")).map_err(err)?;
-        Ok(EmissionTotals {
+        let halting = read_summary_halting(&self.dir.path().join("summary.xml")).map_err(err)?;
+        Ok(RunTotals {
             arrived,
             co2_mg,
             fuel_mg,
+            halting_per_step: Some(halting),
         })
     }
 }

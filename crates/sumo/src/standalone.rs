@@ -154,3 +154,17 @@ pub fn read_tripinfo_emissions(path: &Path) -> Result<(u64, f64, f64), SumoError
     }
     Ok((n, co2, fuel))
 }
+
+/// The network's halting count after each step, from a `--summary-output` file.
+pub fn read_summary_halting(path: &Path) -> Result<Vec<u32>, SumoError> {
+    let text = read(path)?;
+    let doc = roxmltree::Document::parse(&text).map_err(|e| SumoError::Output {
+        path: path.display().to_string(),
+        message: e.to_string(),
+    })?;
+    doc.root_element()
+        .children()
+        .filter(|n| n.has_tag_name("step"))
+        .map(|n| num(path, n, "halting").map(|h| h as u32))
+        .collect()
+}

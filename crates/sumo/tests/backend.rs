@@ -54,14 +54,18 @@ fn backend_equals_sumo_standalone() {
         ..SumoOptions::default()
     };
     let mut sim = SumoSim::launch(&s, &d, &opts).unwrap();
-    let (mut halting, mut departed) = (0u64, 0u64);
+    let mut departed = 0u64;
     for t in 0..HORIZON_S {
         sim.set_signal(program.state_at(t)).unwrap();
-        let st = sim.step().unwrap();
-        halting += u64::from(st.halting);
-        departed += u64::from(st.departed);
+        departed += u64::from(sim.step().unwrap().departed);
     }
     let emissions = sim.finish().unwrap();
+    let per_step = emissions
+        .halting_per_step
+        .clone()
+        .expect("the network's halting per step");
+    assert_eq!(per_step.len(), HORIZON_S as usize);
+    let halting: u64 = per_step.iter().map(|&h| u64::from(h)).sum();
 
     // sumo standalone on the exported scenario: same routes, the plan as a static program
     let dir = tempfile::tempdir().unwrap();

@@ -7,7 +7,7 @@ use std::process::Child;
 use std::thread;
 use std::time::{Duration, Instant};
 
-use crate::batch::{Batch, Reply, check_tls_state, parse_replies};
+use crate::batch::{Batch, Expect, Reply, check_tls_state, parse_replies};
 use crate::codec::Value;
 use crate::constants::*;
 use crate::error::{Result, TraciError};
@@ -52,6 +52,21 @@ impl Clock {
 /// Commands are answered one message at a time. A command error (SUMO's 0xFF status)
 /// leaves the connection usable; a transport error (closed, timeout, I/O) makes every later
 /// call fail with [`TraciError::Refused`].
+/// A batch sent with [`Connection::send`] whose replies have not been read yet.
+#[derive(Debug)]
+#[must_use = "its replies must be read with Connection::receive"]
+pub struct InFlight {
+    expects: Vec<Expect>,
+    stepped: bool,
+}
+
+impl InFlight {
+    /// Whether the batch advances the simulation.
+    pub fn is_step(&self) -> bool {
+        self.stepped
+    }
+}
+
 #[derive(Debug)]
 pub struct Connection {
     stream: TcpStream,
@@ -253,6 +268,61 @@ impl Connection {
             (false, _) => None,
         };
         Ok(replies)
+    }
+
+    /// Sends `batch` without waiting for its reply, so that SUMO can start on it while the
+    /// client is still reading earlier replies (pipelining: on a machine where a TCP round trip
+    /// costs as much as a simulation step, this halves a run's time). Read the replies in the
+    /// order sent with [`receive`](Self::receive). Only one-step batches (`step(0.0)`) or
+    /// batches without a step can be pipelined.
+    pub fn send(&mut self, batch: &Batch) -> Result<InFlight> {
+        if let Some(why) = &self.broken {
+            return Err(TraciError::Refused(format!(
+                "the connection is unusable after an earlier error: {why}"
+            )));
+        }
+        if let Some(why) = batch.refusal() {
+            return Err(TraciError::Refused(why.to_owned()));
+        }
+        let stepped = match batch.step_target() {
+            None => false,
+            Some(t) if t == 0.0 => true,
+            Some(t) => {
+                return Err(TraciError::Refused(format!(
+                    "a step to {t} s cannot be pipelined; only one-step batches (0.0) can"
+                )));
+            }
+        };
+        // no clock query here: it would be a round trip in the middle of the pipeline; a
+        // one-step batch cannot hit trap 2, and the clock (if known) advances on receipt
+        let (msg, expects) = batch.encode();
+        self.transport(|conn| conn.write_message(&msg))?;
+        Ok(InFlight { expects, stepped })
+    }
+
+    /// Reads the replies of a batch sent with [`send`](Self::send) (oldest first).
+    pub fn receive(&mut self, in_flight: InFlight) -> Result<Vec<Result<Reply>>> {
+        self.transport(Connection::read_message)?;
+        let parsed = parse_replies(&self.inbuf, &in_flight.expects)?;
+        for reply in &parsed.replies {
+            if let Ok(Reply::Subscribed(sub)) = reply {
+                self.remember(sub.clone());
+            }
+        }
+        if let Some(results) = parsed.step_results {
+            self.subscriptions = results;
+        }
+        if in_flight.stepped {
+            let stepped = matches!(parsed.replies.last(), Some(Ok(Reply::Stepped)));
+            self.clock = match self.clock {
+                Some(c) if stepped => Some(Clock {
+                    time_ms: c.time_ms + c.delta_ms,
+                    ..c
+                }),
+                _ => None,
+            };
+        }
+        Ok(parsed.replies)
     }
 
     /// One message out, one message back; keeps subscription results.

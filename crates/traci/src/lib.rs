@@ -47,6 +47,6 @@ pub mod subscription;
 
 pub use batch::{Batch, MAX_ID_LEN, Reply};
 pub use codec::{Reader, Status, Value, Writer};
-pub use connection::{Connection, DEFAULT_TIMEOUT, connect_with_retry, free_port};
+pub use connection::{Connection, DEFAULT_TIMEOUT, InFlight, connect_with_retry, free_port};
 pub use error::{Result, TraciError};
 pub use subscription::SubscriptionResult;
