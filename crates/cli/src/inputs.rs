@@ -4,7 +4,8 @@ use std::path::PathBuf;
 
 use anyhow::Result;
 use clap::Args;
-use greentime_scenario::{Counts, DaySpec, Demand, Scenario, check_scale};
+use greentime_scenario::{Counts, DaySpec, Scenario, check_scale};
+pub use greentime_study::Inputs;
 
 /// Options that pick the scenario and its demand.
 #[derive(Debug, Clone, Args)]
@@ -24,15 +25,6 @@ pub struct ScenarioArgs {
     /// Simulated seconds (24 h by default).
     #[arg(long, default_value_t = 86_400)]
     pub horizon: u32,
-}
-
-/// A loaded scenario with its counts.
-pub struct Inputs {
-    pub scenario: Scenario,
-    pub counts: Counts,
-    pub day: DaySpec,
-    pub scale: f64,
-    pub horizon_s: u32,
 }
 
 impl ScenarioArgs {
@@ -57,14 +49,6 @@ impl ScenarioArgs {
             scale,
             horizon_s: self.horizon,
         })
-    }
-}
-
-impl Inputs {
-    /// The demand of one run; `seed` picks the day of a `weekdays` mix.
-    pub fn demand(&self, seed: u64) -> Result<Demand> {
-        let profile = self.counts.profile(self.day, || (seed % 5) as usize)?;
-        Ok(Demand::new(&self.scenario, &profile, self.scale)?)
     }
 }
 

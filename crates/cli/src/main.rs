@@ -3,6 +3,7 @@
 mod bench;
 mod export;
 mod inputs;
+mod learn;
 mod simulate;
 mod validate;
 
@@ -24,6 +25,10 @@ enum Command {
     TuneActuated(simulate::TuneArgs),
     /// Time the same day on the native engine and on `sumo` standalone.
     Bench(bench::BenchArgs),
+    /// Train a PPO green-time controller on the native engine.
+    Train(learn::TrainArgs),
+    /// Evaluate a trained policy next to fixed-time and actuated on the same seeds.
+    Evaluate(learn::EvaluateArgs),
     /// Native engine vs SUMO: every case, several seeds, a table with PASS/FAIL.
     Validate(validate::ValidateArgs),
     /// Write a self-contained SUMO scenario (net, routes, fixed-time program, .sumocfg).
@@ -31,6 +36,10 @@ enum Command {
 }
 
 fn main() {
+    // candle's matrix products and element-wise pool: one thread (PPO's matrices are small, and
+    // more threads spin against the simulators on a 2-core machine)
+    // SAFETY: first thing in main, before any other thread exists.
+    unsafe { greentime_rl::set_candle_threads(1) };
     let cli = Cli::parse();
     let result = match cli.command {
         Command::Simulate(a) => simulate::simulate(&a),
@@ -38,6 +47,8 @@ fn main() {
         Command::Bench(a) => bench::bench(&a),
         Command::ExportSumo(a) => export::export_sumo(&a),
         Command::Validate(a) => validate::validate(&a),
+        Command::Train(a) => learn::train_cmd(&a),
+        Command::Evaluate(a) => learn::evaluate_cmd(&a),
     };
     if let Err(e) = result {
         eprintln!("error: {e:#}");

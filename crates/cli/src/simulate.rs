@@ -4,14 +4,13 @@ use std::path::{Path, PathBuf};
 
 use anyhow::{Context, Result};
 use clap::{Args, ValueEnum};
-use greentime_control::{Actuated, Controller, DayRun, FixedTime, run_day};
-use greentime_engine::{Departures, Engine, EngineConfig};
+use greentime_control::{Actuated, Controller, DayRun, FixedTime};
 use greentime_simulator::Metrics;
-use greentime_sumo::{SumoOptions, SumoSim};
 use indicatif::{ProgressBar, ProgressStyle};
 use rayon::prelude::*;
 
-use crate::inputs::{Inputs, ScenarioArgs, parse_seeds};
+use crate::inputs::{ScenarioArgs, parse_seeds};
+pub use greentime_study::{Backend, Inputs, mean_std, run_on};
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
 pub enum ControllerKind {
@@ -19,30 +18,15 @@ pub enum ControllerKind {
     Fixed,
     /// The study's queue-proportional rule, Eq. 2 (`--threshold`).
     Actuated,
-}
-
-/// Which simulator runs the day.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
-pub enum Backend {
-    /// greentime's native engine (SUMO's models, re-implemented).
-    Native,
-    /// SUMO 1.28 over TraCI.
-    Sumo,
-}
-
-impl std::fmt::Display for Backend {
-    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        f.write_str(match self {
-            Backend::Native => "native",
-            Backend::Sumo => "sumo",
-        })
-    }
+    /// A trained PPO policy (`--policy DIR`), deterministic actions.
+    Policy,
 }
 
 /// Backend options shared by the commands.
 #[derive(Debug, Clone, Args)]
 pub struct BackendArgs {
-    #[arg(long, value_enum, default_value = "native")]
+    /// native (greentime's engine) or sumo (SUMO 1.28 over TraCI).
+    #[arg(long, default_value = "native")]
     pub backend: Backend,
     /// Path of the sumo binary (default: SUMO_HOME, the eclipse-sumo Python package, PATH).
     #[arg(long)]
@@ -63,6 +47,9 @@ pub struct ControllerArgs {
     /// Fixed-time green, s (default: the scenario's fixed_green_s, 30 s).
     #[arg(long)]
     pub green: Option<f64>,
+    /// Policy directory written by `train` (for `--controller policy`).
+    #[arg(long)]
+    pub policy: Option<PathBuf>,
     /// Actuated threshold T, halting vehicles.
     #[arg(long, default_value_t = 50.0, allow_negative_numbers = true)]
     pub threshold: f64,
@@ -93,6 +80,18 @@ impl ControllerArgs {
                     threshold_veh: self.threshold,
                 })
             }
+            ControllerKind::Policy => {
+                let Some(dir) = &self.policy else {
+                    anyhow::bail!(
+                        "--controller policy needs --policy DIR (a directory written by `greentime train`)"
+                    );
+                };
+                let (policy, _) = greentime_study::evaluate::load_policy(dir, inputs)?;
+                Box::new(greentime_study::PolicyController {
+                    policy,
+                    name: "ppo".into(),
+                })
+            }
         })
     }
 }
@@ -118,38 +117,6 @@ pub struct SimulateArgs {
 /// Runs one day of `controller` on the native engine.
 pub fn run_native(inputs: &Inputs, controller: &mut dyn Controller, seed: u64) -> Result<DayRun> {
     run_on(Backend::Native, None, inputs, controller, seed)
-}
-
-/// Runs one day of `controller` on `backend`.
-pub fn run_on(
-    backend: Backend,
-    sumo_bin: Option<&Path>,
-    inputs: &Inputs,
-    controller: &mut dyn Controller,
-    seed: u64,
-) -> Result<DayRun> {
-    let demand = inputs.demand(seed)?;
-    let plan = &inputs.scenario.signal;
-    Ok(match backend {
-        Backend::Native => {
-            let config = EngineConfig {
-                seed,
-                ..EngineConfig::default()
-            };
-            let mut engine = Engine::new(&inputs.scenario, Departures::Poisson(demand), config);
-            run_day(&mut engine, plan, controller, inputs.horizon_s)?
-        }
-        Backend::Sumo => {
-            let opts = SumoOptions {
-                sumo_bin: sumo_bin.map(Path::to_path_buf),
-                seed,
-                horizon_s: inputs.horizon_s,
-                ..SumoOptions::default()
-            };
-            let mut sumo = SumoSim::launch(&inputs.scenario, &demand, &opts)?;
-            run_day(&mut sumo, plan, controller, inputs.horizon_s)?
-        }
-    })
 }
 
 pub fn simulate(args: &SimulateArgs) -> Result<()> {
@@ -251,17 +218,6 @@ pub struct TuneRow {
     pub delay_std: f64,
     pub queue_veh: f64,
     pub mean_green_s: f64,
-}
-
-pub fn mean_std(xs: &[f64]) -> (f64, f64) {
-    let n = xs.len() as f64;
-    let mean = xs.iter().sum::<f64>() / n;
-    let var = if xs.len() > 1 {
-        xs.iter().map(|x| (x - mean).powi(2)).sum::<f64>() / (n - 1.0)
-    } else {
-        0.0
-    };
-    (mean, var.sqrt())
 }
 
 pub fn tune_actuated(args: &TuneArgs) -> Result<()> {

@@ -10,6 +10,7 @@
 use greentime_simulator::{SimError, Simulator};
 use serde::{Deserialize, Serialize};
 
+use crate::controllers::Decision;
 use crate::decision_loop::{DayRun, DecisionLoop, Interval};
 use greentime_scenario::SignalPlan;
 
@@ -205,7 +206,12 @@ pub fn action_to_green(action: f64, plan: &SignalPlan) -> f64 {
 
 /// The observation of the decision due.
 pub fn observe<S: Simulator>(day: &DecisionLoop<S>) -> Vec<f32> {
-    let d = day.decision();
+    observation(&day.decision())
+}
+
+/// The observation of a decision: per controlled lane (halting, waiting s), the phase one-hot,
+/// and the seconds since that phase's last green ended.
+pub fn observation(d: &Decision<'_>) -> Vec<f32> {
     let mut obs = Vec::with_capacity(observation_dim(d.readings.len(), d.plan.phases.len()));
     for r in d.readings {
         obs.push(r.halting as f32);

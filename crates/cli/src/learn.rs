@@ -1,0 +1,241 @@
+//! `train` and `evaluate`: the PPO green-time controller.
+
+use std::fmt::Write as _;
+use std::path::PathBuf;
+
+use anyhow::{Context, Result};
+use clap::{Args, ValueEnum};
+use greentime_control::env::{RewardForm, RewardPreset};
+use greentime_rl::PpoConfig;
+use greentime_study::evaluate::{evaluate, load_policy, summary};
+use greentime_study::train::{TrainSpec, train};
+
+use crate::inputs::{ScenarioArgs, parse_seeds};
+use crate::simulate::{BackendArgs, Format};
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
+pub enum PresetArg {
+    Full,
+    NoWaiting,
+    NoQueue,
+    None,
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
+pub enum FormArg {
+    /// Eq. 1 once per decision, clipped; discount per decision (the study).
+    Study,
+    /// Penalties integrated over the interval's seconds; discount γ per second.
+    PerSecond,
+}
+
+/// Options of `train`; every PPO hyperparameter has the study's value as its default.
+#[derive(Debug, Clone, Args)]
+pub struct TrainArgs {
+    #[command(flatten)]
+    pub inputs: ScenarioArgs,
+    /// Policy directory to write.
+    #[arg(long)]
+    pub out: PathBuf,
+    #[arg(long, value_enum, default_value = "full")]
+    pub reward: PresetArg,
+    #[arg(long, value_enum, default_value = "study")]
+    pub reward_form: FormArg,
+    #[arg(long, default_value_t = 0)]
+    pub seed: u64,
+    #[arg(long, default_value_t = 500_000)]
+    pub timesteps: u64,
+    #[arg(long, default_value_t = 1)]
+    pub n_envs: usize,
+    #[arg(long, default_value_t = 3e-4)]
+    pub learning_rate: f64,
+    #[arg(long, default_value_t = 2048)]
+    pub n_steps: usize,
+    #[arg(long, default_value_t = 1024)]
+    pub batch_size: usize,
+    #[arg(long, default_value_t = 10)]
+    pub n_epochs: usize,
+    #[arg(long, default_value_t = 0.995)]
+    pub gamma: f64,
+    #[arg(long, default_value_t = 0.97)]
+    pub gae_lambda: f64,
+    #[arg(long, default_value_t = 0.1)]
+    pub clip_range: f64,
+    #[arg(long, default_value_t = 0.01)]
+    pub ent_coef: f64,
+    #[arg(long, default_value_t = 0.5)]
+    pub vf_coef: f64,
+    #[arg(long, default_value_t = 0.5)]
+    pub max_grad_norm: f64,
+    /// Running observation normalisation (VecNormalize), saved with the policy.
+    #[arg(long, default_value_t = true, action = clap::ArgAction::Set)]
+    pub normalize_obs: bool,
+    /// Reward scaling by the running std of the discounted return (VecNormalize).
+    #[arg(long, default_value_t = true, action = clap::ArgAction::Set)]
+    pub normalize_reward: bool,
+    /// Save a checkpoint every this many steps (0: only at the end).
+    #[arg(long, default_value_t = 100_000)]
+    pub checkpoint_every: u64,
+    /// Continue from the latest checkpoint in --out.
+    #[arg(long)]
+    pub resume: bool,
+}
+
+impl TrainArgs {
+    pub fn spec(&self) -> Result<TrainSpec> {
+        let inputs = self.inputs.load()?;
+        let ppo = PpoConfig {
+            learning_rate: self.learning_rate,
+            n_steps: self.n_steps,
+            batch_size: self.batch_size,
+            n_epochs: self.n_epochs,
+            gamma: self.gamma,
+            gae_lambda: self.gae_lambda,
+            clip_range: self.clip_range,
+            ent_coef: self.ent_coef,
+            vf_coef: self.vf_coef,
+            max_grad_norm: self.max_grad_norm,
+            total_timesteps: self.timesteps,
+            seed: self.seed,
+            n_envs: self.n_envs,
+            normalize_obs: self.normalize_obs,
+            normalize_reward: self.normalize_reward,
+            ..PpoConfig::default()
+        };
+        let preset = match self.reward {
+            PresetArg::Full => RewardPreset::Full,
+            PresetArg::NoWaiting => RewardPreset::NoWaiting,
+            PresetArg::NoQueue => RewardPreset::NoQueue,
+            PresetArg::None => RewardPreset::None,
+        };
+        let form = match self.reward_form {
+            FormArg::Study => RewardForm::Study,
+            FormArg::PerSecond => RewardForm::PerSecond,
+        };
+        Ok(TrainSpec {
+            inputs,
+            preset,
+            form,
+            ppo,
+            out: self.out.clone(),
+            checkpoint_every: self.checkpoint_every,
+            resume: self.resume,
+            progress: true,
+        })
+    }
+}
+
+pub fn train_cmd(args: &TrainArgs) -> Result<()> {
+    let spec = args.spec()?;
+    let outcome = train(&spec)?;
+    let t = outcome.timing;
+    let last = outcome.logs.iter().rev().find_map(|l| {
+        l.extra
+            .iter()
+            .find(|(k, _)| k == "delay_s_per_veh")
+            .map(|(_, v)| *v)
+    });
+    println!(
+        "trained {} steps in {:.1} s: simulation {:.1} s, policy during rollouts {:.1} s, learning {:.1} s",
+        outcome.num_timesteps, t.total_s, t.env_s, t.rollout_policy_s, t.update_s
+    );
+    if let Some(d) = last {
+        println!("last episodes' delay {d:.2} s/veh");
+    }
+    println!(
+        "wrote {} (policy, train_log.csv, checkpoints/)",
+        outcome.out.display()
+    );
+    Ok(())
+}
+
+#[derive(Debug, Clone, Args)]
+pub struct EvaluateArgs {
+    #[command(flatten)]
+    pub inputs: ScenarioArgs,
+    /// Policy directory written by `train`.
+    #[arg(long)]
+    pub policy: PathBuf,
+    #[arg(long, default_value = "0-4", value_parser = parse_seeds)]
+    pub seeds: std::vec::Vec<u64>,
+    #[command(flatten)]
+    pub backend: BackendArgs,
+    /// Actuated baseline threshold T.
+    #[arg(long, default_value_t = 50.0)]
+    pub threshold: f64,
+    #[arg(long, value_enum, default_value = "text")]
+    pub format: Format,
+    /// Also write evaluation.json and evaluation.csv here.
+    #[arg(long)]
+    pub out: Option<PathBuf>,
+}
+
+pub fn evaluate_cmd(args: &EvaluateArgs) -> Result<()> {
+    let inputs = args.inputs.load()?;
+    let (policy, _) = load_policy(&args.policy, &inputs)?;
+    let b = &args.backend;
+    let results = evaluate(
+        Some((&policy, "policy")),
+        &inputs,
+        &args.seeds,
+        b.backend,
+        b.sumo_bin.as_ref(),
+        args.threshold,
+    )?;
+    let mut json = serde_json::Map::new();
+    for r in &results {
+        json.insert(
+            r.controller.clone(),
+            serde_json::Value::Object(summary(&r.runs)),
+        );
+    }
+    let keys = [
+        "delay_s_per_veh",
+        "queue_veh",
+        "throughput_veh",
+        "co2_g_per_veh",
+        "fuel_g_per_veh",
+        "mean_green_s",
+    ];
+    let mut table = format!(
+        "{} on {} ×{}, seeds {:?}, {} backend\n{:<10}",
+        args.policy.display(),
+        inputs.day,
+        inputs.scale,
+        args.seeds,
+        b.backend,
+        "controller"
+    );
+    for k in keys {
+        let _ = write!(table, " {k:>22}");
+    }
+    table.push('\n');
+    let mut csv = String::from("controller,metric,mean,std\n");
+    for r in &results {
+        let s = summary(&r.runs);
+        let _ = write!(table, "{:<10}", r.controller);
+        for k in keys {
+            let (m, sd) = (
+                s[k].as_f64().unwrap_or(f64::NAN),
+                s[&format!("{k}_std")].as_f64().unwrap_or(f64::NAN),
+            );
+            let _ = write!(table, " {:>14.2} ± {:<5.2}", m, sd);
+            let _ = writeln!(csv, "{},{k},{m},{sd}", r.controller);
+        }
+        table.push('\n');
+    }
+    let json = serde_json::Value::Object(json);
+    match args.format {
+        Format::Json => println!("{}", serde_json::to_string(&json)?),
+        Format::Text => print!("{table}"),
+    }
+    if let Some(dir) = &args.out {
+        std::fs::create_dir_all(dir).with_context(|| format!("cannot create {}", dir.display()))?;
+        std::fs::write(
+            dir.join("evaluation.json"),
+            serde_json::to_string_pretty(&json)?,
+        )?;
+        std::fs::write(dir.join("evaluation.csv"), csv)?;
+    }
+    Ok(())
+}

@@ -1,0 +1,128 @@
+//! Evaluating a policy next to the fixed-time and actuated baselines on the same seeds.
+
+use std::path::{Path, PathBuf};
+
+use anyhow::{Context, Result};
+use greentime_control::env::observation_dim;
+use greentime_control::{Actuated, Controller, DayRun, FixedTime};
+use greentime_rl::{Manifest, Policy};
+use greentime_simulator::Metrics;
+use serde::Serialize;
+use serde_json::{Map, Value};
+
+use crate::policy_controller::PolicyController;
+use crate::run::{Backend, Inputs, mean_std, run_on};
+
+/// Loads a policy for `inputs`' scenario: the observation layout must fit, and the manifest
+/// must name the same scenario (its fingerprint) or the load fails with the reason.
+pub fn load_policy(dir: &Path, inputs: &Inputs) -> Result<(Policy, Manifest)> {
+    let s = &inputs.scenario;
+    let dim = observation_dim(s.controlled_lanes.len(), s.signal.phases.len());
+    let (policy, manifest) = Policy::load(dir, Some(dim))
+        .with_context(|| format!("cannot load the policy in {}", dir.display()))?;
+    if let Some(fp) = manifest
+        .metadata
+        .get("scenario_fingerprint")
+        .and_then(Value::as_str)
+        && fp != s.fingerprint()
+    {
+        anyhow::bail!(
+            "{}: the policy was trained on scenario `{}` (fingerprint {fp}), not on `{}` ({}); train a policy for this scenario",
+            dir.display(),
+            manifest
+                .metadata
+                .get("scenario")
+                .and_then(Value::as_str)
+                .unwrap_or("?"),
+            s.name,
+            s.fingerprint()
+        );
+    }
+    Ok((policy, manifest))
+}
+
+/// The metrics of one controller over the seeds.
+#[derive(Debug, Clone, Serialize)]
+pub struct ControllerRuns {
+    pub controller: String,
+    pub runs: Vec<DayRun>,
+}
+
+/// `simulate`'s JSON keys as means over the runs, plus `<key>_std`.
+pub fn summary(runs: &[DayRun]) -> Map<String, Value> {
+    let mut out = Map::new();
+    let metrics: Vec<Value> = runs
+        .iter()
+        .map(|r| serde_json::to_value(&r.metrics).expect("plain numbers"))
+        .collect();
+    let keys: Vec<String> = metrics
+        .first()
+        .and_then(Value::as_object)
+        .map(|o| o.keys().cloned().collect())
+        .unwrap_or_default();
+    for k in keys {
+        let xs: Vec<f64> = metrics
+            .iter()
+            .filter_map(|m| m.get(&k).and_then(Value::as_f64))
+            .collect();
+        let (mean, std) = mean_std(&xs);
+        out.insert(k.clone(), Value::from(mean));
+        out.insert(format!("{k}_std"), Value::from(std));
+    }
+    out
+}
+
+/// Mean of one metric over runs.
+pub fn mean_of(runs: &[DayRun], f: impl Fn(&Metrics) -> f64) -> f64 {
+    mean_std(&runs.iter().map(|r| f(&r.metrics)).collect::<Vec<_>>()).0
+}
+
+/// Runs `policy` (if any), fixed-time and actuated on `seeds`.
+pub fn evaluate(
+    policy: Option<(&Policy, &str)>,
+    inputs: &Inputs,
+    seeds: &[u64],
+    backend: Backend,
+    sumo_bin: Option<&PathBuf>,
+    threshold_veh: f64,
+) -> Result<Vec<ControllerRuns>> {
+    let fixed_green = f64::from(inputs.scenario.signal.fixed_green_s);
+    let mut out = Vec::new();
+    let mut controllers: Vec<(String, Box<dyn Controller>)> = Vec::new();
+    if let Some((p, name)) = policy {
+        controllers.push((
+            name.to_string(),
+            Box::new(PolicyController {
+                policy: p.clone(),
+                name: name.to_string(),
+            }),
+        ));
+    }
+    controllers.push((
+        "fixed".into(),
+        Box::new(FixedTime {
+            green_s: fixed_green,
+        }),
+    ));
+    controllers.push(("actuated".into(), Box::new(Actuated { threshold_veh })));
+    for (name, mut c) in controllers {
+        let mut runs = Vec::new();
+        for &seed in seeds {
+            runs.push(
+                run_on(
+                    backend,
+                    sumo_bin.map(PathBuf::as_path),
+                    inputs,
+                    c.as_mut(),
+                    seed,
+                )
+                .with_context(|| format!("{name} seed {seed} on {backend}"))?,
+            );
+        }
+        out.push(ControllerRuns {
+            controller: name,
+            runs,
+        });
+    }
+    Ok(out)
+}

@@ -1,0 +1,27 @@
+//! A trained policy as a signal controller: deterministic (mean) actions.
+
+use greentime_control::env::{action_to_green, observation};
+use greentime_control::{Controller, Decision};
+use greentime_rl::Policy;
+
+/// Picks each green with a trained PPO policy's mean action.
+pub struct PolicyController {
+    pub policy: Policy,
+    pub name: String,
+}
+
+impl Controller for PolicyController {
+    fn name(&self) -> String {
+        self.name.clone()
+    }
+
+    fn green_s(&mut self, decision: &Decision<'_>) -> f64 {
+        let obs = observation(decision);
+        match self.policy.act_deterministic(&obs) {
+            Ok(a) => action_to_green(f64::from(a[0]), decision.plan),
+            // a loaded policy whose layout was checked cannot fail on a well-sized observation;
+            // the loop rejects NaN with a clear error
+            Err(_) => f64::NAN,
+        }
+    }
+}

@@ -1,0 +1,137 @@
+//! One day of a controller on either backend.
+
+use std::fmt;
+use std::path::Path;
+use std::str::FromStr;
+
+use anyhow::Result;
+use greentime_control::{Controller, DayRun, run_day};
+use greentime_engine::{Departures, Engine, EngineConfig};
+use greentime_scenario::{Counts, DaySpec, Demand, Scenario};
+use greentime_sumo::{SumoOptions, SumoSim};
+
+/// Which simulator runs the day.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Backend {
+    /// greentime's native engine (SUMO's models, re-implemented).
+    Native,
+    /// SUMO 1.28 over TraCI.
+    Sumo,
+}
+
+impl fmt::Display for Backend {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.write_str(match self {
+            Backend::Native => "native",
+            Backend::Sumo => "sumo",
+        })
+    }
+}
+
+impl FromStr for Backend {
+    type Err = String;
+    fn from_str(s: &str) -> Result<Self, String> {
+        match s {
+            "native" => Ok(Backend::Native),
+            "sumo" => Ok(Backend::Sumo),
+            _ => Err(format!("unknown backend `{s}`; expected native or sumo")),
+        }
+    }
+}
+
+/// A loaded scenario with its counts, the day, the demand scale and the horizon.
+#[derive(Debug, Clone)]
+pub struct Inputs {
+    pub scenario: Scenario,
+    pub counts: Counts,
+    pub day: DaySpec,
+    pub scale: f64,
+    pub horizon_s: u32,
+}
+
+impl Inputs {
+    /// The default scenario and counts.
+    pub fn default_for(day: DaySpec, scale: f64, horizon_s: u32) -> Inputs {
+        let scenario = Scenario::default_scenario();
+        let counts = Counts::default_counts(&scenario);
+        Inputs {
+            scenario,
+            counts,
+            day,
+            scale,
+            horizon_s,
+        }
+    }
+
+    /// The demand of one run; `seed` picks the day of a `weekdays` mix.
+    pub fn demand(&self, seed: u64) -> Result<Demand> {
+        let profile = self.counts.profile(self.day, || (seed % 5) as usize)?;
+        Ok(Demand::new(&self.scenario, &profile, self.scale)?)
+    }
+
+    /// The same inputs on another day or scale.
+    pub fn with_day(&self, day: DaySpec, scale: f64) -> Inputs {
+        Inputs {
+            day,
+            scale,
+            ..self.clone()
+        }
+    }
+
+    /// The native engine for the run with `seed`.
+    pub fn engine(&self, seed: u64) -> Result<Engine> {
+        let demand = self.demand(seed)?;
+        Ok(Engine::new(
+            &self.scenario,
+            Departures::Poisson(demand),
+            EngineConfig {
+                seed,
+                ..EngineConfig::default()
+            },
+        ))
+    }
+}
+
+/// Runs one day of `controller` on `backend`.
+pub fn run_on(
+    backend: Backend,
+    sumo_bin: Option<&Path>,
+    inputs: &Inputs,
+    controller: &mut dyn Controller,
+    seed: u64,
+) -> Result<DayRun> {
+    let plan = &inputs.scenario.signal;
+    Ok(match backend {
+        Backend::Native => {
+            let mut engine = inputs.engine(seed)?;
+            run_day(&mut engine, plan, controller, inputs.horizon_s)?
+        }
+        Backend::Sumo => {
+            let demand = inputs.demand(seed)?;
+            let opts = SumoOptions {
+                sumo_bin: sumo_bin.map(Path::to_path_buf),
+                seed,
+                horizon_s: inputs.horizon_s,
+                ..SumoOptions::default()
+            };
+            let mut sumo = SumoSim::launch(&inputs.scenario, &demand, &opts)?;
+            run_day(&mut sumo, plan, controller, inputs.horizon_s)?
+        }
+    })
+}
+
+/// Mean and sample standard deviation (0 for fewer than two values).
+pub fn mean_std(xs: &[f64]) -> (f64, f64) {
+    let n = xs.len() as f64;
+    if xs.is_empty() {
+        return (f64::NAN, f64::NAN);
+    }
+    let mean = xs.iter().sum::<f64>() / n;
+    let var = if xs.len() > 1 {
+        xs.iter().map(|x| (x - mean).powi(2)).sum::<f64>() / (n - 1.0)
+    } else {
+        0.0
+    };
+    (mean, var.sqrt())
+}

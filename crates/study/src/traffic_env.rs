@@ -1,0 +1,87 @@
+//! The decision process as a PPO environment ([`greentime_rl::Env`]) on the native engine: a
+//! new simulation seed per episode, the day drawn per episode for a `weekdays` mix, truncation
+//! (not termination) at the horizon.
+
+use greentime_control::env::{RewardConfig, SignalEnv};
+use greentime_engine::Engine;
+use greentime_rl::{Env, EpisodeInfo, Transition};
+use greentime_simulator::SimError;
+
+use crate::run::Inputs;
+
+/// The environment PPO trains on.
+pub struct TrafficEnv {
+    inner: SignalEnv<Engine>,
+    episode_return: f64,
+    length: usize,
+    greens: f64,
+}
+
+impl TrafficEnv {
+    pub fn new(inputs: &Inputs, reward: RewardConfig) -> TrafficEnv {
+        let factory_inputs = inputs.clone();
+        let factory = Box::new(move |seed: u64| -> Result<Engine, SimError> {
+            factory_inputs
+                .engine(seed)
+                .map_err(|e| SimError(format!("{e:#}")))
+        });
+        let s = &inputs.scenario;
+        TrafficEnv {
+            inner: SignalEnv::new(
+                factory,
+                &s.signal,
+                s.controlled_lanes.len(),
+                inputs.horizon_s,
+                reward,
+            ),
+            episode_return: 0.0,
+            length: 0,
+            greens: 0.0,
+        }
+    }
+}
+
+impl Env for TrafficEnv {
+    fn obs_dim(&self) -> usize {
+        self.inner.obs_dim()
+    }
+
+    fn reset(&mut self, seed: u64) -> Vec<f32> {
+        self.episode_return = 0.0;
+        self.length = 0;
+        self.greens = 0.0;
+        // the inputs were validated when the environment was built: the native engine cannot
+        // fail on them
+        self.inner
+            .reset(seed)
+            .expect("the native engine starts on validated inputs")
+    }
+
+    fn step(&mut self, action: f32) -> Transition {
+        let st = self
+            .inner
+            .step(f64::from(action))
+            .expect("the native engine steps without failing");
+        self.episode_return += st.reward;
+        self.length += 1;
+        self.greens += f64::from(st.green_s);
+        let info = st.episode.as_ref().map(|run| EpisodeInfo {
+            episode_return: self.episode_return,
+            length: self.length,
+            extra: vec![
+                ("delay_s_per_veh".into(), run.metrics.delay_s_per_veh),
+                ("queue_veh".into(), run.metrics.queue_veh),
+                ("throughput_veh".into(), run.metrics.throughput_veh),
+                ("mean_green_s".into(), run.metrics.mean_green_s),
+            ],
+        });
+        Transition {
+            obs: st.obs,
+            reward: st.reward as f32,
+            terminated: false,
+            truncated: st.truncated,
+            dt: st.dt as f32,
+            info,
+        }
+    }
+}
