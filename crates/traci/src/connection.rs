@@ -286,7 +286,7 @@ impl Connection {
         }
         let stepped = match batch.step_target() {
             None => false,
-            Some(t) if t == 0.0 => true,
+            Some(0.0) => true,
             Some(t) => {
                 return Err(TraciError::Refused(format!(
                     "a step to {t} s cannot be pipelined; only one-step batches (0.0) can"
