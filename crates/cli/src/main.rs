@@ -29,6 +29,8 @@ enum Command {
     Train(learn::TrainArgs),
     /// Evaluate a trained policy next to fixed-time and actuated on the same seeds.
     Evaluate(learn::EvaluateArgs),
+    /// Plot training logs (episode delay vs steps) as SVG.
+    LearningCurve(learn::CurveArgs),
     /// Native engine vs SUMO: every case, several seeds, a table with PASS/FAIL.
     Validate(validate::ValidateArgs),
     /// Write a self-contained SUMO scenario (net, routes, fixed-time program, .sumocfg).
@@ -49,6 +51,7 @@ fn main() {
         Command::Validate(a) => validate::validate(&a),
         Command::Train(a) => learn::train_cmd(&a),
         Command::Evaluate(a) => learn::evaluate_cmd(&a),
+        Command::LearningCurve(a) => learn::curve_cmd(&a),
     };
     if let Err(e) = result {
         eprintln!("error: {e:#}");

@@ -6,6 +6,7 @@
 //! ([`evaluate`]).
 
 pub mod evaluate;
+pub mod figures;
 pub mod policy_controller;
 pub mod run;
 pub mod traffic_env;
