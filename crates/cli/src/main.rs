@@ -25,6 +25,8 @@ enum Command {
     TuneActuated(simulate::TuneArgs),
     /// Time the same day on the native engine and on `sumo` standalone.
     Bench(bench::BenchArgs),
+    /// Reproduce the study: experiments 1-4, report, tables and figures.
+    Reproduce(learn::ReproduceArgs),
     /// Train a PPO green-time controller on the native engine.
     Train(learn::TrainArgs),
     /// Evaluate a trained policy next to fixed-time and actuated on the same seeds.
@@ -50,6 +52,7 @@ fn main() {
         Command::ExportSumo(a) => export::export_sumo(&a),
         Command::Validate(a) => validate::validate(&a),
         Command::Train(a) => learn::train_cmd(&a),
+        Command::Reproduce(a) => learn::reproduce_cmd(&a),
         Command::Evaluate(a) => learn::evaluate_cmd(&a),
         Command::LearningCurve(a) => learn::curve_cmd(&a),
     };

@@ -77,7 +77,7 @@ pub fn mean_of(runs: &[DayRun], f: impl Fn(&Metrics) -> f64) -> f64 {
     mean_std(&runs.iter().map(|r| f(&r.metrics)).collect::<Vec<_>>()).0
 }
 
-/// Runs `policy` (if any), fixed-time and actuated on `seeds`.
+/// Runs `policy` (if any), fixed-time and actuated on `seeds`, runs in parallel.
 pub fn evaluate(
     policy: Option<(&Policy, &str)>,
     inputs: &Inputs,
@@ -86,43 +86,53 @@ pub fn evaluate(
     sumo_bin: Option<&PathBuf>,
     threshold_veh: f64,
 ) -> Result<Vec<ControllerRuns>> {
+    use rayon::prelude::*;
     let fixed_green = f64::from(inputs.scenario.signal.fixed_green_s);
-    let mut out = Vec::new();
-    let mut controllers: Vec<(String, Box<dyn Controller>)> = Vec::new();
-    if let Some((p, name)) = policy {
-        controllers.push((
-            name.to_string(),
-            Box::new(PolicyController {
-                policy: p.clone(),
-                name: name.to_string(),
-            }),
-        ));
+    let mut names: Vec<String> = Vec::new();
+    if let Some((_, name)) = policy {
+        names.push(name.to_string());
     }
-    controllers.push((
-        "fixed".into(),
-        Box::new(FixedTime {
-            green_s: fixed_green,
-        }),
-    ));
-    controllers.push(("actuated".into(), Box::new(Actuated { threshold_veh })));
-    for (name, mut c) in controllers {
-        let mut runs = Vec::new();
-        for &seed in seeds {
-            runs.push(
-                run_on(
-                    backend,
-                    sumo_bin.map(PathBuf::as_path),
-                    inputs,
-                    c.as_mut(),
-                    seed,
-                )
-                .with_context(|| format!("{name} seed {seed} on {backend}"))?,
-            );
-        }
-        out.push(ControllerRuns {
-            controller: name,
-            runs,
-        });
+    names.push("fixed".into());
+    names.push("actuated".into());
+    let policy = policy.map(|(p, _)| p.clone());
+    let jobs: Vec<(usize, u64)> = (0..names.len())
+        .flat_map(|c| seeds.iter().map(move |&s| (c, s)))
+        .collect();
+    let runs: Vec<Result<(usize, DayRun)>> = jobs
+        .par_iter()
+        .map(|&(c, seed)| {
+            let name = &names[c];
+            let mut controller: Box<dyn Controller> = match (c, &policy) {
+                (0, Some(p)) => Box::new(PolicyController {
+                    policy: p.clone(),
+                    name: name.clone(),
+                }),
+                _ if name == "fixed" => Box::new(FixedTime {
+                    green_s: fixed_green,
+                }),
+                _ => Box::new(Actuated { threshold_veh }),
+            };
+            let run = run_on(
+                backend,
+                sumo_bin.map(PathBuf::as_path),
+                inputs,
+                controller.as_mut(),
+                seed,
+            )
+            .with_context(|| format!("{name} seed {seed} on {backend}"))?;
+            Ok((c, run))
+        })
+        .collect();
+    let mut out: Vec<ControllerRuns> = names
+        .iter()
+        .map(|n| ControllerRuns {
+            controller: n.clone(),
+            runs: Vec::new(),
+        })
+        .collect();
+    for r in runs {
+        let (c, run) = r?;
+        out[c].runs.push(run);
     }
     Ok(out)
 }

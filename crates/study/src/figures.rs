@@ -94,3 +94,143 @@ pub fn line_chart(
     root.present()?;
     Ok(())
 }
+
+/// A series over the hours of the day: (hour, mean, std) per point.
+pub struct Band {
+    pub label: String,
+    pub points: Vec<(f64, f64, f64)>,
+}
+
+/// Lines with ±1 std bands over hours 0–24.
+pub fn band_chart(path: &Path, title: &str, y_label: &str, bands: &[Band]) -> Result<()> {
+    let y1 = bands
+        .iter()
+        .flat_map(|b| b.points.iter().map(|p| p.1 + p.2))
+        .filter(|y| y.is_finite())
+        .fold(0.0, f64::max);
+    let root = SVGBackend::new(path, (900, 480)).into_drawing_area();
+    root.fill(&WHITE)?;
+    let mut chart = ChartBuilder::on(&root)
+        .caption(title, ("sans-serif", 22))
+        .margin(16)
+        .x_label_area_size(48)
+        .y_label_area_size(64)
+        .build_cartesian_2d(0.0..24.0, 0.0..(y1 * 1.08).max(1e-6))?;
+    chart
+        .configure_mesh()
+        .x_desc("hour of day")
+        .y_desc(y_label)
+        .x_labels(13)
+        .label_style(("sans-serif", 14))
+        .draw()?;
+    for (i, b) in bands.iter().enumerate() {
+        let color = COLORS[i % COLORS.len()];
+        // hourly values are drawn at the middle of their hour
+        let pts: Vec<(f64, f64, f64)> = b.points.iter().map(|&(h, m, s)| (h + 0.5, m, s)).collect();
+        let mut poly: Vec<(f64, f64)> = pts.iter().map(|&(h, m, s)| (h, m + s)).collect();
+        poly.extend(pts.iter().rev().map(|&(h, m, s)| (h, (m - s).max(0.0))));
+        chart.draw_series(std::iter::once(Polygon::new(
+            poly,
+            color.mix(0.18).filled(),
+        )))?;
+        chart
+            .draw_series(LineSeries::new(
+                pts.iter().map(|&(h, m, _)| (h, m)),
+                color.stroke_width(2),
+            ))?
+            .label(b.label.clone())
+            .legend(move |(x, y)| {
+                PathElement::new(vec![(x, y), (x + 20, y)], color.stroke_width(2))
+            });
+    }
+    chart
+        .configure_series_labels()
+        .position(SeriesLabelPosition::UpperLeft)
+        .background_style(WHITE.mix(0.85))
+        .border_style(BLACK)
+        .label_font(("sans-serif", 14))
+        .draw()?;
+    root.present()?;
+    Ok(())
+}
+
+/// Vertical bars with value labels and horizontal reference lines (label, y).
+pub fn bar_chart(
+    path: &Path,
+    title: &str,
+    y_label: &str,
+    bars: &[(String, f64)],
+    references: &[(String, f64)],
+) -> Result<()> {
+    let y1 = bars
+        .iter()
+        .map(|b| b.1)
+        .chain(references.iter().map(|r| r.1))
+        .filter(|y| y.is_finite())
+        .fold(0.0, f64::max);
+    let n = bars.len().max(1);
+    let root = SVGBackend::new(path, (900, 480)).into_drawing_area();
+    root.fill(&WHITE)?;
+    let labels: Vec<String> = bars.iter().map(|b| b.0.clone()).collect();
+    let mut chart = ChartBuilder::on(&root)
+        .caption(title, ("sans-serif", 22))
+        .margin(16)
+        .x_label_area_size(48)
+        .y_label_area_size(64)
+        .build_cartesian_2d(0.0..n as f64, 0.0..(y1 * 1.15).max(1e-6))?;
+    chart
+        .configure_mesh()
+        .disable_x_mesh()
+        .x_labels(n * 2 + 1)
+        .x_label_formatter(&|x| {
+            let i = (*x - 0.5).round();
+            if (x - 0.5 - i).abs() < 1e-6 && i >= 0.0 {
+                labels.get(i as usize).cloned().unwrap_or_default()
+            } else {
+                String::new()
+            }
+        })
+        .y_desc(y_label)
+        .label_style(("sans-serif", 14))
+        .draw()?;
+    for (i, (_, v)) in bars.iter().enumerate() {
+        let color = COLORS[i % COLORS.len()];
+        let x = i as f64;
+        chart.draw_series(std::iter::once(Rectangle::new(
+            [(x + 0.2, 0.0), (x + 0.8, *v)],
+            color.filled(),
+        )))?;
+        chart.draw_series(std::iter::once(Text::new(
+            format!("{v:.1}"),
+            (x + 0.38, *v + y1 * 0.03),
+            ("sans-serif", 14),
+        )))?;
+    }
+    for (i, (label, y)) in references.iter().enumerate() {
+        let color = COLORS[(bars.len() + i) % COLORS.len()];
+        let style = ShapeStyle {
+            color: color.to_rgba(),
+            filled: false,
+            stroke_width: 2,
+        };
+        chart
+            .draw_series(DashedLineSeries::new(
+                vec![(0.0, *y), (n as f64, *y)],
+                8,
+                6,
+                style,
+            ))?
+            .label(label.clone())
+            .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], style));
+    }
+    if !references.is_empty() {
+        chart
+            .configure_series_labels()
+            .background_style(WHITE.mix(0.85))
+            .border_style(BLACK)
+            .label_font(("sans-serif", 14))
+            .draw()?;
+    }
+    root.present()?;
+    Ok(())
+}

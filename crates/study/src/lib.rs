@@ -8,6 +8,7 @@
 pub mod evaluate;
 pub mod figures;
 pub mod policy_controller;
+pub mod reproduce;
 pub mod run;
 pub mod traffic_env;
 pub mod train;

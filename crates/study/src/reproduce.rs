@@ -1,0 +1,615 @@
+//! `reproduce`: the study's four experiments on the default scenario, with a report that can be
+//! held against the paper's tables and figures.
+
+use std::fmt::Write as _;
+use std::path::{Path, PathBuf};
+use std::time::Instant;
+
+use anyhow::{Context, Result};
+use greentime_control::env::{RewardForm, RewardPreset};
+use greentime_rl::{Policy, PpoConfig};
+use greentime_scenario::{Day, DaySpec};
+use indicatif::{ProgressBar, ProgressStyle};
+use rayon::prelude::*;
+use serde_json::{Value, json};
+
+use crate::evaluate::{ControllerRuns, evaluate, load_policy, mean_of};
+use crate::figures::{Band, Series, band_chart, bar_chart, line_chart};
+use crate::run::{Backend, Inputs, mean_std};
+use crate::train::{TrainSpec, read_log, train};
+
+/// What to run.
+#[derive(Debug, Clone)]
+pub struct ReproduceSpec {
+    pub out: PathBuf,
+    pub quick: bool,
+    /// Trainings per policy (seeds 0..N).
+    pub train_seeds: u64,
+    pub eval_seeds: Vec<u64>,
+    pub backend: Backend,
+    pub confirm_on_sumo: bool,
+    pub sumo_bin: Option<PathBuf>,
+}
+
+/// One policy to train.
+#[derive(Debug, Clone)]
+struct Job {
+    name: &'static str,
+    day: DaySpec,
+    preset: RewardPreset,
+    form: RewardForm,
+    gamma: f64,
+}
+
+/// The policies the experiments need. PPO uses the per-second reward form, which trains the
+/// better controller (`docs/ppo.md`); the study's form is trained too for experiment 1.
+fn jobs() -> Vec<Job> {
+    let ps = |name, day, preset| Job {
+        name,
+        day,
+        preset,
+        form: RewardForm::PerSecond,
+        gamma: 0.998,
+    };
+    vec![
+        ps("full", DaySpec::AverageWeekday, RewardPreset::Full),
+        ps("weekday-mix", DaySpec::WeekdayMix, RewardPreset::Full),
+        ps(
+            "no-waiting",
+            DaySpec::AverageWeekday,
+            RewardPreset::NoWaiting,
+        ),
+        ps("no-queue", DaySpec::AverageWeekday, RewardPreset::NoQueue),
+        ps("none", DaySpec::AverageWeekday, RewardPreset::None),
+        Job {
+            name: "study-form",
+            day: DaySpec::AverageWeekday,
+            preset: RewardPreset::Full,
+            form: RewardForm::Study,
+            gamma: 0.995,
+        },
+    ]
+}
+
+struct Settings {
+    timesteps: u64,
+    horizon_s: u32,
+    n_steps: usize,
+}
+
+impl ReproduceSpec {
+    fn settings(&self) -> Settings {
+        if self.quick {
+            Settings {
+                timesteps: 2048,
+                horizon_s: 2 * 3600,
+                n_steps: 512,
+            }
+        } else {
+            Settings {
+                timesteps: 500_000,
+                horizon_s: 86_400,
+                n_steps: 2048,
+            }
+        }
+    }
+}
+
+fn pct(x: f64, base: f64) -> String {
+    format!("{:+.1}%", (x - base) / base * 100.0)
+}
+
+/// The study's published numbers (its real Kuwait data: only the relative gaps compare).
+mod published {
+    pub const EXP1: [(&str, f64, f64, f64); 3] = [
+        ("fixed", 50.69, 261.2, 83.3),
+        ("actuated", 41.52, 236.3, 75.4),
+        ("ppo", 27.22, 200.4, 63.9),
+    ];
+    /// (scale, fixed, actuated, ppo) delay
+    pub const EXP2: [(f64, f64, f64, f64); 2] =
+        [(0.85, 43.34, 35.75, 26.31), (1.15, 52.11, 46.78, 29.43)];
+    /// (day, fixed, actuated, ppo) delay
+    pub const EXP3: [(&str, f64, f64, f64); 2] =
+        [("fri", 44.47, 34.67, 25.94), ("sat", 48.56, 40.19, 26.61)];
+    /// ablation delay (averaged over 0.85/1.0/1.15)
+    pub const EXP4: [(&str, f64); 6] = [
+        ("full", 27.81),
+        ("no-waiting", 30.67),
+        ("no-queue", 32.67),
+        ("none", 76.61),
+        ("fixed", 49.11),
+        ("actuated", 41.88),
+    ];
+}
+
+/// Trains (or reuses) every policy; returns their directories per job and training seed.
+fn train_all(
+    spec: &ReproduceSpec,
+    base: &Inputs,
+    stage_times: &mut Vec<(String, f64)>,
+) -> Result<Vec<(Job, Vec<PathBuf>)>> {
+    let t0 = Instant::now();
+    let s = spec.settings();
+    let mut work = Vec::new();
+    for job in jobs() {
+        for seed in 0..spec.train_seeds.max(1) {
+            work.push((job.clone(), seed));
+        }
+    }
+    let bar = ProgressBar::new(work.len() as u64).with_style(
+        ProgressStyle::with_template(
+            "reproduce: training [{bar:30}] {pos}/{len} policies · {elapsed} · ETA {eta} · {msg}",
+        )
+        .expect("valid template"),
+    );
+    let dirs: Vec<Result<PathBuf>> = work
+        .par_iter()
+        .map(|(job, seed)| {
+            let dir = spec
+                .out
+                .join("policies")
+                .join(format!("{}-seed{seed}", job.name));
+            let inputs = base.with_day(job.day, 1.0);
+            let train_spec = TrainSpec {
+                inputs: Inputs {
+                    horizon_s: s.horizon_s,
+                    ..inputs
+                },
+                preset: job.preset,
+                form: job.form,
+                ppo: PpoConfig {
+                    total_timesteps: s.timesteps,
+                    n_steps: s.n_steps,
+                    batch_size: (s.n_steps / 2).max(1),
+                    gamma: job.gamma,
+                    seed: *seed,
+                    ..PpoConfig::default()
+                },
+                out: dir.clone(),
+                checkpoint_every: 0,
+                resume: false,
+                progress: false,
+            };
+            // reuse a policy trained with the same configuration on the same scenario and data
+            let wanted =
+                json!({"metadata": crate::train::metadata(&train_spec), "ppo": train_spec.ppo});
+            let stamp = dir.join("reproduce-job.json");
+            let reuse = std::fs::read_to_string(&stamp)
+                .ok()
+                .and_then(|t| serde_json::from_str::<Value>(&t).ok())
+                == Some(wanted.clone())
+                && dir.join("manifest.json").exists();
+            if !reuse {
+                train(&train_spec).with_context(|| format!("training {} seed {seed}", job.name))?;
+                std::fs::write(&stamp, serde_json::to_string_pretty(&wanted)?)?;
+            }
+            bar.inc(1);
+            bar.set_message(format!(
+                "{} seed {seed}{}",
+                job.name,
+                if reuse { " (reused)" } else { "" }
+            ));
+            Ok(dir)
+        })
+        .collect();
+    bar.finish_and_clear();
+    let dirs: Vec<PathBuf> = dirs.into_iter().collect::<Result<_>>()?;
+    stage_times.push(("training".into(), t0.elapsed().as_secs_f64()));
+    let n = spec.train_seeds.max(1) as usize;
+    Ok(jobs()
+        .into_iter()
+        .enumerate()
+        .map(|(i, j)| (j, dirs[i * n..(i + 1) * n].to_vec()))
+        .collect())
+}
+
+fn row(
+    name: &str,
+    runs: &ControllerRuns,
+    fixed: f64,
+    actuated: f64,
+    published: Option<f64>,
+) -> String {
+    let m = |f: &dyn Fn(&greentime_simulator::Metrics) -> f64| {
+        let (a, b) = mean_std(&runs.runs.iter().map(|r| f(&r.metrics)).collect::<Vec<_>>());
+        format!("{a:.2} ± {b:.2}")
+    };
+    let delay = mean_of(&runs.runs, |m| m.delay_s_per_veh);
+    format!(
+        "| {name} | {} | {} | {} | {} | {} | {} | {} | {} |\n",
+        m(&|x| x.delay_s_per_veh),
+        m(&|x| x.queue_veh),
+        m(&|x| x.throughput_veh),
+        m(&|x| x.co2_g_per_veh),
+        m(&|x| x.fuel_g_per_veh),
+        pct(delay, fixed),
+        pct(delay, actuated),
+        published.map_or_else(|| "—".to_string(), |p| format!("{p:.2}")),
+    )
+}
+
+const HEADER: &str = "| controller | delay (s/veh) | queue (veh) | throughput (veh) | CO2 (g/veh) | fuel (g/veh) | delay vs fixed | delay vs actuated | study's delay |\n|---|---|---|---|---|---|---|---|---|\n";
+
+fn hourly_bands(
+    runs: &[ControllerRuns],
+    f: impl Fn(&greentime_simulator::HourMetrics) -> f64,
+) -> Vec<Band> {
+    runs.iter()
+        .map(|r| {
+            let hours = r.runs.iter().map(|d| d.hourly.len()).min().unwrap_or(0);
+            let points = (0..hours)
+                .map(|h| {
+                    let (m, s) =
+                        mean_std(&r.runs.iter().map(|d| f(&d.hourly[h])).collect::<Vec<_>>());
+                    (h as f64, m, s)
+                })
+                .collect();
+            Band {
+                label: r.controller.clone(),
+                points,
+            }
+        })
+        .collect()
+}
+
+/// Runs everything and writes the report; returns the report's path.
+pub fn reproduce(spec: &ReproduceSpec) -> Result<PathBuf> {
+    let started = Instant::now();
+    let s = spec.settings();
+    let out = &spec.out;
+    let figures = out.join("figures");
+    std::fs::create_dir_all(&figures)
+        .with_context(|| format!("cannot create {}", figures.display()))?;
+    let base = Inputs::default_for(DaySpec::AverageWeekday, 1.0, s.horizon_s);
+    let mut stages = Vec::new();
+    let trained = train_all(spec, &base, &mut stages)?;
+    let policy = |name: &str, inputs: &Inputs| -> Result<Policy> {
+        let dir = &trained
+            .iter()
+            .find(|(j, _)| j.name == name)
+            .expect("known job")
+            .1[0];
+        Ok(load_policy(dir, inputs)?.0)
+    };
+    let seeds = &spec.eval_seeds;
+    let eval = |p: Option<(&Policy, &str)>, inputs: &Inputs, backend: Backend| {
+        evaluate(p, inputs, seeds, backend, spec.sumo_bin.as_ref(), 50.0)
+    };
+    let mut results = serde_json::Map::new();
+    let mut md = String::new();
+    let _ = writeln!(
+        md,
+        "# Reproduction of the study\n\ngreentime {}, {} backend, evaluation seeds {:?}, {} training seed(s), {} steps per training, {} s horizon{}.\nPPO is trained with the per-second reward form (γ 0.998 per second), which trains the better controller; the study's form (Eq. 1 once per decision) is shown in experiment 1 as `ppo (study form)`. The study's numbers come from its confidential Kuwait data and these from the synthetic default week: compare the relative gaps.\n",
+        env!("CARGO_PKG_VERSION"),
+        spec.backend,
+        seeds,
+        spec.train_seeds.max(1),
+        s.timesteps,
+        s.horizon_s,
+        if spec.quick {
+            " (--quick: a smoke run, not the study)"
+        } else {
+            ""
+        }
+    );
+
+    // ---- experiment 1 ----
+    let t0 = Instant::now();
+    let full = policy("full", &base)?;
+    let study_form = policy("study-form", &base)?;
+    let mut exp1 = eval(Some((&full, "ppo")), &base, spec.backend)?;
+    let sf = eval(Some((&study_form, "ppo (study form)")), &base, spec.backend)?;
+    exp1.insert(1, sf[0].clone());
+    let fixed = mean_of(&exp1[2].runs, |m| m.delay_s_per_veh);
+    let act = mean_of(&exp1[3].runs, |m| m.delay_s_per_veh);
+    let ppo = mean_of(&exp1[0].runs, |m| m.delay_s_per_veh);
+    let _ = writeln!(
+        md,
+        "## Experiment 1: average weekday (the study's Table II)\n\n{HEADER}"
+    );
+    for r in &exp1 {
+        let p = published::EXP1
+            .iter()
+            .find(|x| x.0 == r.controller)
+            .map(|x| x.1);
+        md += &row(&r.controller, r, fixed, act, p);
+    }
+    let _ = writeln!(
+        md,
+        "\nThe study: PPO −46.3% vs fixed and −34.4% vs actuated. Here: PPO {} vs fixed and {} vs actuated; {}.\n",
+        pct(ppo, fixed),
+        pct(ppo, act),
+        if ppo < act {
+            "PPO beats both baselines, as in the study, by a smaller margin over actuated"
+        } else {
+            "PPO does not beat actuated here"
+        }
+    );
+    let shown = [exp1[0].clone(), exp1[2].clone(), exp1[3].clone()];
+    band_chart(
+        &figures.join("exp1_hourly_delay.svg"),
+        "Experiment 1: delay by hour (mean ± 1 std over seeds)",
+        "delay (s/veh)",
+        &hourly_bands(&shown, |h| h.delay_s_per_veh),
+    )?;
+    band_chart(
+        &figures.join("exp1_hourly_queue.svg"),
+        "Experiment 1: queue by hour",
+        "queue on the controlled lanes (veh)",
+        &hourly_bands(&shown, |h| h.queue_veh),
+    )?;
+    band_chart(
+        &figures.join("exp1_hourly_green.svg"),
+        "Experiment 1: mean green chosen by hour",
+        "mean green (s)",
+        &hourly_bands(&shown, |h| h.mean_green_s),
+    )?;
+    let _ = writeln!(
+        md,
+        "![](figures/exp1_hourly_delay.svg)\n![](figures/exp1_hourly_queue.svg)\n![](figures/exp1_hourly_green.svg)\n"
+    );
+    results.insert("experiment1".into(), summaries(&exp1));
+    stages.push(("experiment 1".into(), t0.elapsed().as_secs_f64()));
+
+    // ---- experiment 2 ----
+    let t0 = Instant::now();
+    let _ = writeln!(md, "## Experiment 2: demand ±15% (the same policy)\n");
+    let mut exp2 = serde_json::Map::new();
+    for (scale, pf, pa, pp) in published::EXP2 {
+        let inputs = base.with_day(DaySpec::AverageWeekday, scale);
+        let runs = eval(Some((&full, "ppo")), &inputs, spec.backend)?;
+        let (f, a, p) = (
+            mean_of(&runs[1].runs, |m| m.delay_s_per_veh),
+            mean_of(&runs[2].runs, |m| m.delay_s_per_veh),
+            mean_of(&runs[0].runs, |m| m.delay_s_per_veh),
+        );
+        let _ = writeln!(md, "### ×{scale}\n\n{HEADER}");
+        for (r, pub_) in runs.iter().zip([pp, pf, pa]) {
+            md += &row(&r.controller, r, f, a, Some(pub_));
+        }
+        let _ = writeln!(
+            md,
+            "\nPPO {} vs fixed, {} vs actuated (study: {} / {}).\n",
+            pct(p, f),
+            pct(p, a),
+            pct(pp, pf),
+            pct(pp, pa)
+        );
+        let tag = format!("{}", (scale * 100.0).round() as u32);
+        band_chart(
+            &figures.join(format!("exp2_hourly_delay_{tag}.svg")),
+            &format!("Experiment 2: delay by hour, demand ×{scale}"),
+            "delay (s/veh)",
+            &hourly_bands(&runs, |h| h.delay_s_per_veh),
+        )?;
+        band_chart(
+            &figures.join(format!("exp2_hourly_queue_{tag}.svg")),
+            &format!("Experiment 2: queue by hour, demand ×{scale}"),
+            "queue (veh)",
+            &hourly_bands(&runs, |h| h.queue_veh),
+        )?;
+        let _ = writeln!(
+            md,
+            "![](figures/exp2_hourly_delay_{tag}.svg)\n![](figures/exp2_hourly_queue_{tag}.svg)\n"
+        );
+        exp2.insert(format!("x{scale}"), summaries(&runs));
+    }
+    results.insert("experiment2".into(), Value::Object(exp2));
+    stages.push(("experiment 2".into(), t0.elapsed().as_secs_f64()));
+
+    // ---- experiment 3 ----
+    let t0 = Instant::now();
+    let mix = policy("weekday-mix", &base)?;
+    let _ = writeln!(
+        md,
+        "## Experiment 3: trained on the five weekdays, evaluated on the weekend\n"
+    );
+    let mut exp3 = serde_json::Map::new();
+    for (day, pf, pa, pp) in published::EXP3 {
+        let d = if day == "fri" { Day::Fri } else { Day::Sat };
+        let inputs = base.with_day(DaySpec::One(d), 1.0);
+        let runs = eval(Some((&mix, "ppo")), &inputs, spec.backend)?;
+        let (f, a, p) = (
+            mean_of(&runs[1].runs, |m| m.delay_s_per_veh),
+            mean_of(&runs[2].runs, |m| m.delay_s_per_veh),
+            mean_of(&runs[0].runs, |m| m.delay_s_per_veh),
+        );
+        let _ = writeln!(md, "### {day}\n\n{HEADER}");
+        for (r, pub_) in runs.iter().zip([pp, pf, pa]) {
+            md += &row(&r.controller, r, f, a, Some(pub_));
+        }
+        let _ = writeln!(
+            md,
+            "\nPPO {} vs fixed, {} vs actuated (study: {} / {}).\n",
+            pct(p, f),
+            pct(p, a),
+            pct(pp, pf),
+            pct(pp, pa)
+        );
+        band_chart(
+            &figures.join(format!("exp3_hourly_delay_{day}.svg")),
+            &format!("Experiment 3: delay by hour, {day}"),
+            "delay (s/veh)",
+            &hourly_bands(&runs, |h| h.delay_s_per_veh),
+        )?;
+        band_chart(
+            &figures.join(format!("exp3_hourly_queue_{day}.svg")),
+            &format!("Experiment 3: queue by hour, {day}"),
+            "queue (veh)",
+            &hourly_bands(&runs, |h| h.queue_veh),
+        )?;
+        let _ = writeln!(
+            md,
+            "![](figures/exp3_hourly_delay_{day}.svg)\n![](figures/exp3_hourly_queue_{day}.svg)\n"
+        );
+        exp3.insert(day.to_string(), summaries(&runs));
+    }
+    results.insert("experiment3".into(), Value::Object(exp3));
+    stages.push(("experiment 3".into(), t0.elapsed().as_secs_f64()));
+
+    // ---- experiment 4 ----
+    let t0 = Instant::now();
+    let _ = writeln!(
+        md,
+        "## Experiment 4: reward ablation (delay averaged over demand ×0.85, ×1.0, ×1.15; the study's Table III)\n\n| variant | delay (s/veh) | queue (veh) | CO2 (g/veh) | study's delay |\n|---|---|---|---|---|"
+    );
+    let mut bars = Vec::new();
+    let mut base_means = (0.0, 0.0);
+    let mut exp4 = serde_json::Map::new();
+    for name in ["full", "no-waiting", "no-queue", "none"] {
+        let p = policy(name, &base)?;
+        let (mut d, mut q, mut c) = (0.0, 0.0, 0.0);
+        let (mut fd, mut ad) = (0.0, 0.0);
+        for scale in [0.85, 1.0, 1.15] {
+            let runs = eval(
+                Some((&p, name)),
+                &base.with_day(DaySpec::AverageWeekday, scale),
+                spec.backend,
+            )?;
+            d += mean_of(&runs[0].runs, |m| m.delay_s_per_veh) / 3.0;
+            q += mean_of(&runs[0].runs, |m| m.queue_veh) / 3.0;
+            c += mean_of(&runs[0].runs, |m| m.co2_g_per_veh) / 3.0;
+            fd += mean_of(&runs[1].runs, |m| m.delay_s_per_veh) / 3.0;
+            ad += mean_of(&runs[2].runs, |m| m.delay_s_per_veh) / 3.0;
+        }
+        base_means = (fd, ad);
+        let pub_ = published::EXP4
+            .iter()
+            .find(|x| x.0 == name)
+            .map(|x| x.1)
+            .unwrap_or(f64::NAN);
+        let _ = writeln!(md, "| {name} | {d:.2} | {q:.2} | {c:.1} | {pub_:.2} |");
+        bars.push((name.to_string(), d));
+        exp4.insert(
+            name.into(),
+            json!({"delay_s_per_veh": d, "queue_veh": q, "co2_g_per_veh": c}),
+        );
+    }
+    let _ = writeln!(
+        md,
+        "| fixed | {:.2} | | | 49.11 |\n| actuated | {:.2} | | | 41.88 |\n",
+        base_means.0, base_means.1
+    );
+    let mut order = bars.clone();
+    order.sort_by(|a, b| a.1.total_cmp(&b.1));
+    let found: Vec<String> = order.iter().map(|(n, _)| n.clone()).collect();
+    let _ = writeln!(
+        md,
+        "Ordering found (best first): {}. The study: full < no-waiting < no-queue ≪ none.\n",
+        found.join(" < ")
+    );
+    bar_chart(
+        &figures.join("exp4_ablation.svg"),
+        "Experiment 4: reward ablation, delay averaged over ×0.85/×1.0/×1.15",
+        "delay (s/veh)",
+        &bars,
+        &[
+            (format!("fixed ({:.1})", base_means.0), base_means.0),
+            (format!("actuated ({:.1})", base_means.1), base_means.1),
+        ],
+    )?;
+    let _ = writeln!(md, "![](figures/exp4_ablation.svg)\n");
+    results.insert("experiment4".into(), Value::Object(exp4));
+    stages.push(("experiment 4".into(), t0.elapsed().as_secs_f64()));
+
+    // ---- training curves ----
+    let mut curves = Vec::new();
+    for (job, dirs) in &trained {
+        if let Ok(log) = read_log(&dirs[0]) {
+            let points = log
+                .into_iter()
+                .filter_map(|(st, d)| d.map(|d| (st as f64 / 1000.0, d)))
+                .collect();
+            curves.push(Series {
+                label: job.name.to_string(),
+                points,
+            });
+        }
+    }
+    if curves.iter().any(|c| !c.points.is_empty()) {
+        line_chart(
+            &figures.join("training_curves.svg"),
+            "Training: delay of each training episode",
+            "training steps (thousands of decisions)",
+            "episode delay (s/veh)",
+            &curves,
+            &[("actuated".into(), act), ("fixed".into(), fixed)],
+        )?;
+        let _ = writeln!(md, "## Training\n\n![](figures/training_curves.svg)\n");
+    }
+
+    // ---- confirm on SUMO ----
+    if spec.confirm_on_sumo && spec.backend == Backend::Native {
+        let t0 = Instant::now();
+        let _ = writeln!(
+            md,
+            "## Experiments 1 and 2 on SUMO\n\n| case | controller | delay native (s/veh) | delay SUMO (s/veh) |\n|---|---|---|---|"
+        );
+        for scale in [1.0, 0.85, 1.15] {
+            let inputs = base.with_day(DaySpec::AverageWeekday, scale);
+            let native = eval(Some((&full, "ppo")), &inputs, Backend::Native)?;
+            let sumo = eval(Some((&full, "ppo")), &inputs, Backend::Sumo)?;
+            for (n, s) in native.iter().zip(&sumo) {
+                let _ = writeln!(
+                    md,
+                    "| weekday ×{scale} | {} | {:.2} | {:.2} |",
+                    n.controller,
+                    mean_of(&n.runs, |m| m.delay_s_per_veh),
+                    mean_of(&s.runs, |m| m.delay_s_per_veh)
+                );
+            }
+        }
+        stages.push(("confirm on SUMO".into(), t0.elapsed().as_secs_f64()));
+    }
+
+    let total = started.elapsed().as_secs_f64();
+    stages.push(("total".into(), total));
+    let _ = writeln!(md, "\n## Stage times\n\n| stage | s |\n|---|---|");
+    for (k, v) in &stages {
+        let _ = writeln!(md, "| {k} | {v:.1} |");
+    }
+    let report = out.join("report.md");
+    std::fs::write(&report, &md)?;
+    std::fs::write(
+        out.join("results.json"),
+        serde_json::to_string_pretty(&Value::Object(results))?,
+    )?;
+    let manifest = json!({
+        "greentime_version": env!("CARGO_PKG_VERSION"),
+        "scenario": base.scenario.name,
+        "scenario_fingerprint": base.scenario.fingerprint(),
+        "counts_fingerprint": base.counts.fingerprint,
+        "backend": spec.backend,
+        "eval_seeds": seeds,
+        "train_seeds": spec.train_seeds.max(1),
+        "timesteps": s.timesteps,
+        "horizon_s": s.horizon_s,
+        "quick": spec.quick,
+        "policies": trained.iter().map(|(j, d)| json!({"name": j.name, "dirs": d})).collect::<Vec<_>>(),
+        "stage_seconds": stages.iter().map(|(k, v)| (k.clone(), json!(v))).collect::<serde_json::Map<_, _>>(),
+    });
+    std::fs::write(
+        out.join("manifest.json"),
+        serde_json::to_string_pretty(&manifest)?,
+    )?;
+    Ok(report)
+}
+
+fn summaries(runs: &[ControllerRuns]) -> Value {
+    Value::Object(
+        runs.iter()
+            .map(|r| {
+                (
+                    r.controller.clone(),
+                    Value::Object(crate::evaluate::summary(&r.runs)),
+                )
+            })
+            .collect(),
+    )
+}
+
+/// Whether a path holds a finished report (for callers that want to reuse results).
+pub fn report_exists(out: &Path) -> bool {
+    out.join("report.md").exists()
+}
