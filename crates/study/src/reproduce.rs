@@ -304,7 +304,7 @@ pub fn reproduce(spec: &ReproduceSpec) -> Result<PathBuf> {
     let fixed = mean_of(&exp1[2].runs, |m| m.delay_s_per_veh);
     let act = mean_of(&exp1[3].runs, |m| m.delay_s_per_veh);
     let ppo = mean_of(&exp1[0].runs, |m| m.delay_s_per_veh);
-    let _ = writeln!(
+    let _ = write!(
         md,
         "## Experiment 1: average weekday (the study's Table II)\n\n{HEADER}"
     );
@@ -364,7 +364,7 @@ pub fn reproduce(spec: &ReproduceSpec) -> Result<PathBuf> {
             mean_of(&runs[2].runs, |m| m.delay_s_per_veh),
             mean_of(&runs[0].runs, |m| m.delay_s_per_veh),
         );
-        let _ = writeln!(md, "### ×{scale}\n\n{HEADER}");
+        let _ = write!(md, "### ×{scale}\n\n{HEADER}");
         for (r, pub_) in runs.iter().zip([pp, pf, pa]) {
             md += &row(&r.controller, r, f, a, Some(pub_));
         }
@@ -415,7 +415,7 @@ pub fn reproduce(spec: &ReproduceSpec) -> Result<PathBuf> {
             mean_of(&runs[2].runs, |m| m.delay_s_per_veh),
             mean_of(&runs[0].runs, |m| m.delay_s_per_veh),
         );
-        let _ = writeln!(md, "### {day}\n\n{HEADER}");
+        let _ = write!(md, "### {day}\n\n{HEADER}");
         for (r, pub_) in runs.iter().zip([pp, pf, pa]) {
             md += &row(&r.controller, r, f, a, Some(pub_));
         }

@@ -1,0 +1,81 @@
+//! `reproduce --quick` runs the whole pipeline; every table and figure exists, parses and holds
+//! finite numbers.
+
+use greentime_study::Backend;
+use greentime_study::reproduce::{ReproduceSpec, reproduce};
+
+#[test]
+fn quick_reproduction_writes_every_table_and_figure() {
+    let dir = tempfile::tempdir().unwrap();
+    let spec = ReproduceSpec {
+        out: dir.path().to_path_buf(),
+        quick: true,
+        train_seeds: 1,
+        eval_seeds: vec![0, 1],
+        backend: Backend::Native,
+        confirm_on_sumo: false,
+        sumo_bin: None,
+    };
+    let report = reproduce(&spec).unwrap();
+    let md = std::fs::read_to_string(&report).unwrap();
+    for section in [
+        "## Experiment 1",
+        "## Experiment 2",
+        "### ×0.85",
+        "### ×1.15",
+        "## Experiment 3",
+        "### fri",
+        "### sat",
+        "## Experiment 4",
+        "Ordering found",
+        "## Stage times",
+    ] {
+        assert!(md.contains(section), "report lacks {section}");
+    }
+    // every table row holds numbers, and no NaN made it into the report
+    assert!(!md.contains("NaN") && !md.contains("inf"), "{md}");
+    let rows = md.lines().filter(|l| l.starts_with("| ppo |")).count();
+    assert_eq!(rows, 5, "PPO rows in experiments 1, 2 (two) and 3 (two)");
+    // tables are contiguous (a blank line would end a Markdown table)
+    assert!(!md.contains("|---|---|---|---|---|---|---|---|---|\n\n"));
+    for f in [
+        "exp1_hourly_delay.svg",
+        "exp1_hourly_queue.svg",
+        "exp1_hourly_green.svg",
+        "exp2_hourly_delay_85.svg",
+        "exp2_hourly_queue_115.svg",
+        "exp3_hourly_delay_fri.svg",
+        "exp3_hourly_queue_sat.svg",
+        "exp4_ablation.svg",
+        "training_curves.svg",
+    ] {
+        let svg = std::fs::read_to_string(dir.path().join("figures").join(f)).unwrap();
+        let doc = roxmltree::Document::parse(&svg).unwrap_or_else(|e| panic!("{f}: {e}"));
+        assert_eq!(doc.root_element().tag_name().name(), "svg", "{f}");
+        assert!(svg.contains("<text"), "{f}: axes and legend are text");
+        assert!(!svg.contains("NaN"), "{f}");
+    }
+    let results: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(dir.path().join("results.json")).unwrap())
+            .unwrap();
+    let e1 = &results["experiment1"];
+    for c in ["ppo", "fixed", "actuated"] {
+        let d = e1[c]["delay_s_per_veh"].as_f64().unwrap();
+        assert!(d.is_finite() && d > 0.0, "{c}: {d}");
+    }
+    let manifest: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(dir.path().join("manifest.json")).unwrap())
+            .unwrap();
+    assert!(manifest["stage_seconds"]["total"].as_f64().unwrap() > 0.0);
+    assert_eq!(manifest["policies"].as_array().unwrap().len(), 6);
+    // a second run reuses the trained policies
+    let again = reproduce(&spec).unwrap();
+    assert_eq!(
+        std::fs::read_to_string(again)
+            .unwrap()
+            .lines()
+            .filter(|l| l.starts_with("| ppo |"))
+            .count(),
+        5
+    );
+}
