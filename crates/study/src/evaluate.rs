@@ -98,31 +98,36 @@ pub fn evaluate(
     let jobs: Vec<(usize, u64)> = (0..names.len())
         .flat_map(|c| seeds.iter().map(move |&s| (c, s)))
         .collect();
-    let runs: Vec<Result<(usize, DayRun)>> = jobs
-        .par_iter()
-        .map(|&(c, seed)| {
-            let name = &names[c];
-            let mut controller: Box<dyn Controller> = match (c, &policy) {
-                (0, Some(p)) => Box::new(PolicyController {
-                    policy: p.clone(),
-                    name: name.clone(),
-                }),
-                _ if name == "fixed" => Box::new(FixedTime {
-                    green_s: fixed_green,
-                }),
-                _ => Box::new(Actuated { threshold_veh }),
-            };
-            let run = run_on(
-                backend,
-                sumo_bin.map(PathBuf::as_path),
-                inputs,
-                controller.as_mut(),
-                seed,
-            )
-            .with_context(|| format!("{name} seed {seed} on {backend}"))?;
-            Ok((c, run))
-        })
-        .collect();
+    // a pool of its own: the global one is sized for candle (one thread, see `main`)
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(std::thread::available_parallelism().map_or(1, usize::from))
+        .build()?;
+    let runs: Vec<Result<(usize, DayRun)>> = pool.install(|| {
+        jobs.par_iter()
+            .map(|&(c, seed)| {
+                let name = &names[c];
+                let mut controller: Box<dyn Controller> = match (c, &policy) {
+                    (0, Some(p)) => Box::new(PolicyController {
+                        policy: p.clone(),
+                        name: name.clone(),
+                    }),
+                    _ if name == "fixed" => Box::new(FixedTime {
+                        green_s: fixed_green,
+                    }),
+                    _ => Box::new(Actuated { threshold_veh }),
+                };
+                let run = run_on(
+                    backend,
+                    sumo_bin.map(PathBuf::as_path),
+                    inputs,
+                    controller.as_mut(),
+                    seed,
+                )
+                .with_context(|| format!("{name} seed {seed} on {backend}"))?;
+                Ok((c, run))
+            })
+            .collect()
+    });
     let mut out: Vec<ControllerRuns> = names
         .iter()
         .map(|n| ControllerRuns {

@@ -143,56 +143,62 @@ fn train_all(
         )
         .expect("valid template"),
     );
-    let dirs: Vec<Result<PathBuf>> = work
-        .par_iter()
-        .map(|(job, seed)| {
-            let dir = spec
-                .out
-                .join("policies")
-                .join(format!("{}-seed{seed}", job.name));
-            let inputs = base.with_day(job.day, 1.0);
-            let train_spec = TrainSpec {
-                inputs: Inputs {
-                    horizon_s: s.horizon_s,
-                    ..inputs
-                },
-                preset: job.preset,
-                form: job.form,
-                ppo: PpoConfig {
-                    total_timesteps: s.timesteps,
-                    n_steps: s.n_steps,
-                    batch_size: (s.n_steps / 2).max(1),
-                    gamma: job.gamma,
-                    seed: *seed,
-                    ..PpoConfig::default()
-                },
-                out: dir.clone(),
-                checkpoint_every: 0,
-                resume: false,
-                progress: false,
-            };
-            // reuse a policy trained with the same configuration on the same scenario and data
-            let wanted =
-                json!({"metadata": crate::train::metadata(&train_spec), "ppo": train_spec.ppo});
-            let stamp = dir.join("reproduce-job.json");
-            let reuse = std::fs::read_to_string(&stamp)
-                .ok()
-                .and_then(|t| serde_json::from_str::<Value>(&t).ok())
-                == Some(wanted.clone())
-                && dir.join("manifest.json").exists();
-            if !reuse {
-                train(&train_spec).with_context(|| format!("training {} seed {seed}", job.name))?;
-                std::fs::write(&stamp, serde_json::to_string_pretty(&wanted)?)?;
-            }
-            bar.inc(1);
-            bar.set_message(format!(
-                "{} seed {seed}{}",
-                job.name,
-                if reuse { " (reused)" } else { "" }
-            ));
-            Ok(dir)
-        })
-        .collect();
+    // a pool of its own: the global one is sized for candle (one thread, see `main`)
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(std::thread::available_parallelism().map_or(1, usize::from))
+        .build()?;
+    let dirs: Vec<Result<PathBuf>> = pool.install(|| {
+        work.par_iter()
+            .map(|(job, seed)| {
+                let dir = spec
+                    .out
+                    .join("policies")
+                    .join(format!("{}-seed{seed}", job.name));
+                let inputs = base.with_day(job.day, 1.0);
+                let train_spec = TrainSpec {
+                    inputs: Inputs {
+                        horizon_s: s.horizon_s,
+                        ..inputs
+                    },
+                    preset: job.preset,
+                    form: job.form,
+                    ppo: PpoConfig {
+                        total_timesteps: s.timesteps,
+                        n_steps: s.n_steps,
+                        batch_size: (s.n_steps / 2).max(1),
+                        gamma: job.gamma,
+                        seed: *seed,
+                        ..PpoConfig::default()
+                    },
+                    out: dir.clone(),
+                    checkpoint_every: 0,
+                    resume: false,
+                    progress: false,
+                };
+                // reuse a policy trained with the same configuration on the same scenario and data
+                let wanted =
+                    json!({"metadata": crate::train::metadata(&train_spec), "ppo": train_spec.ppo});
+                let stamp = dir.join("reproduce-job.json");
+                let reuse = std::fs::read_to_string(&stamp)
+                    .ok()
+                    .and_then(|t| serde_json::from_str::<Value>(&t).ok())
+                    == Some(wanted.clone())
+                    && dir.join("manifest.json").exists();
+                if !reuse {
+                    train(&train_spec)
+                        .with_context(|| format!("training {} seed {seed}", job.name))?;
+                    std::fs::write(&stamp, serde_json::to_string_pretty(&wanted)?)?;
+                }
+                bar.inc(1);
+                bar.set_message(format!(
+                    "{} seed {seed}{}",
+                    job.name,
+                    if reuse { " (reused)" } else { "" }
+                ));
+                Ok(dir)
+            })
+            .collect()
+    });
     bar.finish_and_clear();
     let dirs: Vec<PathBuf> = dirs.into_iter().collect::<Result<_>>()?;
     stage_times.push(("training".into(), t0.elapsed().as_secs_f64()));
