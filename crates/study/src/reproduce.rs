@@ -168,6 +168,9 @@ fn train_all(
                         batch_size: (s.n_steps / 2).max(1),
                         gamma: job.gamma,
                         seed: *seed,
+                        // as `greentime train` does by default (docs/ppo.md)
+                        normalize_obs: true,
+                        normalize_reward: true,
                         ..PpoConfig::default()
                     },
                     out: dir.clone(),

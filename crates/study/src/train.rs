@@ -74,6 +74,7 @@ struct Logger {
     bar: Option<ProgressBar>,
     recent_delay: Vec<f64>,
     recent_return: Vec<f64>,
+    episodes: usize,
 }
 
 impl Callback for Logger {
@@ -104,6 +105,7 @@ impl Callback for Logger {
                 path: LOG_FILE.into(),
                 source: e,
             })?;
+        self.episodes += log.episodes;
         if let Some(d) = delay {
             self.recent_delay.push(d);
         }
@@ -121,8 +123,8 @@ impl Callback for Logger {
             };
             bar.set_position(ppo.num_timesteps());
             bar.set_message(format!(
-                "episodes {} · return {:.1} · delay {:.2} s/veh",
-                log.rollout,
+                "episodes {} · recent return {:.1} · recent delay {:.2} s/veh",
+                self.episodes,
                 last(&self.recent_return),
                 last(&self.recent_delay)
             ));
@@ -187,6 +189,7 @@ pub fn train(spec: &TrainSpec) -> Result<TrainOutcome> {
         bar: bar.clone(),
         recent_delay: Vec::new(),
         recent_return: Vec::new(),
+        episodes: 0,
     };
     let every = if spec.checkpoint_every == 0 {
         u64::MAX
