@@ -285,6 +285,35 @@ pub fn reproduce(spec: &ReproduceSpec) -> Result<PathBuf> {
     let eval = |p: Option<(&Policy, &str)>, inputs: &Inputs, backend: Backend| {
         evaluate(p, inputs, seeds, backend, spec.sumo_bin.as_ref(), 50.0)
     };
+    // PPO's delay over the training seeds (each seed's policy evaluated on the same seeds)
+    let spread = |name: &str, inputs: &Inputs| -> Result<String> {
+        let dirs = &trained
+            .iter()
+            .find(|(j, _)| j.name == name)
+            .expect("known job")
+            .1;
+        if dirs.len() < 2 {
+            return Ok(String::new());
+        }
+        let mut means = Vec::new();
+        for dir in dirs {
+            let p = load_policy(dir, inputs)?.0;
+            let runs = evaluate(
+                Some((&p, name)),
+                inputs,
+                seeds,
+                spec.backend,
+                spec.sumo_bin.as_ref(),
+                50.0,
+            )?;
+            means.push(mean_of(&runs[0].runs, |m| m.delay_s_per_veh));
+        }
+        let (m, sd) = mean_std(&means);
+        Ok(format!(
+            "Across {} training seeds, PPO's delay is {m:.2} ± {sd:.2} s/veh (the std of the per-policy means).\n\n",
+            dirs.len()
+        ))
+    };
     let mut results = serde_json::Map::new();
     let mut md = String::new();
     let _ = writeln!(
@@ -335,6 +364,21 @@ pub fn reproduce(spec: &ReproduceSpec) -> Result<PathBuf> {
             "PPO does not beat actuated here"
         }
     );
+    let co2 = |i: usize| mean_of(&exp1[i].runs, |m| m.co2_g_per_veh);
+    let fuel = |i: usize| mean_of(&exp1[i].runs, |m| m.fuel_g_per_veh);
+    let _ = writeln!(
+        md,
+        "CO2 (g/veh), fixed / actuated / PPO: study 261.2 / 236.3 / 200.4 (PPO −23.3% vs fixed), here {:.1} / {:.1} / {:.1} ({}); fuel: study 83.3 / 75.4 / 63.9, here {:.1} / {:.1} / {:.1} ({}).\n",
+        co2(2),
+        co2(3),
+        co2(0),
+        pct(co2(0), co2(2)),
+        fuel(2),
+        fuel(3),
+        fuel(0),
+        pct(fuel(0), fuel(2))
+    );
+    md += &spread("full", &base)?;
     let shown = [exp1[0].clone(), exp1[2].clone(), exp1[3].clone()];
     band_chart(
         &figures.join("exp1_hourly_delay.svg"),
@@ -402,6 +446,7 @@ pub fn reproduce(spec: &ReproduceSpec) -> Result<PathBuf> {
             md,
             "![](figures/exp2_hourly_delay_{tag}.svg)\n![](figures/exp2_hourly_queue_{tag}.svg)\n"
         );
+        md += &spread("full", &inputs)?;
         exp2.insert(format!("x{scale}"), summaries(&runs));
     }
     results.insert("experiment2".into(), Value::Object(exp2));
@@ -452,6 +497,7 @@ pub fn reproduce(spec: &ReproduceSpec) -> Result<PathBuf> {
             md,
             "![](figures/exp3_hourly_delay_{day}.svg)\n![](figures/exp3_hourly_queue_{day}.svg)\n"
         );
+        md += &spread("weekday-mix", &inputs)?;
         exp3.insert(day.to_string(), summaries(&runs));
     }
     results.insert("experiment3".into(), Value::Object(exp3));
@@ -580,6 +626,9 @@ pub fn reproduce(spec: &ReproduceSpec) -> Result<PathBuf> {
     }
     let report = out.join("report.md");
     std::fs::write(&report, &md)?;
+    let mut csv = String::from("path,value\n");
+    flatten(&Value::Object(results.clone()), String::new(), &mut csv);
+    std::fs::write(out.join("results.csv"), csv)?;
     std::fs::write(
         out.join("results.json"),
         serde_json::to_string_pretty(&Value::Object(results))?,
@@ -603,6 +652,26 @@ pub fn reproduce(spec: &ReproduceSpec) -> Result<PathBuf> {
         serde_json::to_string_pretty(&manifest)?,
     )?;
     Ok(report)
+}
+
+/// One `path,value` CSV line per number of a JSON tree (e.g. `experiment1/ppo/delay_s_per_veh`).
+fn flatten(v: &Value, path: String, out: &mut String) {
+    match v {
+        Value::Object(m) => {
+            for (k, x) in m {
+                let p = if path.is_empty() {
+                    k.clone()
+                } else {
+                    format!("{path}/{k}")
+                };
+                flatten(x, p, out);
+            }
+        }
+        Value::Number(n) => {
+            let _ = writeln!(out, "{path},{n}");
+        }
+        _ => {}
+    }
 }
 
 fn summaries(runs: &[ControllerRuns]) -> Value {
