@@ -412,40 +412,14 @@ pub fn reproduce(spec: &ReproduceSpec) -> Result<PathBuf> {
     for (scale, pf, pa, pp) in published::EXP2 {
         let inputs = base.with_day(DaySpec::AverageWeekday, scale);
         let runs = eval(Some((&full, "ppo")), &inputs, spec.backend)?;
-        let (f, a, p) = (
-            mean_of(&runs[1].runs, |m| m.delay_s_per_veh),
-            mean_of(&runs[2].runs, |m| m.delay_s_per_veh),
-            mean_of(&runs[0].runs, |m| m.delay_s_per_veh),
-        );
-        let _ = write!(md, "### ×{scale}\n\n{HEADER}");
-        for (r, pub_) in runs.iter().zip([pp, pf, pa]) {
-            md += &row(&r.controller, r, f, a, Some(pub_));
-        }
-        let _ = writeln!(
-            md,
-            "\nPPO {} vs fixed, {} vs actuated (study: {} / {}).\n",
-            pct(p, f),
-            pct(p, a),
-            pct(pp, pf),
-            pct(pp, pa)
-        );
         let tag = format!("{}", (scale * 100.0).round() as u32);
-        band_chart(
-            &figures.join(format!("exp2_hourly_delay_{tag}.svg")),
-            &format!("Experiment 2: delay by hour, demand ×{scale}"),
-            "delay (s/veh)",
-            &hourly_bands(&runs, |h| h.delay_s_per_veh),
-        )?;
-        band_chart(
-            &figures.join(format!("exp2_hourly_queue_{tag}.svg")),
-            &format!("Experiment 2: queue by hour, demand ×{scale}"),
-            "queue (veh)",
-            &hourly_bands(&runs, |h| h.queue_veh),
-        )?;
-        let _ = writeln!(
-            md,
-            "![](figures/exp2_hourly_delay_{tag}.svg)\n![](figures/exp2_hourly_queue_{tag}.svg)\n"
-        );
+        let case = Case {
+            experiment: 2,
+            title: format!("×{scale}"),
+            tag,
+            published: (pf, pa, pp),
+        };
+        case_section(&mut md, &figures, &case, &runs)?;
         md += &spread("full", &inputs)?;
         exp2.insert(format!("x{scale}"), summaries(&runs));
     }
@@ -464,39 +438,13 @@ pub fn reproduce(spec: &ReproduceSpec) -> Result<PathBuf> {
         let d = if day == "fri" { Day::Fri } else { Day::Sat };
         let inputs = base.with_day(DaySpec::One(d), 1.0);
         let runs = eval(Some((&mix, "ppo")), &inputs, spec.backend)?;
-        let (f, a, p) = (
-            mean_of(&runs[1].runs, |m| m.delay_s_per_veh),
-            mean_of(&runs[2].runs, |m| m.delay_s_per_veh),
-            mean_of(&runs[0].runs, |m| m.delay_s_per_veh),
-        );
-        let _ = write!(md, "### {day}\n\n{HEADER}");
-        for (r, pub_) in runs.iter().zip([pp, pf, pa]) {
-            md += &row(&r.controller, r, f, a, Some(pub_));
-        }
-        let _ = writeln!(
-            md,
-            "\nPPO {} vs fixed, {} vs actuated (study: {} / {}).\n",
-            pct(p, f),
-            pct(p, a),
-            pct(pp, pf),
-            pct(pp, pa)
-        );
-        band_chart(
-            &figures.join(format!("exp3_hourly_delay_{day}.svg")),
-            &format!("Experiment 3: delay by hour, {day}"),
-            "delay (s/veh)",
-            &hourly_bands(&runs, |h| h.delay_s_per_veh),
-        )?;
-        band_chart(
-            &figures.join(format!("exp3_hourly_queue_{day}.svg")),
-            &format!("Experiment 3: queue by hour, {day}"),
-            "queue (veh)",
-            &hourly_bands(&runs, |h| h.queue_veh),
-        )?;
-        let _ = writeln!(
-            md,
-            "![](figures/exp3_hourly_delay_{day}.svg)\n![](figures/exp3_hourly_queue_{day}.svg)\n"
-        );
+        let case = Case {
+            experiment: 3,
+            title: day.to_string(),
+            tag: day.to_string(),
+            published: (pf, pa, pp),
+        };
+        case_section(&mut md, &figures, &case, &runs)?;
         md += &spread("weekday-mix", &inputs)?;
         exp3.insert(day.to_string(), summaries(&runs));
     }
@@ -652,6 +600,62 @@ pub fn reproduce(spec: &ReproduceSpec) -> Result<PathBuf> {
         serde_json::to_string_pretty(&manifest)?,
     )?;
     Ok(report)
+}
+
+/// One evaluated case of experiments 2 and 3.
+struct Case {
+    experiment: u32,
+    title: String,
+    /// File-name tag of its figures.
+    tag: String,
+    /// The study's delays: fixed, actuated, PPO.
+    published: (f64, f64, f64),
+}
+
+/// The case's table (PPO, fixed, actuated), its comparison line and its hourly figures.
+fn case_section(
+    md: &mut String,
+    figures: &Path,
+    case: &Case,
+    runs: &[ControllerRuns],
+) -> Result<()> {
+    let (pf, pa, pp) = case.published;
+    let delay = |i: usize| mean_of(&runs[i].runs, |m| m.delay_s_per_veh);
+    let (p, f, a) = (delay(0), delay(1), delay(2));
+    let _ = write!(md, "### {}\n\n{HEADER}", case.title);
+    for (r, published) in runs.iter().zip([pp, pf, pa]) {
+        *md += &row(&r.controller, r, f, a, Some(published));
+    }
+    let _ = writeln!(
+        md,
+        "\nPPO {} vs fixed, {} vs actuated (study: {} / {}).\n",
+        pct(p, f),
+        pct(p, a),
+        pct(pp, pf),
+        pct(pp, pa)
+    );
+    let (e, tag) = (case.experiment, &case.tag);
+    for (what, unit, f) in [
+        (
+            "delay",
+            "delay (s/veh)",
+            (|h: &greentime_simulator::HourMetrics| h.delay_s_per_veh) as fn(&_) -> f64,
+        ),
+        ("queue", "queue on the controlled lanes (veh)", |h| {
+            h.queue_veh
+        }),
+    ] {
+        let file = format!("exp{e}_hourly_{what}_{tag}.svg");
+        band_chart(
+            &figures.join(&file),
+            &format!("Experiment {e}: {what} by hour, {}", case.title),
+            unit,
+            &hourly_bands(runs, f),
+        )?;
+        let _ = writeln!(md, "![](figures/{file})");
+    }
+    md.push('\n');
+    Ok(())
 }
 
 /// One `path,value` CSV line per number of a JSON tree (e.g. `experiment1/ppo/delay_s_per_veh`).
