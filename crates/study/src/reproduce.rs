@@ -282,8 +282,25 @@ pub fn reproduce(spec: &ReproduceSpec) -> Result<PathBuf> {
         Ok(load_policy(dir, inputs)?.0)
     };
     let seeds = &spec.eval_seeds;
+    // evaluations: exp. 1 (2), exp. 2 (2), exp. 3 (2), exp. 4 (4 variants × 3 scales), SUMO (6)
+    let n_evals = 18 + if spec.confirm_on_sumo { 6 } else { 0 };
+    let bar = ProgressBar::new(n_evals).with_style(
+        ProgressStyle::with_template(
+            "reproduce: evaluating [{bar:30}] {pos}/{len} cases · {elapsed} · ETA {eta} · {msg}",
+        )
+        .expect("valid template"),
+    );
     let eval = |p: Option<(&Policy, &str)>, inputs: &Inputs, backend: Backend| {
-        evaluate(p, inputs, seeds, backend, spec.sumo_bin.as_ref(), 50.0)
+        bar.set_message(format!(
+            "{} on {} ×{}, seeds {:?}, {backend}",
+            p.map_or("baselines", |p| p.1),
+            inputs.day,
+            inputs.scale,
+            seeds
+        ));
+        let r = evaluate(p, inputs, seeds, backend, spec.sumo_bin.as_ref(), 50.0);
+        bar.inc(1);
+        r
     };
     // PPO's delay over the training seeds (each seed's policy evaluated on the same seeds)
     let spread = |name: &str, inputs: &Inputs| -> Result<String> {
@@ -547,25 +564,32 @@ pub fn reproduce(spec: &ReproduceSpec) -> Result<PathBuf> {
         let t0 = Instant::now();
         let _ = writeln!(
             md,
-            "## Experiments 1 and 2 on SUMO\n\n| case | controller | delay native (s/veh) | delay SUMO (s/veh) |\n|---|---|---|---|"
+            "## Experiments 1 and 2 on SUMO\n\nThe same policy and seeds, native engine / SUMO 1.28 over TraCI.\n\n| case | controller | delay (s/veh) | queue (veh) | throughput (veh) | CO2 (g/veh) | fuel (g/veh) |\n|---|---|---|---|---|---|---|"
         );
         for scale in [1.0, 0.85, 1.15] {
             let inputs = base.with_day(DaySpec::AverageWeekday, scale);
             let native = eval(Some((&full, "ppo")), &inputs, Backend::Native)?;
             let sumo = eval(Some((&full, "ppo")), &inputs, Backend::Sumo)?;
             for (n, s) in native.iter().zip(&sumo) {
+                let both = |f: fn(&greentime_simulator::Metrics) -> f64| {
+                    format!("{:.2} / {:.2}", mean_of(&n.runs, f), mean_of(&s.runs, f))
+                };
                 let _ = writeln!(
                     md,
-                    "| weekday ×{scale} | {} | {:.2} | {:.2} |",
+                    "| weekday ×{scale} | {} | {} | {} | {} | {} | {} |",
                     n.controller,
-                    mean_of(&n.runs, |m| m.delay_s_per_veh),
-                    mean_of(&s.runs, |m| m.delay_s_per_veh)
+                    both(|m| m.delay_s_per_veh),
+                    both(|m| m.queue_veh),
+                    both(|m| m.throughput_veh),
+                    both(|m| m.co2_g_per_veh),
+                    both(|m| m.fuel_g_per_veh)
                 );
             }
         }
         stages.push(("confirm on SUMO".into(), t0.elapsed().as_secs_f64()));
     }
 
+    bar.finish_and_clear();
     let total = started.elapsed().as_secs_f64();
     stages.push(("total".into(), total));
     let _ = writeln!(md, "\n## Stage times\n\n| stage | s |\n|---|---|");
