@@ -94,8 +94,7 @@ fn a_policy_for_another_scenario_or_a_damaged_file_is_refused() {
     let mut other = inputs.clone();
     other.scenario.signal.fixed_green_s = 31;
     let e = load_policy(dir.path(), &other)
-        .err()
-        .expect("another scenario")
+        .expect_err("another scenario")
         .to_string();
     assert!(
         e.contains("trained on scenario") && e.contains("fingerprint"),
@@ -107,7 +106,7 @@ fn a_policy_for_another_scenario_or_a_damaged_file_is_refused() {
     std::fs::write(&w, &bytes[..bytes.len() / 2]).unwrap();
     let e = format!(
         "{:#}",
-        load_policy(dir.path(), &inputs).err().expect("truncated")
+        load_policy(dir.path(), &inputs).expect_err("truncated")
     );
     assert!(e.contains("policy.safetensors"), "{e}");
 }
