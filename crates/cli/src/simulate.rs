@@ -203,7 +203,7 @@ pub struct TuneArgs {
     #[arg(long, default_value = "0-4", value_parser = parse_seeds)]
     pub seeds: std::vec::Vec<u64>,
     /// Thresholds T to try, halting vehicles.
-    #[arg(long, value_delimiter = ',', default_values_t = [10.0, 15.0, 20.0, 25.0, 30.0, 40.0, 50.0, 60.0, 75.0, 100.0])]
+    #[arg(long, value_delimiter = ',', default_values_t = [10.0, 20.0, 30.0, 40.0, 50.0, 60.0, 75.0, 100.0, 150.0, 200.0, 300.0, 500.0])]
     pub grid: Vec<f64>,
     /// Also write the table as CSV here.
     #[arg(long)]

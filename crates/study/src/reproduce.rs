@@ -714,8 +714,3 @@ fn summaries(runs: &[ControllerRuns]) -> Value {
             .collect(),
     )
 }
-
-/// Whether a path holds a finished report (for callers that want to reuse results).
-pub fn report_exists(out: &Path) -> bool {
-    out.join("report.md").exists()
-}
