@@ -356,6 +356,12 @@ pub fn reproduce(spec: &ReproduceSpec) -> Result<PathBuf> {
     let mut exp1 = eval(Some((&full, "ppo")), &base, spec.backend)?;
     let sf = eval(Some((&study_form, "ppo (study form)")), &base, spec.backend)?;
     exp1.insert(1, sf[0].clone());
+    // an extra baseline: the actuated rule with T grid-searched on these data (seeds 0-4)
+    let (tuned_t, tuned) = tune_actuated(&base, seeds)?;
+    exp1.push(ControllerRuns {
+        controller: format!("actuated (T = {tuned_t} tuned)"),
+        runs: tuned,
+    });
     let fixed = mean_of(&exp1[2].runs, |m| m.delay_s_per_veh);
     let act = mean_of(&exp1[3].runs, |m| m.delay_s_per_veh);
     let ppo = mean_of(&exp1[0].runs, |m| m.delay_s_per_veh);
@@ -396,6 +402,18 @@ pub fn reproduce(spec: &ReproduceSpec) -> Result<PathBuf> {
         pct(fuel(0), fuel(2))
     );
     md += &spread("full", &base)?;
+    let tuned_delay = mean_of(&exp1[4].runs, |m| m.delay_s_per_veh);
+    let _ = writeln!(
+        md,
+        "Against the actuated rule with T tuned on these data ({}), PPO is {} ({}).\n",
+        exp1[4].controller,
+        pct(ppo, tuned_delay),
+        if ppo < tuned_delay {
+            "PPO still wins"
+        } else {
+            "the tuned classical rule wins: the margin above is over the study's T = 50"
+        }
+    );
     let shown = [exp1[0].clone(), exp1[2].clone(), exp1[3].clone()];
     band_chart(
         &figures.join("exp1_hourly_delay.svg"),
@@ -624,6 +642,30 @@ pub fn reproduce(spec: &ReproduceSpec) -> Result<PathBuf> {
         serde_json::to_string_pretty(&manifest)?,
     )?;
     Ok(report)
+}
+
+/// The actuated rule's threshold with the lowest mean delay over `seeds` on the native engine,
+/// and its runs.
+fn tune_actuated(inputs: &Inputs, seeds: &[u64]) -> Result<(f64, Vec<greentime_control::DayRun>)> {
+    let mut best: Option<(f64, f64, Vec<greentime_control::DayRun>)> = None;
+    for t in [50.0, 75.0, 100.0, 150.0, 200.0, 300.0] {
+        let mut runs = Vec::new();
+        for &seed in seeds {
+            runs.push(crate::run::run_on(
+                Backend::Native,
+                None,
+                inputs,
+                &mut greentime_control::Actuated { threshold_veh: t },
+                seed,
+            )?);
+        }
+        let d = mean_of(&runs, |m| m.delay_s_per_veh);
+        if best.as_ref().is_none_or(|b| d < b.1) {
+            best = Some((t, d, runs));
+        }
+    }
+    let (t, _, runs) = best.expect("a non-empty grid");
+    Ok((t, runs))
 }
 
 /// One evaluated case of experiments 2 and 3.
