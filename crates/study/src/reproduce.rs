@@ -303,7 +303,7 @@ pub fn reproduce(spec: &ReproduceSpec) -> Result<PathBuf> {
         r
     };
     // PPO's delay over the training seeds (each seed's policy evaluated on the same seeds)
-    let spread = |name: &str, inputs: &Inputs| -> Result<String> {
+    let spread = |name: &str, cases: &[Inputs]| -> Result<String> {
         let dirs = &trained
             .iter()
             .find(|(j, _)| j.name == name)
@@ -314,16 +314,21 @@ pub fn reproduce(spec: &ReproduceSpec) -> Result<PathBuf> {
         }
         let mut means = Vec::new();
         for dir in dirs {
-            let p = load_policy(dir, inputs)?.0;
-            let runs = evaluate(
-                Some((&p, name)),
-                inputs,
-                seeds,
-                spec.backend,
-                spec.sumo_bin.as_ref(),
-                50.0,
-            )?;
-            means.push(mean_of(&runs[0].runs, |m| m.delay_s_per_veh));
+            // the policy's delay averaged over the cases
+            let mut d = 0.0;
+            for inputs in cases {
+                let p = load_policy(dir, inputs)?.0;
+                let runs = evaluate(
+                    Some((&p, name)),
+                    inputs,
+                    seeds,
+                    spec.backend,
+                    spec.sumo_bin.as_ref(),
+                    50.0,
+                )?;
+                d += mean_of(&runs[0].runs, |m| m.delay_s_per_veh) / cases.len() as f64;
+            }
+            means.push(d);
         }
         let (m, sd) = mean_std(&means);
         Ok(format!(
@@ -401,7 +406,7 @@ pub fn reproduce(spec: &ReproduceSpec) -> Result<PathBuf> {
         fuel(0),
         pct(fuel(0), fuel(2))
     );
-    md += &spread("full", &base)?;
+    md += &spread("full", std::slice::from_ref(&base))?;
     let tuned_delay = mean_of(&exp1[4].runs, |m| m.delay_s_per_veh);
     let _ = writeln!(
         md,
@@ -455,7 +460,7 @@ pub fn reproduce(spec: &ReproduceSpec) -> Result<PathBuf> {
             published: (pf, pa, pp),
         };
         case_section(&mut md, &figures, &case, &runs)?;
-        md += &spread("full", &inputs)?;
+        md += &spread("full", std::slice::from_ref(&inputs))?;
         exp2.insert(format!("x{scale}"), summaries(&runs));
     }
     results.insert("experiment2".into(), Value::Object(exp2));
@@ -480,7 +485,7 @@ pub fn reproduce(spec: &ReproduceSpec) -> Result<PathBuf> {
             published: (pf, pa, pp),
         };
         case_section(&mut md, &figures, &case, &runs)?;
-        md += &spread("weekday-mix", &inputs)?;
+        md += &spread("weekday-mix", std::slice::from_ref(&inputs))?;
         exp3.insert(day.to_string(), summaries(&runs));
     }
     results.insert("experiment3".into(), Value::Object(exp3));
@@ -495,6 +500,7 @@ pub fn reproduce(spec: &ReproduceSpec) -> Result<PathBuf> {
     let mut bars = Vec::new();
     let mut base_means = (0.0, 0.0);
     let mut exp4 = serde_json::Map::new();
+    let mut ablation_spread = Vec::new();
     for name in ["full", "no-waiting", "no-queue", "none"] {
         let p = policy(name, &base)?;
         let (mut d, mut q, mut c) = (0.0, 0.0, 0.0);
@@ -518,6 +524,14 @@ pub fn reproduce(spec: &ReproduceSpec) -> Result<PathBuf> {
             .map(|x| x.1)
             .unwrap_or(f64::NAN);
         let _ = writeln!(md, "| {name} | {d:.2} | {q:.2} | {c:.1} | {pub_:.2} |");
+        let scales: Vec<Inputs> = [0.85, 1.0, 1.15]
+            .iter()
+            .map(|&k| base.with_day(DaySpec::AverageWeekday, k))
+            .collect();
+        let sp = spread(name, &scales)?;
+        if !sp.is_empty() {
+            ablation_spread.push(format!("{name}: {}", sp.trim()));
+        }
         bars.push((name.to_string(), d));
         exp4.insert(
             name.into(),
@@ -537,6 +551,12 @@ pub fn reproduce(spec: &ReproduceSpec) -> Result<PathBuf> {
         "Ordering found (best first): {}. The study: full < no-waiting < no-queue ≪ none.\n",
         found.join(" < ")
     );
+    for line in &ablation_spread {
+        let _ = writeln!(md, "- {line}");
+    }
+    if !ablation_spread.is_empty() {
+        md.push('\n');
+    }
     bar_chart(
         &figures.join("exp4_ablation.svg"),
         "Experiment 4: reward ablation, delay averaged over ×0.85/×1.0/×1.15",
