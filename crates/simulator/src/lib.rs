@@ -73,50 +73,33 @@ pub trait Simulator {
     fn finish(&mut self) -> Result<RunTotals, SimError>;
 }
 
-impl<T: Simulator + ?Sized> Simulator for &mut T {
-    fn lane_ids(&self) -> Vec<String> {
-        (**self).lane_ids()
-    }
-    fn set_signal(&mut self, state: &str) -> Result<(), SimError> {
-        (**self).set_signal(state)
-    }
-    fn hold_signal(&mut self, steps: u32) {
-        (**self).hold_signal(steps)
-    }
-    fn step(&mut self) -> Result<StepStats, SimError> {
-        (**self).step()
-    }
-    fn time_s(&self) -> u32 {
-        (**self).time_s()
-    }
-    fn readings(&self) -> &[LaneReading] {
-        (**self).readings()
-    }
-    fn finish(&mut self) -> Result<RunTotals, SimError> {
-        (**self).finish()
-    }
+/// A simulator behind a reference or a box is a simulator.
+macro_rules! forward_simulator {
+    ($($ptr:ty),*) => {$(
+        impl<T: Simulator + ?Sized> Simulator for $ptr {
+            fn lane_ids(&self) -> Vec<String> {
+                (**self).lane_ids()
+            }
+            fn set_signal(&mut self, state: &str) -> Result<(), SimError> {
+                (**self).set_signal(state)
+            }
+            fn hold_signal(&mut self, steps: u32) {
+                (**self).hold_signal(steps)
+            }
+            fn step(&mut self) -> Result<StepStats, SimError> {
+                (**self).step()
+            }
+            fn time_s(&self) -> u32 {
+                (**self).time_s()
+            }
+            fn readings(&self) -> &[LaneReading] {
+                (**self).readings()
+            }
+            fn finish(&mut self) -> Result<RunTotals, SimError> {
+                (**self).finish()
+            }
+        }
+    )*};
 }
 
-impl<T: Simulator + ?Sized> Simulator for Box<T> {
-    fn lane_ids(&self) -> Vec<String> {
-        (**self).lane_ids()
-    }
-    fn set_signal(&mut self, state: &str) -> Result<(), SimError> {
-        (**self).set_signal(state)
-    }
-    fn hold_signal(&mut self, steps: u32) {
-        (**self).hold_signal(steps)
-    }
-    fn step(&mut self) -> Result<StepStats, SimError> {
-        (**self).step()
-    }
-    fn time_s(&self) -> u32 {
-        (**self).time_s()
-    }
-    fn readings(&self) -> &[LaneReading] {
-        (**self).readings()
-    }
-    fn finish(&mut self) -> Result<RunTotals, SimError> {
-        (**self).finish()
-    }
-}
+forward_simulator!(&mut T, Box<T>);
