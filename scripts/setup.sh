@@ -8,4 +8,6 @@ if [ "$have" != "$want" ]; then
   python3 -m pip install --quiet --disable-pip-version-check "eclipse-sumo==$want"
 fi
 home=$(python3 -c "import sumo; print(sumo.SUMO_HOME)")
-"$home/bin/sumo" --version | head -n 1
+# not `| head -n 1`: with pipefail, sumo may die of SIGPIPE and fail the script
+version=$("$home/bin/sumo" --version)
+echo "${version%%$'\n'*}"
