@@ -3,6 +3,7 @@
 use std::path::Path;
 
 use anyhow::{Result, anyhow};
+use plotters::coord::types::RangedCoordf64;
 use plotters::prelude::*;
 
 /// One line of a figure.
@@ -19,6 +20,50 @@ const COLORS: [RGBColor; 6] = [
     RGBColor(148, 103, 189),
     RGBColor(140, 86, 75),
 ];
+
+type Chart<'a, 'b> = ChartContext<'a, SVGBackend<'b>, Cartesian2d<RangedCoordf64, RangedCoordf64>>;
+
+/// Dashed horizontal reference lines (label, y) across `x`, coloured after `first_color` series.
+fn draw_references(
+    chart: &mut Chart,
+    references: &[(String, f64)],
+    x: (f64, f64),
+    first_color: usize,
+    width: u32,
+) -> Result<()> {
+    for (i, (label, y)) in references.iter().enumerate() {
+        let color = COLORS[(first_color + i) % COLORS.len()];
+        let style = ShapeStyle {
+            color: color.to_rgba(),
+            filled: false,
+            stroke_width: width,
+        };
+        chart
+            .draw_series(DashedLineSeries::new(
+                vec![(x.0, *y), (x.1, *y)],
+                8,
+                6,
+                style,
+            ))?
+            .label(label.clone())
+            .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], style));
+    }
+    Ok(())
+}
+
+/// The legend box, at `position` (plotters' default when `None`).
+fn draw_legend<'a>(chart: &mut Chart<'a, 'a>, position: Option<SeriesLabelPosition>) -> Result<()> {
+    let mut labels = chart.configure_series_labels();
+    if let Some(p) = position {
+        labels.position(p);
+    }
+    labels
+        .background_style(WHITE.mix(0.85))
+        .border_style(BLACK)
+        .label_font(("sans-serif", 14))
+        .draw()?;
+    Ok(())
+}
 
 /// A line chart with axis labels (units included by the caller), a legend, and optional
 /// horizontal reference lines (label, y).
@@ -73,24 +118,8 @@ pub fn line_chart(
                 PathElement::new(vec![(x, y), (x + 20, y)], color.stroke_width(2))
             });
     }
-    for (i, (label, y)) in references.iter().enumerate() {
-        let color = COLORS[(series.len() + i) % COLORS.len()];
-        let style = ShapeStyle {
-            color: color.to_rgba(),
-            filled: false,
-            stroke_width: 1,
-        };
-        chart
-            .draw_series(DashedLineSeries::new(vec![(x0, *y), (x1, *y)], 8, 6, style))?
-            .label(label.clone())
-            .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], style));
-    }
-    chart
-        .configure_series_labels()
-        .background_style(WHITE.mix(0.85))
-        .border_style(BLACK)
-        .label_font(("sans-serif", 14))
-        .draw()?;
+    draw_references(&mut chart, references, (x0, x1), series.len(), 1)?;
+    draw_legend(&mut chart, None)?;
     root.present()?;
     Ok(())
 }
@@ -143,13 +172,7 @@ pub fn band_chart(path: &Path, title: &str, y_label: &str, bands: &[Band]) -> Re
                 PathElement::new(vec![(x, y), (x + 20, y)], color.stroke_width(2))
             });
     }
-    chart
-        .configure_series_labels()
-        .position(SeriesLabelPosition::UpperLeft)
-        .background_style(WHITE.mix(0.85))
-        .border_style(BLACK)
-        .label_font(("sans-serif", 14))
-        .draw()?;
+    draw_legend(&mut chart, Some(SeriesLabelPosition::UpperLeft))?;
     root.present()?;
     Ok(())
 }
@@ -206,30 +229,9 @@ pub fn bar_chart(
             ("sans-serif", 14),
         )))?;
     }
-    for (i, (label, y)) in references.iter().enumerate() {
-        let color = COLORS[(bars.len() + i) % COLORS.len()];
-        let style = ShapeStyle {
-            color: color.to_rgba(),
-            filled: false,
-            stroke_width: 2,
-        };
-        chart
-            .draw_series(DashedLineSeries::new(
-                vec![(0.0, *y), (n as f64, *y)],
-                8,
-                6,
-                style,
-            ))?
-            .label(label.clone())
-            .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], style));
-    }
+    draw_references(&mut chart, references, (0.0, n as f64), bars.len(), 2)?;
     if !references.is_empty() {
-        chart
-            .configure_series_labels()
-            .background_style(WHITE.mix(0.85))
-            .border_style(BLACK)
-            .label_font(("sans-serif", 14))
-            .draw()?;
+        draw_legend(&mut chart, None)?;
     }
     root.present()?;
     Ok(())
