@@ -23,6 +23,10 @@ enum Command {
     Simulate(simulate::SimulateArgs),
     /// Grid-search the actuated controller's threshold T over the horizon.
     TuneActuated(simulate::TuneArgs),
+    /// Grid-search the max-pressure controller's threshold T over the horizon.
+    TuneMaxPressure(simulate::TuneArgs),
+    /// Measure each controlled lane's saturation flow (Webster's input) on a backend.
+    SaturationFlow(simulate::SaturationArgs),
     /// Time the same day on the native engine and on `sumo` standalone.
     Bench(bench::BenchArgs),
     /// Reproduce the study: experiments 1-4, report, tables and figures.
@@ -47,7 +51,9 @@ fn main() {
     let cli = Cli::parse();
     let result = match cli.command {
         Command::Simulate(a) => simulate::simulate(&a),
-        Command::TuneActuated(a) => simulate::tune_actuated(&a),
+        Command::TuneActuated(a) => simulate::tune(&a, simulate::Tuned::Actuated),
+        Command::TuneMaxPressure(a) => simulate::tune(&a, simulate::Tuned::MaxPressure),
+        Command::SaturationFlow(a) => simulate::saturation_flow(&a),
         Command::Bench(a) => bench::bench(&a),
         Command::ExportSumo(a) => export::export_sumo(&a),
         Command::Validate(a) => validate::validate(&a),

@@ -4,7 +4,7 @@ use std::path::{Path, PathBuf};
 
 use anyhow::{Context, Result};
 use clap::{Args, ValueEnum};
-use greentime_control::{Actuated, Controller, DayRun, FixedTime};
+use greentime_control::{Actuated, Controller, DayRun, FixedTime, GapActuated, MaxPressure};
 use greentime_simulator::Metrics;
 use indicatif::{ProgressBar, ProgressStyle};
 use rayon::prelude::*;
@@ -20,6 +20,12 @@ pub enum ControllerKind {
     Actuated,
     /// A trained PPO policy (`--policy DIR`), deterministic actions.
     Policy,
+    /// Hourly fixed-time plans from Webster's formula on the counts and measured saturation flows.
+    Webster,
+    /// Green from the phase's pressure: upstream halting − downstream vehicles (`--pressure-threshold`).
+    MaxPressure,
+    /// Gap-based actuation: minimum green, extended while detectors see headways under `--max-gap`.
+    GapActuated,
 }
 
 /// Backend options shared by the commands.
@@ -53,6 +59,24 @@ pub struct ControllerArgs {
     /// Actuated threshold T, halting vehicles.
     #[arg(long, default_value_t = 50.0, allow_negative_numbers = true)]
     pub threshold: f64,
+    /// Max-pressure threshold T, vehicles of pressure for the longest green (tuned by
+    /// `tune-max-pressure` on the default weekday).
+    #[arg(long, default_value_t = DEFAULT_PRESSURE_THRESHOLD, allow_negative_numbers = true)]
+    pub pressure_threshold: f64,
+    /// Gap-actuated max gap, s: a headway at the detector shorter than this extends the green.
+    #[arg(long, default_value_t = 3.0, allow_negative_numbers = true)]
+    pub max_gap: f64,
+}
+
+/// `tune-max-pressure`'s best threshold on the default weekday, 5 seeds (see docs/baselines.md).
+pub const DEFAULT_PRESSURE_THRESHOLD: f64 = 150.0;
+
+fn positive(option: &str, value: f64, what: &str) -> Result<f64> {
+    if value.is_finite() && value > 0.0 {
+        Ok(value)
+    } else {
+        anyhow::bail!("{option}: {value} is not a positive {what}")
+    }
 }
 
 impl ControllerArgs {
@@ -69,17 +93,20 @@ impl ControllerArgs {
                 }
                 Box::new(FixedTime { green_s })
             }
-            ControllerKind::Actuated => {
-                if !(self.threshold.is_finite() && self.threshold > 0.0) {
-                    anyhow::bail!(
-                        "--threshold: {} is not a positive number of vehicles",
-                        self.threshold
-                    );
-                }
-                Box::new(Actuated {
-                    threshold_veh: self.threshold,
-                })
-            }
+            ControllerKind::Actuated => Box::new(Actuated {
+                threshold_veh: positive("--threshold", self.threshold, "number of vehicles")?,
+            }),
+            ControllerKind::Webster => Box::new(inputs.webster()?),
+            ControllerKind::MaxPressure => Box::new(MaxPressure {
+                threshold_veh: positive(
+                    "--pressure-threshold",
+                    self.pressure_threshold,
+                    "number of vehicles",
+                )?,
+            }),
+            ControllerKind::GapActuated => Box::new(GapActuated {
+                max_gap_s: positive("--max-gap", self.max_gap, "number of seconds")?,
+            }),
             ControllerKind::Policy => {
                 let Some(dir) = &self.policy else {
                     anyhow::bail!(
@@ -146,6 +173,28 @@ pub fn simulate(args: &SimulateArgs) -> Result<()> {
     }
     if let Some(dir) = &args.out {
         write_run(dir, &run)?;
+        if args.controller.controller == ControllerKind::Webster {
+            let webster = inputs.webster()?;
+            let mut w = csv::Writer::from_path(dir.join("webster-plan.csv"))?;
+            w.write_record([
+                "hour",
+                "flow_ratio_sum",
+                "optimum_cycle_s",
+                "cycle_s",
+                "greens_s",
+            ])?;
+            for p in &webster.plans {
+                let greens: Vec<String> = p.greens_s.iter().map(|g| format!("{g:.1}")).collect();
+                w.write_record([
+                    p.hour.to_string(),
+                    format!("{:.3}", p.flow_ratio_sum),
+                    format!("{:.1}", p.optimum_cycle_s),
+                    format!("{:.1}", p.cycle_s),
+                    greens.join(" "),
+                ])?;
+            }
+            w.flush()?;
+        }
         if args.format == Format::Text {
             println!("wrote {}", dir.display());
         }
@@ -202,12 +251,36 @@ pub struct TuneArgs {
     /// Evaluation seeds, e.g. 0-4.
     #[arg(long, default_value = "0-4", value_parser = parse_seeds)]
     pub seeds: std::vec::Vec<u64>,
-    /// Thresholds T to try, halting vehicles.
+    /// Thresholds T to try, vehicles.
     #[arg(long, value_delimiter = ',', default_values_t = [10.0, 20.0, 30.0, 40.0, 50.0, 60.0, 75.0, 100.0, 150.0, 200.0, 300.0, 500.0])]
     pub grid: Vec<f64>,
     /// Also write the table as CSV here.
     #[arg(long)]
     pub out: Option<PathBuf>,
+}
+
+/// Which threshold rule a grid search tunes.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Tuned {
+    /// The study's actuated rule (Eq. 2).
+    Actuated,
+    /// Max-pressure.
+    MaxPressure,
+}
+
+impl Tuned {
+    fn name(self) -> &'static str {
+        match self {
+            Tuned::Actuated => "actuated",
+            Tuned::MaxPressure => "max-pressure",
+        }
+    }
+    fn controller(self, threshold_veh: f64) -> Box<dyn Controller> {
+        match self {
+            Tuned::Actuated => Box::new(Actuated { threshold_veh }),
+            Tuned::MaxPressure => Box::new(MaxPressure { threshold_veh }),
+        }
+    }
 }
 
 /// One row of the tuning table.
@@ -220,7 +293,9 @@ pub struct TuneRow {
     pub mean_green_s: f64,
 }
 
-pub fn tune_actuated(args: &TuneArgs) -> Result<()> {
+/// Grid search of a rule's threshold: every T × seed on the native engine, the table printed
+/// (and written with `--out`), the best T by mean delay.
+pub fn tune(args: &TuneArgs, rule: Tuned) -> Result<()> {
     let inputs = args.inputs.load()?;
     if let Some(t) = args.grid.iter().find(|t| !(t.is_finite() && **t > 0.0)) {
         anyhow::bail!("--grid: {t} is not a positive threshold");
@@ -234,12 +309,11 @@ pub fn tune_actuated(args: &TuneArgs) -> Result<()> {
         ProgressStyle::with_template("{msg} [{bar:40}] {pos}/{len} runs, ETA {eta}")
             .expect("valid template"),
     );
-    bar.set_message("tune-actuated");
+    bar.set_message(format!("tune-{}", rule.name()));
     let results: Vec<Result<(f64, Metrics)>> = jobs
         .par_iter()
         .map(|&(t, seed)| {
-            let r = run_native(&inputs, &mut Actuated { threshold_veh: t }, seed)
-                .map(|r| (t, r.metrics));
+            let r = run_native(&inputs, rule.controller(t).as_mut(), seed).map(|r| (t, r.metrics));
             bar.inc(1);
             r
         })
@@ -266,7 +340,8 @@ pub fn tune_actuated(args: &TuneArgs) -> Result<()> {
         });
     }
     println!(
-        "actuated threshold search on {} ×{} ({} seeds, {} s)",
+        "{} threshold search on {} ×{} ({} seeds, {} s)",
+        rule.name(),
         inputs.day,
         inputs.scale,
         args.seeds.len(),
@@ -294,6 +369,72 @@ pub fn tune_actuated(args: &TuneArgs) -> Result<()> {
         let mut w =
             csv::Writer::from_path(p).with_context(|| format!("cannot write {}", p.display()))?;
         for r in &rows {
+            w.serialize(r)?;
+        }
+        w.flush()?;
+    }
+    Ok(())
+}
+
+#[derive(Debug, Clone, Args)]
+pub struct SaturationArgs {
+    /// Scenario file (TOML); default: the embedded Second Ring Road intersection.
+    #[arg(long)]
+    pub scenario: Option<PathBuf>,
+    #[command(flatten)]
+    pub backend: BackendArgs,
+    /// Also write the table as CSV here.
+    #[arg(long)]
+    pub out: Option<PathBuf>,
+}
+
+/// `saturation-flow`: every lane's discharge rate from a standing queue, on one backend.
+pub fn saturation_flow(args: &SaturationArgs) -> Result<()> {
+    use greentime_study::saturation::{SaturationSetup, measure};
+    let scenario = match &args.scenario {
+        Some(p) => greentime_scenario::Scenario::from_file(p)?,
+        None => greentime_scenario::Scenario::default_scenario(),
+    };
+    let setup = SaturationSetup::for_scenario(&scenario);
+    let demand = greentime_scenario::Demand::new(&scenario, &setup.profile(&scenario), 1.0)?;
+    let b = &args.backend;
+    let table = match b.backend {
+        Backend::Native => {
+            let mut engine = greentime_engine::Engine::new(
+                &scenario,
+                greentime_engine::Departures::Poisson(demand),
+                greentime_engine::EngineConfig::default(),
+            );
+            measure(&mut engine, &scenario, &setup)?
+        }
+        Backend::Sumo => {
+            let opts = greentime_sumo::SumoOptions {
+                sumo_bin: b.sumo_bin.clone(),
+                horizon_s: setup.horizon_s,
+                ..greentime_sumo::SumoOptions::default()
+            };
+            let mut sumo = greentime_sumo::SumoSim::launch(&scenario, &demand, &opts)?;
+            measure(&mut sumo, &scenario, &setup)?
+        }
+    };
+    println!(
+        "saturation flow on the {} backend: {} veh/h per lane arriving, {} s greens, first {} s of each left out, {} s",
+        b.backend, setup.demand_veh_per_h, setup.green_s, setup.startup_s, setup.horizon_s
+    );
+    println!(
+        "{:>8} {:>14} {:>12} {:>10} {:>9}",
+        "lane", "veh/h green", "headway s", "vehicles", "seconds"
+    );
+    for r in &table {
+        println!(
+            "{:>8} {:>14.0} {:>12.3} {:>10} {:>9}",
+            r.lane, r.veh_per_h, r.headway_s, r.vehicles, r.seconds
+        );
+    }
+    if let Some(p) = &args.out {
+        let mut w =
+            csv::Writer::from_path(p).with_context(|| format!("cannot write {}", p.display()))?;
+        for r in &table {
             w.serialize(r)?;
         }
         w.flush()?;

@@ -3,15 +3,21 @@
 use greentime_scenario::SignalPlan;
 use greentime_simulator::LaneReading;
 
-/// What a controller sees at a decision (the start of a green).
+/// What a controller sees at a decision: the start of a green or, for a controller that
+/// extends greens, each second after the planned part.
 #[derive(Debug, Clone, Copy)]
 pub struct Decision<'a> {
-    /// Simulation time of the green's first step, s.
+    /// Simulation time now, s (at a green's start: its first step).
     pub time_s: u32,
-    /// Index of the phase about to be served.
+    /// Index of the phase about to be served (or being served, when extending).
     pub phase: usize,
+    /// Seconds of this green run so far (0 at its start).
+    pub green_elapsed_s: u32,
     /// Detector readings of the controlled lanes, scenario order.
     pub readings: &'a [LaneReading],
+    /// Readings of the outgoing lanes ([`greentime_scenario::Scenario::outgoing_lanes`] order;
+    /// `vehicles` only).
+    pub downstream: &'a [LaneReading],
     /// Seconds since this phase's last green ended (0 before its first green). The study's
     /// "elapsed time spent in that phase" is always 0 at a green's start, so this is used instead.
     pub since_last_green_s: f64,
@@ -30,11 +36,19 @@ impl Decision<'_> {
 }
 
 /// A signal controller: picks the green duration, s, at each green start. The loop clamps the
-/// answer to the plan's [min, max] green and rounds it to whole steps.
+/// answer to the plan's [min, max] green and rounds it to whole steps. A controller that decides
+/// every second (gap-based actuation) returns the minimum it wants and then answers
+/// [`Controller::extend`] after each further second.
 pub trait Controller {
     /// A short name for tables (`fixed`, `actuated`, ...).
     fn name(&self) -> String;
     fn green_s(&mut self, decision: &Decision<'_>) -> f64;
+    /// Asked after each second once the green has run what [`Controller::green_s`] chose (and
+    /// until the plan's maximum): hold the green one more second? The default never does, so
+    /// the loop runs the green as planned.
+    fn extend(&mut self, _now: &Decision<'_>) -> bool {
+        false
+    }
 }
 
 /// Fixed-time control: the same green every phase.
@@ -93,7 +107,9 @@ mod tests {
         let d = Decision {
             time_s: 0,
             phase: 0,
+            green_elapsed_s: 0,
             readings: &r,
+            downstream: &[],
             since_last_green_s: 0.0,
             plan: &s.signal,
         };

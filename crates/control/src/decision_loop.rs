@@ -85,11 +85,18 @@ impl<S: Simulator> DecisionLoop<S> {
 
     /// The decision due now: the phase about to be served and the detector readings.
     pub fn decision(&self) -> Decision<'_> {
+        self.decision_at(0)
+    }
+
+    /// What a controller sees `green_elapsed_s` into the current phase's green.
+    fn decision_at(&self, green_elapsed_s: u32) -> Decision<'_> {
         let now = self.sim.time_s();
         Decision {
             time_s: now,
             phase: self.phase,
+            green_elapsed_s,
             readings: self.sim.readings(),
+            downstream: self.sim.outgoing_readings(),
             since_last_green_s: self.last_green_end[self.phase].map_or(0.0, |t| f64::from(now - t)),
             plan: &self.plan,
         }
@@ -115,6 +122,18 @@ impl<S: Simulator> DecisionLoop<S> {
     /// whole steps), then its yellow, and moves on to the next phase. `who` names the decider in
     /// errors.
     pub fn run_green(&mut self, wanted_s: f64, who: &str) -> Result<Interval, SimError> {
+        self.run_green_with(wanted_s, who, |_| false)
+    }
+
+    /// As [`DecisionLoop::run_green`], then, once the green has run `wanted_s`, asks `extend`
+    /// after every further second whether to hold it one more, up to the plan's maximum. The
+    /// simulator is promised the signal for the planned part only, then step by step.
+    pub fn run_green_with(
+        &mut self,
+        wanted_s: f64,
+        who: &str,
+        mut extend: impl FnMut(&Decision<'_>) -> bool,
+    ) -> Result<Interval, SimError> {
         let now = self.sim.time_s();
         if !wanted_s.is_finite() {
             return Err(SimError(format!(
@@ -122,20 +141,12 @@ impl<S: Simulator> DecisionLoop<S> {
             )));
         }
         let plan = &self.plan;
-        let green_s = (wanted_s.round() as i64)
-            .clamp(i64::from(plan.min_green_s), i64::from(plan.max_green_s))
+        let max_green_s = plan.max_green_s;
+        let planned_s = (wanted_s.round() as i64)
+            .clamp(i64::from(plan.min_green_s), i64::from(max_green_s))
             as u32;
-        self.recorder.record_green(now, f64::from(green_s));
-        self.greens.push(GreenRecord {
-            time_s: now,
-            phase: self.phase,
-            green_s,
-        });
         let (_, _, crossed_before) = totals(self.sim.readings());
-        let mut interval = Interval {
-            green_s,
-            ..Interval::default()
-        };
+        let mut interval = Interval::default();
         let (green, yellow, yellow_s) = {
             let p = &self.plan.phases[self.phase];
             (p.green.clone(), p.yellow.clone(), self.plan.yellow_s)
@@ -143,13 +154,28 @@ impl<S: Simulator> DecisionLoop<S> {
         let left = |sim: &S, horizon: u32| horizon.saturating_sub(sim.time_s());
         self.sim.set_signal(&green)?;
         self.sim
-            .hold_signal(green_s.min(left(&self.sim, self.horizon_s)));
-        for _ in 0..green_s {
-            if self.done() {
-                break;
-            }
+            .hold_signal(planned_s.min(left(&self.sim, self.horizon_s)));
+        let mut green_s = 0;
+        while green_s < planned_s && !self.done() {
             self.step(&mut interval)?;
+            green_s += 1;
         }
+        if green_s == planned_s {
+            while green_s < max_green_s && !self.done() && extend(&self.decision_at(green_s)) {
+                self.sim.hold_signal(1);
+                self.step(&mut interval)?;
+                green_s += 1;
+            }
+        }
+        // a green cut by the horizon counts as planned
+        let green_s = green_s.max(planned_s);
+        interval.green_s = green_s;
+        self.recorder.record_green(now, f64::from(green_s));
+        self.greens.push(GreenRecord {
+            time_s: now,
+            phase: self.phase,
+            green_s,
+        });
         self.last_green_end[self.phase] = Some(self.sim.time_s());
         self.sim.set_signal(&yellow)?;
         self.sim
@@ -191,10 +217,10 @@ pub fn run_day(
     horizon_s: u32,
 ) -> Result<DayRun, SimError> {
     let mut day = DecisionLoop::new(sim, plan, horizon_s);
-    let name = controller.name();
+    let who = format!("controller `{}`", controller.name());
     while !day.done() {
         let green = controller.green_s(&day.decision());
-        day.run_green(green, &format!("controller `{name}`"))?;
+        day.run_green_with(green, &who, |d| controller.extend(d))?;
     }
     day.finish()
 }

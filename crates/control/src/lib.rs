@@ -8,6 +8,12 @@
 mod controllers;
 mod decision_loop;
 pub mod env;
+mod gap;
+mod pressure;
+pub mod webster;
 
 pub use controllers::{Actuated, Controller, Decision, FixedTime};
 pub use decision_loop::{DayRun, DecisionLoop, GreenRecord, Interval, run_day};
+pub use gap::GapActuated;
+pub use pressure::MaxPressure;
+pub use webster::Webster;

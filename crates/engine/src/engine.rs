@@ -81,6 +81,12 @@ struct LaneState {
     backlog: VecDeque<Pending>,
     /// Vehicles whose front left this lane.
     crossed: u64,
+    /// Position of the lane's upstream detector (an induction loop), m from the lane's start.
+    detector_m: Option<f64>,
+    /// Whether a vehicle is over the detector after the last step.
+    on_detector: bool,
+    /// When the last vehicle's back left the detector, s (interpolated within the step).
+    detector_left_s: f64,
 }
 
 #[derive(Debug, Clone, Copy, Default)]
@@ -178,6 +184,8 @@ pub struct Engine {
     // detectors
     controlled: Vec<LaneId>,
     readings: Vec<LaneReading>,
+    outgoing: Vec<LaneId>,
+    outgoing_readings: Vec<LaneReading>,
     emissions: RunTotals,
     transfers: Vec<(Vehicle, LaneId)>,
 }
@@ -220,6 +228,13 @@ impl Engine {
         for (lane, sibs) in lanes.iter_mut().zip(siblings(net)) {
             lane.siblings = sibs;
         }
+        for (&lane, &pos_m) in scenario
+            .controlled_lanes
+            .iter()
+            .zip(&scenario.detector_pos_m)
+        {
+            lanes[lane].detector_m = Some(pos_m);
+        }
         for c in &net.connections {
             let next = c.via.unwrap_or(c.to);
             if !lanes[c.from].successors.contains(&next) {
@@ -251,6 +266,8 @@ impl Engine {
             rng_dawdle: Pcg64Mcg::seed_from_u64(mix_seed(config.seed, 3)),
             controlled: scenario.controlled_lanes.clone(),
             readings: vec![LaneReading::default(); scenario.controlled_lanes.len()],
+            outgoing: scenario.outgoing_lanes.clone(),
+            outgoing_readings: vec![LaneReading::default(); scenario.outgoing_lanes.len()],
             emissions: RunTotals::default(),
             transfers: Vec::new(),
         };
@@ -595,11 +612,15 @@ impl Engine {
         let mut arrived = 0u32;
         let wait_accel = 0.5 * t.accel_mps2;
         let mut planned_iter = planned.iter();
+        let step_start_s = f64::from(self.time_s);
         for lane in 0..self.lanes.len() {
             let l = &mut self.lanes[lane];
+            l.on_detector = false;
             if l.vehicles.is_empty() {
                 continue; // most lanes are empty most of the time
             }
+            let detector_m = l.detector_m;
+            let (mut on_detector, mut left_s) = (false, l.detector_left_s);
             for (veh, &v_pos) in l.vehicles.as_mut_slice().iter_mut().zip(&mut planned_iter) {
                 let v_next = if v_pos == 0.0 && veh.speed_mps == 0.0 {
                     0.0 // stays standing whatever the dawdle draw (so none is drawn)
@@ -613,6 +634,17 @@ impl Engine {
                 };
                 let accel = v_next - veh.speed_mps;
                 veh.speed_mps = v_next;
+                if let Some(at_m) = detector_m {
+                    // an induction loop: occupied while front >= at >= back; the back's
+                    // crossing time is interpolated at the step's constant speed
+                    let (back_old, back_new) =
+                        (veh.pos_m - t.length_m, veh.pos_m + v_next - t.length_m);
+                    if veh.pos_m + v_next >= at_m && back_new <= at_m {
+                        on_detector = true;
+                    } else if back_old <= at_m && back_new > at_m {
+                        left_s = left_s.max(step_start_s + (at_m - back_old) / v_next);
+                    }
+                }
                 veh.pos_m += v_next;
                 let (co2, fuel) = co2_fuel_mg_per_s(v_next, accel);
                 veh.co2_mg += co2;
@@ -626,6 +658,8 @@ impl Engine {
                     halting += 1;
                 }
             }
+            l.on_detector = on_detector;
+            l.detector_left_s = left_s;
             // hand over vehicles whose front passed the lane end (front first, order is kept)
             while self.lanes[lane]
                 .vehicles
@@ -681,6 +715,11 @@ impl Engine {
             let mut reading = LaneReading {
                 crossed: l.crossed,
                 vehicles: l.vehicles.len() as u32,
+                since_detection_s: if l.on_detector {
+                    0.0
+                } else {
+                    f64::from(self.time_s + 1) - l.detector_left_s
+                },
                 ..LaneReading::default()
             };
             for veh in l.vehicles.as_slice() {
@@ -688,6 +727,9 @@ impl Engine {
                 reading.waiting_s += veh.waiting_s;
             }
             *r = reading;
+        }
+        for (r, &lane) in self.outgoing_readings.iter_mut().zip(&self.outgoing) {
+            r.vehicles = self.lanes[lane].vehicles.len() as u32;
         }
         self.time_s += 1;
         StepStats {
@@ -757,6 +799,10 @@ impl Simulator for Engine {
 
     fn readings(&self) -> &[LaneReading] {
         &self.readings
+    }
+
+    fn outgoing_readings(&self) -> &[LaneReading] {
+        &self.outgoing_readings
     }
 
     fn finish(&mut self) -> Result<RunTotals, SimError> {

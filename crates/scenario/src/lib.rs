@@ -12,7 +12,9 @@ pub mod scenario;
 pub mod vtype;
 
 pub use arrivals::{Arrival, ArrivalStream};
-pub use demand::{Counts, Day, DayProfile, DaySpec, Demand, DemandInterval, Flow, check_scale};
+pub use demand::{
+    Counts, Day, DayProfile, DaySpec, Demand, DemandInterval, Flow, IntervalCounts, check_scale,
+};
 pub use error::ScenarioError;
 pub use net::{Connection, Lane, LaneId, Net};
 pub use scenario::{DEFAULT_NET_XML, DEFAULT_SCENARIO_TOML, Movement, Phase, Scenario, SignalPlan};

@@ -20,8 +20,16 @@ struct ScenarioFile {
     min_green_s: u32,
     max_green_s: u32,
     fixed_green_s: u32,
+    /// Distance of the upstream detectors from the stop line, in seconds of travel at the
+    /// lane's speed limit (SUMO's actuated `detector-gap`, default 2 s).
+    #[serde(default = "default_detector_gap_s")]
+    detector_gap_s: f64,
     phases: Vec<PhaseFile>,
     movements: BTreeMap<String, MovementFile>,
+}
+
+fn default_detector_gap_s() -> f64 {
+    2.0
 }
 
 #[derive(Debug, Deserialize)]
@@ -51,6 +59,8 @@ pub struct Phase {
     pub yellow: String,
     /// Positions in [`Scenario::controlled_lanes`] of the lanes this phase serves (a green link).
     pub served_lanes: Vec<usize>,
+    /// Positions in [`Scenario::outgoing_lanes`] of the lanes its green links lead to.
+    pub downstream_lanes: Vec<usize>,
 }
 
 /// The signal plan: a fixed phase order, fixed yellow, green bounds.
@@ -89,6 +99,11 @@ pub struct Scenario {
     pub signal: SignalPlan,
     /// The incoming lanes the traffic light controls, in link-index order (the observation order).
     pub controlled_lanes: Vec<LaneId>,
+    /// Where each controlled lane's upstream detector (an induction loop) lies, metres from the
+    /// lane's start: `detector_gap_s` of travel at the speed limit before the stop line.
+    pub detector_pos_m: Vec<f64>,
+    /// The lanes the traffic light's links lead to, in order of first link index.
+    pub outgoing_lanes: Vec<LaneId>,
     pub movements: Vec<Movement>,
 }
 
@@ -205,21 +220,41 @@ impl Scenario {
         }
 
         // controlled incoming lanes in link-index order
-        let mut links: Vec<(usize, LaneId)> = net
+        let mut links: Vec<(usize, LaneId, LaneId)> = net
             .connections
             .iter()
             .filter_map(|c| match &c.tl {
-                Some((tl, ix)) if *tl == file.traffic_light => Some((*ix, c.from)),
+                Some((tl, ix)) if *tl == file.traffic_light => Some((*ix, c.from, c.to)),
                 _ => None,
             })
             .collect();
         links.sort();
         let mut controlled_lanes: Vec<LaneId> = Vec::new();
-        for &(_, lane) in &links {
-            if !controlled_lanes.contains(&lane) {
-                controlled_lanes.push(lane);
+        let mut outgoing_lanes: Vec<LaneId> = Vec::new();
+        for &(_, from, to) in &links {
+            if !controlled_lanes.contains(&from) {
+                controlled_lanes.push(from);
+            }
+            if !outgoing_lanes.contains(&to) {
+                outgoing_lanes.push(to);
             }
         }
+        if !(file.detector_gap_s.is_finite() && file.detector_gap_s >= 0.0) {
+            return Err(field_err(
+                "detector_gap_s",
+                format!(
+                    "{} is not a travel time; expected seconds >= 0 (SUMO's default is 2)",
+                    file.detector_gap_s
+                ),
+            ));
+        }
+        let detector_pos_m = controlled_lanes
+            .iter()
+            .map(|&l| {
+                let lane = &net.lanes[l];
+                (lane.length_m - file.detector_gap_s * lane.speed_mps).max(0.0)
+            })
+            .collect();
 
         let check_state = |field: String, state: &str| -> Result<(), ScenarioError> {
             if state.chars().count() != n_links {
@@ -249,11 +284,16 @@ impl Scenario {
                 .unwrap_or_else(|| p.green.replace(['G', 'g'], "y"));
             check_state(format!("phases[{i}].yellow"), &yellow)?;
             let mut served_lanes = Vec::new();
-            for &(ix, lane) in &links {
+            let mut downstream_lanes = Vec::new();
+            for &(ix, from, to) in &links {
                 if matches!(p.green.as_bytes()[ix], b'G' | b'g') {
-                    let pos = controlled_lanes.iter().position(|&l| l == lane).unwrap();
+                    let pos = controlled_lanes.iter().position(|&l| l == from).unwrap();
                     if !served_lanes.contains(&pos) {
                         served_lanes.push(pos);
+                    }
+                    let pos = outgoing_lanes.iter().position(|&l| l == to).unwrap();
+                    if !downstream_lanes.contains(&pos) {
+                        downstream_lanes.push(pos);
                     }
                 }
             }
@@ -262,6 +302,7 @@ impl Scenario {
                 green: p.green.clone(),
                 yellow,
                 served_lanes,
+                downstream_lanes,
             });
         }
 
@@ -337,6 +378,8 @@ impl Scenario {
                 fixed_green_s: file.fixed_green_s,
             },
             controlled_lanes,
+            detector_pos_m,
+            outgoing_lanes,
             movements,
         })
     }
@@ -344,6 +387,14 @@ impl Scenario {
     /// SUMO ids of the controlled lanes, in observation order.
     pub fn controlled_lane_ids(&self) -> Vec<&str> {
         self.controlled_lanes
+            .iter()
+            .map(|&l| self.net.lanes[l].id.as_str())
+            .collect()
+    }
+
+    /// SUMO ids of the outgoing lanes, in [`Scenario::outgoing_lanes`] order.
+    pub fn outgoing_lane_ids(&self) -> Vec<&str> {
+        self.outgoing_lanes
             .iter()
             .map(|&l| self.net.lanes[l].id.as_str())
             .collect()

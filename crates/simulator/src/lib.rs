@@ -20,6 +20,9 @@ pub struct LaneReading {
     pub vehicles: u32,
     /// Running count of vehicles that crossed the lane's stop line since the start.
     pub crossed: u64,
+    /// Seconds since a vehicle was last over the lane's upstream detector (0 while one is on
+    /// it; SUMO `inductionloop.getTimeSinceDetection`). Controlled lanes only; 0 elsewhere.
+    pub since_detection_s: f64,
 }
 
 /// What one simulation step did, network-wide.
@@ -68,6 +71,9 @@ pub trait Simulator {
     fn time_s(&self) -> u32;
     /// Per-lane detector readings after the last step, in [`Simulator::lane_ids`] order.
     fn readings(&self) -> &[LaneReading];
+    /// Readings of the lanes the junction's links lead to (the scenario's outgoing lanes, in
+    /// its order): `vehicles` only, the other fields are 0.
+    fn outgoing_readings(&self) -> &[LaneReading];
     /// Ends the run and returns the emission totals of arrived vehicles (and what else the
     /// simulator could only report at the end).
     fn finish(&mut self) -> Result<RunTotals, SimError>;
@@ -94,6 +100,9 @@ macro_rules! forward_simulator {
             }
             fn readings(&self) -> &[LaneReading] {
                 (**self).readings()
+            }
+            fn outgoing_readings(&self) -> &[LaneReading] {
+                (**self).outgoing_readings()
             }
             fn finish(&mut self) -> Result<RunTotals, SimError> {
                 (**self).finish()

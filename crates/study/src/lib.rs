@@ -10,6 +10,7 @@ pub mod figures;
 pub mod policy_controller;
 pub mod reproduce;
 pub mod run;
+pub mod saturation;
 pub mod traffic_env;
 pub mod train;
 

@@ -5,10 +5,12 @@ use std::path::Path;
 use std::str::FromStr;
 
 use anyhow::Result;
-use greentime_control::{Controller, DayRun, run_day};
+use greentime_control::{Controller, DayRun, Webster, run_day};
 use greentime_engine::{Departures, Engine, EngineConfig};
-use greentime_scenario::{Counts, DaySpec, Demand, Scenario};
+use greentime_scenario::{Counts, DayProfile, DaySpec, Demand, Scenario};
 use greentime_sumo::{SumoOptions, SumoSim};
+
+use crate::saturation::{self, LaneSaturation, SaturationSetup};
 
 /// Which simulator runs the day.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
@@ -77,6 +79,45 @@ impl Inputs {
             scale,
             ..self.clone()
         }
+    }
+
+    /// The day a time-of-day plan is designed for: the day itself, or the weekday mean for a
+    /// mix drawn per episode (a plan is made from typical counts, not the day to come).
+    pub fn design_profile(&self) -> Result<DayProfile> {
+        let day = match self.day {
+            DaySpec::WeekdayMix => DaySpec::AverageWeekday,
+            d => d,
+        };
+        Ok(self.counts.profile(day, || 0)?)
+    }
+
+    /// The saturation flow of every controlled lane, measured on the native engine
+    /// ([`crate::saturation`]; deterministic, a few milliseconds).
+    pub fn saturation_flows(&self) -> Result<Vec<LaneSaturation>> {
+        let setup = SaturationSetup::for_scenario(&self.scenario);
+        let demand = Demand::new(&self.scenario, &setup.profile(&self.scenario), 1.0)?;
+        let mut engine = Engine::new(
+            &self.scenario,
+            Departures::Poisson(demand),
+            EngineConfig::default(),
+        );
+        Ok(saturation::measure(&mut engine, &self.scenario, &setup)?)
+    }
+
+    /// Webster's hourly plans for this day and scale, from saturation flows measured on the
+    /// native engine.
+    pub fn webster(&self) -> Result<Webster> {
+        let sat: Vec<f64> = self
+            .saturation_flows()?
+            .iter()
+            .map(|s| s.veh_per_h)
+            .collect();
+        Ok(Webster::design(
+            &self.scenario,
+            &self.design_profile()?,
+            self.scale,
+            &sat,
+        ))
     }
 
     /// The native engine for the run with `seed`.

@@ -10,14 +10,16 @@ use std::time::Duration;
 use greentime_scenario::{ArrivalStream, Demand, Scenario, VehicleType};
 use greentime_simulator::{LaneReading, RunTotals, SimError, Simulator, StepStats};
 use greentime_traci::constants::{
-    CMD_SET_TL_VARIABLE, CMD_SUBSCRIBE_LANE_VARIABLE, CMD_SUBSCRIBE_SIM_VARIABLE,
-    INVALID_DOUBLE_VALUE, LAST_STEP_VEHICLE_HALTING_NUMBER, LAST_STEP_VEHICLE_NUMBER,
-    RESPONSE_SUBSCRIBE_LANE_VARIABLE, RESPONSE_SUBSCRIBE_SIM_VARIABLE, TL_RED_YELLOW_GREEN_STATE,
-    VAR_ARRIVED_VEHICLES_NUMBER, VAR_DEPARTED_VEHICLES_IDS, VAR_WAITING_TIME,
+    CMD_SET_TL_VARIABLE, CMD_SUBSCRIBE_INDUCTIONLOOP_VARIABLE, CMD_SUBSCRIBE_LANE_VARIABLE,
+    CMD_SUBSCRIBE_SIM_VARIABLE, INVALID_DOUBLE_VALUE, LAST_STEP_TIME_SINCE_DETECTION,
+    LAST_STEP_VEHICLE_HALTING_NUMBER, LAST_STEP_VEHICLE_NUMBER,
+    RESPONSE_SUBSCRIBE_INDUCTIONLOOP_VARIABLE, RESPONSE_SUBSCRIBE_LANE_VARIABLE,
+    RESPONSE_SUBSCRIBE_SIM_VARIABLE, TL_RED_YELLOW_GREEN_STATE, VAR_ARRIVED_VEHICLES_NUMBER,
+    VAR_DEPARTED_VEHICLES_IDS, VAR_WAITING_TIME,
 };
 use greentime_traci::{Batch, Connection, InFlight, Value, connect_with_retry, free_port};
 
-use crate::export::{Routes, export_scenario};
+use crate::export::{DETECTOR_PREFIX, Routes, export_scenario};
 use crate::locate::{find_sumo, sumo_version};
 use crate::standalone::{read_summary_halting, read_tripinfo_emissions};
 
@@ -80,6 +82,10 @@ pub struct SumoSim {
     on_lane: Vec<u32>,
     /// Index of each controlled lane id.
     lane_index: HashMap<String, usize>,
+    outgoing: Vec<String>,
+    outgoing_readings: Vec<LaneReading>,
+    /// Index of each outgoing lane id.
+    outgoing_index: HashMap<String, usize>,
     /// Controlled-lane index of the vehicles of each route-file flow (the id up to the last '.').
     flow_lane: HashMap<String, usize>,
     signal: String,
@@ -147,6 +153,8 @@ impl SumoSim {
                 .arg(&exported.net)
                 .arg("-r")
                 .arg(&exported.routes)
+                .arg("-a")
+                .arg(&exported.detectors)
                 .args([
                     "--remote-port",
                     &port.to_string(),
@@ -203,6 +211,11 @@ impl SumoSim {
             .map(str::to_string)
             .collect();
         let flow_lane = flow_lanes(scenario, demand, &controlled);
+        let outgoing: Vec<String> = scenario
+            .outgoing_lane_ids()
+            .into_iter()
+            .map(str::to_string)
+            .collect();
         let mut sim = SumoSim {
             child,
             conn: None,
@@ -217,6 +230,13 @@ impl SumoSim {
                 .collect(),
             flow_lane,
             controlled,
+            outgoing_readings: vec![LaneReading::default(); outgoing.len()],
+            outgoing_index: outgoing
+                .iter()
+                .enumerate()
+                .map(|(i, l)| (l.clone(), i))
+                .collect(),
+            outgoing,
             signal: String::new(),
             pending_signal: None,
             held: 0,
@@ -252,6 +272,24 @@ impl SumoSim {
                         VAR_WAITING_TIME,
                         LAST_STEP_VEHICLE_NUMBER,
                     ],
+                    begin,
+                    end,
+                );
+            }
+            for lane in &sim.controlled {
+                batch.subscribe(
+                    CMD_SUBSCRIBE_INDUCTIONLOOP_VARIABLE,
+                    &format!("{DETECTOR_PREFIX}{lane}"),
+                    &[LAST_STEP_TIME_SINCE_DETECTION],
+                    begin,
+                    end,
+                );
+            }
+            for lane in &sim.outgoing {
+                batch.subscribe(
+                    CMD_SUBSCRIBE_LANE_VARIABLE,
+                    lane,
+                    &[LAST_STEP_VEHICLE_NUMBER],
                     begin,
                     end,
                 );
@@ -396,16 +434,29 @@ impl Simulator for SumoSim {
                 }
                 stats.arrived = r.i32(VAR_ARRIVED_VEHICLES_NUMBER).unwrap_or(0).max(0) as u32;
             }
-            for r in results
-                .iter()
-                .filter(|r| r.domain_response == RESPONSE_SUBSCRIBE_LANE_VARIABLE)
-            {
+            for r in results {
+                let vehicles = || r.i32(LAST_STEP_VEHICLE_NUMBER).unwrap_or(0).max(0) as u32;
+                if r.domain_response == RESPONSE_SUBSCRIBE_INDUCTIONLOOP_VARIABLE {
+                    let lane = r.id.strip_prefix(DETECTOR_PREFIX).unwrap_or(&r.id);
+                    if let Some(&i) = self.lane_index.get(lane) {
+                        self.readings[i].since_detection_s =
+                            r.f64(LAST_STEP_TIME_SINCE_DETECTION).unwrap_or(0.0);
+                    }
+                    continue;
+                }
+                if r.domain_response != RESPONSE_SUBSCRIBE_LANE_VARIABLE {
+                    continue;
+                }
+                if let Some(&i) = self.outgoing_index.get(&r.id) {
+                    self.outgoing_readings[i].vehicles = vehicles();
+                    continue;
+                }
                 let halting = r.i32(LAST_STEP_VEHICLE_HALTING_NUMBER).unwrap_or(0).max(0) as u32;
                 // provisional (the controlled lanes only): finish() reports the network's count
                 // per step from SUMO's summary output
                 stats.halting += halting;
                 if let Some(&i) = self.lane_index.get(&r.id) {
-                    let vehicles = r.i32(LAST_STEP_VEHICLE_NUMBER).unwrap_or(0).max(0) as u32;
+                    let vehicles = vehicles();
                     let reading = &mut self.readings[i];
                     reading.crossed +=
                         u64::from((self.on_lane[i] + inserted[i]).saturating_sub(vehicles));
@@ -434,10 +485,21 @@ impl Simulator for SumoSim {
         &self.readings
     }
 
+    fn outgoing_readings(&self) -> &[LaneReading] {
+        &self.outgoing_readings
+    }
+
     fn finish(&mut self) -> Result<RunTotals, SimError> {
-        let Some(conn) = self.conn.take() else {
+        let Some(mut conn) = self.conn.take() else {
             return Err(SimError("the SUMO connection is already closed".into()));
         };
+        // steps sent ahead on a promise the caller did not use up: read their replies first
+        while let Some(in_flight) = self.in_flight.pop_front() {
+            if let Err(e) = conn.receive(in_flight) {
+                return Err(self.fail(err(e)));
+            }
+        }
+        self.steps_in_flight = 0;
         if let Err(e) = conn.close() {
             return Err(self.fail(err(e)));
         }

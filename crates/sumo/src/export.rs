@@ -72,6 +72,9 @@ pub struct ExportedScenario {
     pub net: PathBuf,
     pub routes: PathBuf,
     pub signal: Option<PathBuf>,
+    /// Induction loops at the scenario's upstream detector positions (not in the `.sumocfg`:
+    /// add it with `-a` where a controller needs them, as the TraCI backend does).
+    pub detectors: PathBuf,
     pub config: PathBuf,
 }
 
@@ -169,6 +172,27 @@ pub fn signal_xml(scenario: &Scenario, program: &SignalProgram) -> String {
     s
 }
 
+/// The prefix of the induction loops' ids: `det_` + lane id.
+pub const DETECTOR_PREFIX: &str = "det_";
+
+/// The additional file with one induction loop per controlled lane at the scenario's upstream
+/// detector position; they write nothing (greentime reads them over TraCI).
+pub fn detectors_xml(scenario: &Scenario) -> String {
+    let mut s = String::from("<?xml version=\"1.0\" encoding=\"UTF-8\"?>\n<additional>\n");
+    for (lane, pos_m) in scenario
+        .controlled_lane_ids()
+        .into_iter()
+        .zip(&scenario.detector_pos_m)
+    {
+        let _ = writeln!(
+            s,
+            "    <inductionLoop id=\"{DETECTOR_PREFIX}{lane}\" lane=\"{lane}\" pos=\"{pos_m:.2}\" period=\"86400\" file=\"NUL\"/>"
+        );
+    }
+    s += "</additional>\n";
+    s
+}
+
 fn write(path: &Path, text: &str) -> Result<(), SumoError> {
     std::fs::write(path, text).map_err(|e| SumoError::Io {
         path: path.display().to_string(),
@@ -201,6 +225,8 @@ pub fn export_scenario(
         }
         None => None,
     };
+    let detectors = dir.join("detectors.add.xml");
+    write(&detectors, &detectors_xml(scenario))?;
     let config = dir.join("scenario.sumocfg");
     let additional = if signal.is_some() {
         "        <additional-files value=\"signal.add.xml\"/>\n"
@@ -218,6 +244,7 @@ pub fn export_scenario(
         net,
         routes: routes_path,
         signal,
+        detectors,
         config,
     })
 }

@@ -39,6 +39,8 @@ pub const CMD_SUBSCRIBE_TL_VARIABLE: u8 = 0xD2;
 pub const CMD_SUBSCRIBE_LANE_VARIABLE: u8 = 0xD3;
 /// Subscribe vehicle variables.
 pub const CMD_SUBSCRIBE_VEHICLE_VARIABLE: u8 = 0xD4;
+/// Subscribe induction-loop (E1 detector) variables.
+pub const CMD_SUBSCRIBE_INDUCTIONLOOP_VARIABLE: u8 = 0xD0;
 /// Subscribe simulation variables (id "").
 pub const CMD_SUBSCRIBE_SIM_VARIABLE: u8 = 0xDB;
 /// Response to a traffic-light variable subscription.
@@ -47,6 +49,8 @@ pub const RESPONSE_SUBSCRIBE_TL_VARIABLE: u8 = 0xE2;
 pub const RESPONSE_SUBSCRIBE_LANE_VARIABLE: u8 = 0xE3;
 /// Response to a vehicle variable subscription.
 pub const RESPONSE_SUBSCRIBE_VEHICLE_VARIABLE: u8 = 0xE4;
+/// Response to an induction-loop variable subscription.
+pub const RESPONSE_SUBSCRIBE_INDUCTIONLOOP_VARIABLE: u8 = 0xE0;
 /// Response to a simulation variable subscription.
 pub const RESPONSE_SUBSCRIBE_SIM_VARIABLE: u8 = 0xEB;
 
@@ -108,6 +112,8 @@ pub const LAST_STEP_MEAN_SPEED: u8 = 0x11;
 pub const LAST_STEP_VEHICLE_ID_LIST: u8 = 0x12;
 /// Halting vehicles (speed < 0.1 m/s) on the lane in the last step (int).
 pub const LAST_STEP_VEHICLE_HALTING_NUMBER: u8 = 0x14;
+/// Induction loop: seconds since a vehicle was last on it, 0 while one is (double).
+pub const LAST_STEP_TIME_SINCE_DETECTION: u8 = 0x16;
 /// CO2 emission (mg/s, double).
 pub const VAR_CO2EMISSION: u8 = 0x60;
 /// Fuel consumption (mg/s, double).

@@ -1,0 +1,138 @@
+//! Saturation flow of each controlled lane, measured on a simulator: the rate at which a standing
+//! queue discharges during green once the start-up is over.
+
+use greentime_scenario::{DayProfile, IntervalCounts, Scenario};
+use greentime_simulator::{SimError, Simulator};
+use serde::Serialize;
+
+/// How the measurement is run.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct SaturationSetup {
+    /// Arrivals per lane, veh/h: far above what a green share can serve, so queues never clear.
+    pub demand_veh_per_h: f64,
+    /// Simulated time, s.
+    pub horizon_s: u32,
+    /// Green of every phase, s (the plan's maximum by default).
+    pub green_s: u32,
+    /// Seconds at each green's start left out (the start-up: vehicles accelerating from rest).
+    pub startup_s: u32,
+    /// Cycles left out at the start, while the queues build up.
+    pub warmup_cycles: u32,
+}
+
+impl SaturationSetup {
+    /// Two hours of 60-s greens at 900 veh/h per lane (about twice what a quarter of the
+    /// cycle serves), first 10 s of each green and the first two cycles left out.
+    pub fn for_scenario(scenario: &Scenario) -> SaturationSetup {
+        SaturationSetup {
+            demand_veh_per_h: 900.0,
+            horizon_s: 7200,
+            green_s: scenario.signal.max_green_s,
+            startup_s: 10,
+            warmup_cycles: 2,
+        }
+    }
+
+    /// The saturating demand: every movement at `demand_veh_per_h` on each of its lanes.
+    pub fn profile(&self, scenario: &Scenario) -> DayProfile {
+        let hours = f64::from(self.horizon_s) / 3600.0;
+        DayProfile {
+            label: "saturation".into(),
+            intervals: vec![IntervalCounts {
+                start_s: 0,
+                end_s: self.horizon_s,
+                veh: scenario
+                    .movements
+                    .iter()
+                    .map(|m| self.demand_veh_per_h * hours * m.lanes.len() as f64)
+                    .collect(),
+            }],
+        }
+    }
+}
+
+/// The measured saturation flow of one controlled lane.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct LaneSaturation {
+    pub lane: String,
+    /// Vehicles per hour of green with a standing queue.
+    pub veh_per_h: f64,
+    /// The mean discharge headway, s.
+    pub headway_s: f64,
+    /// Vehicles that crossed in the measured seconds.
+    pub vehicles: u64,
+    /// Seconds of saturated green measured.
+    pub seconds: u32,
+}
+
+/// Runs the cycle with `setup`'s greens on `sim` (which must carry `setup.profile` as its
+/// demand) and measures each controlled lane's discharge rate in the saturated part of its
+/// greens: after the start-up, in greens whose queue at the start outnumbered what they served.
+pub fn measure(
+    sim: &mut dyn Simulator,
+    scenario: &Scenario,
+    setup: &SaturationSetup,
+) -> Result<Vec<LaneSaturation>, SimError> {
+    let plan = &scenario.signal;
+    let lanes = scenario.controlled_lanes.len();
+    let (mut vehicles, mut seconds) = (vec![0u64; lanes], vec![0u32; lanes]);
+    let mut cycle = 0;
+    'run: loop {
+        for phase in &plan.phases {
+            let at_start: Vec<(u64, u32)> = sim
+                .readings()
+                .iter()
+                .map(|r| (r.crossed, r.halting))
+                .collect();
+            let mut at_startup_end: Vec<u64> = at_start.iter().map(|a| a.0).collect();
+            sim.set_signal(&phase.green)?;
+            sim.hold_signal(setup.green_s);
+            for s in 0..setup.green_s {
+                if sim.time_s() >= setup.horizon_s {
+                    break 'run;
+                }
+                sim.step()?;
+                if s + 1 == setup.startup_s {
+                    at_startup_end = sim.readings().iter().map(|r| r.crossed).collect();
+                }
+            }
+            if cycle >= setup.warmup_cycles {
+                for &l in &phase.served_lanes {
+                    let r = &sim.readings()[l];
+                    // saturated: more vehicles stood at the green's start than it served, so
+                    // the discharge never ran out of queue
+                    let (crossed_0, halting_0) = at_start[l];
+                    if u64::from(halting_0) > r.crossed - crossed_0 {
+                        vehicles[l] += r.crossed - at_startup_end[l];
+                        seconds[l] += setup.green_s - setup.startup_s;
+                    }
+                }
+            }
+            sim.set_signal(&phase.yellow)?;
+            sim.hold_signal(plan.yellow_s);
+            for _ in 0..plan.yellow_s {
+                if sim.time_s() >= setup.horizon_s {
+                    break 'run;
+                }
+                sim.step()?;
+            }
+        }
+        cycle += 1;
+    }
+    sim.finish()?;
+    Ok(scenario
+        .controlled_lane_ids()
+        .into_iter()
+        .enumerate()
+        .map(|(l, id)| {
+            let rate_vps = vehicles[l] as f64 / f64::from(seconds[l].max(1));
+            LaneSaturation {
+                lane: id.to_string(),
+                veh_per_h: rate_vps * 3600.0,
+                headway_s: 1.0 / rate_vps,
+                vehicles: vehicles[l],
+                seconds: seconds[l],
+            }
+        })
+        .collect())
+}
