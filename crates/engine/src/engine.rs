@@ -234,6 +234,9 @@ impl Engine {
             .zip(&scenario.detector_pos_m)
         {
             lanes[lane].detector_m = Some(pos_m);
+            // SUMO 1.28 starts its induction loops with a last leave at −3600 s, so that they
+            // read no recent vehicle at the start (MSInductLoop)
+            lanes[lane].detector_left_s = -3600.0;
         }
         for c in &net.connections {
             let next = c.via.unwrap_or(c.to);

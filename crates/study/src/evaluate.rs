@@ -141,3 +141,51 @@ pub fn evaluate(
     }
     Ok(out)
 }
+
+/// A controller to evaluate: its table name and how to build a fresh one per run.
+pub type NamedController = (String, Box<dyn Fn() -> Box<dyn Controller> + Sync>);
+
+/// Runs each of `controllers` on every seed on `backend`, in parallel across the cores.
+pub fn evaluate_controllers(
+    controllers: &[NamedController],
+    inputs: &Inputs,
+    seeds: &[u64],
+    backend: Backend,
+    sumo_bin: Option<&PathBuf>,
+) -> Result<Vec<ControllerRuns>> {
+    use rayon::prelude::*;
+    let jobs: Vec<(usize, u64)> = (0..controllers.len())
+        .flat_map(|c| seeds.iter().map(move |&s| (c, s)))
+        .collect();
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(std::thread::available_parallelism().map_or(1, usize::from))
+        .build()?;
+    let runs: Vec<Result<(usize, DayRun)>> = pool.install(|| {
+        jobs.par_iter()
+            .map(|&(c, seed)| {
+                let (name, make) = &controllers[c];
+                let run = run_on(
+                    backend,
+                    sumo_bin.map(PathBuf::as_path),
+                    inputs,
+                    make().as_mut(),
+                    seed,
+                )
+                .with_context(|| format!("{name} seed {seed} on {backend}"))?;
+                Ok((c, run))
+            })
+            .collect()
+    });
+    let mut out: Vec<ControllerRuns> = controllers
+        .iter()
+        .map(|(n, _)| ControllerRuns {
+            controller: n.clone(),
+            runs: Vec::new(),
+        })
+        .collect();
+    for r in runs {
+        let (c, run) = r?;
+        out[c].runs.push(run);
+    }
+    Ok(out)
+}

@@ -7,13 +7,16 @@ use std::time::Instant;
 
 use anyhow::{Context, Result};
 use greentime_control::env::{RewardForm, RewardPreset};
+use greentime_control::{Actuated, GapActuated, MaxPressure};
 use greentime_rl::{Policy, PpoConfig};
 use greentime_scenario::{Day, DaySpec};
 use indicatif::{ProgressBar, ProgressStyle};
 use rayon::prelude::*;
 use serde_json::{Value, json};
 
-use crate::evaluate::{ControllerRuns, evaluate, load_policy, mean_of};
+use crate::evaluate::{
+    ControllerRuns, NamedController, evaluate, evaluate_controllers, load_policy, mean_of,
+};
 use crate::figures::{Band, Series, band_chart, bar_chart, line_chart};
 use crate::run::{Backend, Inputs, mean_std};
 use crate::train::{TrainSpec, read_log, train};
@@ -361,12 +364,25 @@ pub fn reproduce(spec: &ReproduceSpec) -> Result<PathBuf> {
     let mut exp1 = eval(Some((&full, "ppo")), &base, spec.backend)?;
     let sf = eval(Some((&study_form, "ppo (study form)")), &base, spec.backend)?;
     exp1.insert(1, sf[0].clone());
-    // an extra baseline: the actuated rule with T grid-searched on these data (seeds 0-4)
-    let (tuned_t, tuned) = tune_actuated(&base, seeds)?;
-    exp1.push(ControllerRuns {
-        controller: format!("actuated (T = {tuned_t} tuned)"),
-        runs: tuned,
-    });
+    // the stronger classical baselines, thresholds grid-searched on these data
+    let actuated_t = tune_threshold(&base, seeds, Rule::Actuated)?;
+    let pressure_t = tune_threshold(&base, seeds, Rule::MaxPressure)?;
+    let classical = |inputs: &Inputs| -> Result<Vec<ControllerRuns>> {
+        bar.set_message(format!(
+            "classical baselines on {} ×{}",
+            inputs.day, inputs.scale
+        ));
+        evaluate_controllers(
+            &classical_baselines(inputs, actuated_t, pressure_t)?,
+            inputs,
+            seeds,
+            spec.backend,
+            spec.sumo_bin.as_ref(),
+        )
+    };
+    let mut every_baseline: Vec<(String, Vec<ControllerRuns>)> = Vec::new();
+    exp1.extend(classical(&base)?);
+    every_baseline.push(("weekday ×1 (exp. 1)".into(), exp1.clone()));
     let fixed = mean_of(&exp1[2].runs, |m| m.delay_s_per_veh);
     let act = mean_of(&exp1[3].runs, |m| m.delay_s_per_veh);
     let ppo = mean_of(&exp1[0].runs, |m| m.delay_s_per_veh);
@@ -407,18 +423,7 @@ pub fn reproduce(spec: &ReproduceSpec) -> Result<PathBuf> {
         pct(fuel(0), fuel(2))
     );
     md += &spread("full", std::slice::from_ref(&base))?;
-    let tuned_delay = mean_of(&exp1[4].runs, |m| m.delay_s_per_veh);
-    let _ = writeln!(
-        md,
-        "Against the actuated rule with T tuned on these data ({}), PPO is {} ({}).\n",
-        exp1[4].controller,
-        pct(ppo, tuned_delay),
-        if ppo < tuned_delay {
-            "PPO still wins"
-        } else {
-            "the tuned classical rule wins: the margin above is over the study's T = 50"
-        }
-    );
+    md += &margin_over_best(&exp1);
     let shown = [exp1[0].clone(), exp1[2].clone(), exp1[3].clone()];
     band_chart(
         &figures.join("exp1_hourly_delay.svg"),
@@ -459,8 +464,12 @@ pub fn reproduce(spec: &ReproduceSpec) -> Result<PathBuf> {
             tag,
             published: (pf, pa, pp),
         };
+        let mut runs = runs;
+        runs.extend(classical(&inputs)?);
         case_section(&mut md, &figures, &case, &runs)?;
         md += &spread("full", std::slice::from_ref(&inputs))?;
+        md += &margin_over_best(&runs);
+        every_baseline.push((format!("weekday ×{scale} (exp. 2)"), runs.clone()));
         exp2.insert(format!("x{scale}"), summaries(&runs));
     }
     results.insert("experiment2".into(), Value::Object(exp2));
@@ -484,12 +493,17 @@ pub fn reproduce(spec: &ReproduceSpec) -> Result<PathBuf> {
             tag: day.to_string(),
             published: (pf, pa, pp),
         };
+        let mut runs = runs;
+        runs.extend(classical(&inputs)?);
         case_section(&mut md, &figures, &case, &runs)?;
         md += &spread("weekday-mix", std::slice::from_ref(&inputs))?;
+        md += &margin_over_best(&runs);
+        every_baseline.push((format!("{day} (exp. 3)"), runs.clone()));
         exp3.insert(day.to_string(), summaries(&runs));
     }
     results.insert("experiment3".into(), Value::Object(exp3));
     stages.push(("experiment 3".into(), t0.elapsed().as_secs_f64()));
+    md += &baselines_section(&every_baseline, actuated_t, pressure_t);
 
     // ---- experiment 4 ----
     let t0 = Instant::now();
@@ -664,28 +678,147 @@ pub fn reproduce(spec: &ReproduceSpec) -> Result<PathBuf> {
     Ok(report)
 }
 
-/// The actuated rule's threshold with the lowest mean delay over `seeds` on the native engine,
-/// and its runs.
-fn tune_actuated(inputs: &Inputs, seeds: &[u64]) -> Result<(f64, Vec<greentime_control::DayRun>)> {
-    let mut best: Option<(f64, f64, Vec<greentime_control::DayRun>)> = None;
-    for t in [50.0, 75.0, 100.0, 150.0, 200.0, 300.0] {
-        let mut runs = Vec::new();
-        for &seed in seeds {
-            runs.push(crate::run::run_on(
-                Backend::Native,
-                None,
-                inputs,
-                &mut greentime_control::Actuated { threshold_veh: t },
-                seed,
-            )?);
+/// A threshold rule tuned by grid search.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum Rule {
+    Actuated,
+    MaxPressure,
+}
+
+/// The threshold of `rule` with the lowest mean delay over `seeds` on the native engine.
+fn tune_threshold(inputs: &Inputs, seeds: &[u64], rule: Rule) -> Result<f64> {
+    let grid = [50.0, 75.0, 100.0, 150.0, 200.0, 300.0];
+    let controllers: Vec<NamedController> = grid
+        .iter()
+        .map(|&t| -> NamedController {
+            (
+                t.to_string(),
+                Box::new(move || -> Box<dyn greentime_control::Controller> {
+                    match rule {
+                        Rule::Actuated => Box::new(Actuated { threshold_veh: t }),
+                        Rule::MaxPressure => Box::new(MaxPressure { threshold_veh: t }),
+                    }
+                }),
+            )
+        })
+        .collect();
+    let runs = evaluate_controllers(&controllers, inputs, seeds, Backend::Native, None)?;
+    let best = grid
+        .iter()
+        .zip(&runs)
+        .min_by(|a, b| {
+            mean_of(&a.1.runs, |m| m.delay_s_per_veh)
+                .total_cmp(&mean_of(&b.1.runs, |m| m.delay_s_per_veh))
+        })
+        .expect("a non-empty grid");
+    Ok(*best.0)
+}
+
+/// The classical baselines beyond the study's two: the actuated rule and max-pressure with
+/// their tuned thresholds, Webster's hourly plans designed from `inputs`' own counts, and
+/// gap-based actuation with SUMO's defaults.
+fn classical_baselines(
+    inputs: &Inputs,
+    actuated_t: f64,
+    pressure_t: f64,
+) -> Result<Vec<NamedController>> {
+    let webster = inputs.webster()?;
+    Ok(vec![
+        (
+            format!("actuated (T = {actuated_t} tuned)"),
+            Box::new(move || {
+                Box::new(Actuated {
+                    threshold_veh: actuated_t,
+                })
+            }),
+        ),
+        (
+            "webster".into(),
+            Box::new(move || Box::new(webster.clone())),
+        ),
+        (
+            format!("max-pressure (T = {pressure_t} tuned)"),
+            Box::new(move || {
+                Box::new(MaxPressure {
+                    threshold_veh: pressure_t,
+                })
+            }),
+        ),
+        (
+            "gap-actuated".into(),
+            Box::new(|| Box::new(GapActuated::default())),
+        ),
+    ])
+}
+
+/// The baseline with the lowest mean delay among `runs` (every row but PPO's), and PPO's
+/// margin over it, as a sentence.
+fn margin_over_best(runs: &[ControllerRuns]) -> String {
+    let delay = |r: &ControllerRuns| mean_of(&r.runs, |m| m.delay_s_per_veh);
+    let ppo = delay(&runs[0]);
+    let best = runs
+        .iter()
+        .filter(|r| !r.controller.starts_with("ppo"))
+        .min_by(|a, b| delay(a).total_cmp(&delay(b)))
+        .expect("baselines evaluated");
+    let d = delay(best);
+    format!(
+        "Best classical baseline: {} at {d:.2} s/veh; PPO ({ppo:.2}) is {} against it ({}).\n\n",
+        best.controller,
+        pct(ppo, d),
+        if ppo < d {
+            "PPO wins"
+        } else {
+            "the classical controller wins"
         }
-        let d = mean_of(&runs, |m| m.delay_s_per_veh);
-        if best.as_ref().is_none_or(|b| d < b.1) {
-            best = Some((t, d, runs));
-        }
+    )
+}
+
+/// The table of every baseline's delay on every case, with PPO's margin over the best.
+fn baselines_section(
+    cases: &[(String, Vec<ControllerRuns>)],
+    actuated_t: f64,
+    pressure_t: f64,
+) -> String {
+    let mut md = format!(
+        "## Every baseline\n\nDelay (s/veh, mean over the evaluation seeds) of PPO and of every classical controller: the study's two (fixed 30 s, actuated T = 50), the actuated rule and max-pressure with T grid-searched on the average weekday (T = {actuated_t} and {pressure_t}), Webster's hourly plans re-timed on each case's own counts with saturation flows measured on the engine (`greentime saturation-flow`), and gap-based actuation (15 s minimum, extended while the detectors 2 s upstream see headways under 3 s, up to 60 s; SUMO's `actuated` rule).\n\n"
+    );
+    let Some((_, first)) = cases.first() else {
+        return md;
+    };
+    let names: Vec<&str> = first.iter().map(|r| r.controller.as_str()).collect();
+    let _ = writeln!(
+        md,
+        "| case | {} | best baseline | PPO vs best |\n|---|{}---|---|",
+        names.join(" | "),
+        "---|".repeat(names.len())
+    );
+    for (case, runs) in cases {
+        let delay = |r: &ControllerRuns| mean_of(&r.runs, |m| m.delay_s_per_veh);
+        let cells: Vec<String> = names
+            .iter()
+            .map(|n| {
+                runs.iter()
+                    .find(|r| r.controller == *n)
+                    .map_or(String::new(), |r| format!("{:.2}", delay(r)))
+            })
+            .collect();
+        let ppo = delay(&runs[0]);
+        let best = runs
+            .iter()
+            .filter(|r| !r.controller.starts_with("ppo"))
+            .min_by(|a, b| delay(a).total_cmp(&delay(b)))
+            .expect("baselines evaluated");
+        let _ = writeln!(
+            md,
+            "| {case} | {} | {} | {} |",
+            cells.join(" | "),
+            best.controller,
+            pct(ppo, delay(best))
+        );
     }
-    let (t, _, runs) = best.expect("a non-empty grid");
-    Ok((t, runs))
+    md.push('\n');
+    md
 }
 
 /// One evaluated case of experiments 2 and 3.
@@ -709,8 +842,9 @@ fn case_section(
     let delay = |i: usize| mean_of(&runs[i].runs, |m| m.delay_s_per_veh);
     let (p, f, a) = (delay(0), delay(1), delay(2));
     let _ = write!(md, "### {}\n\n{HEADER}", case.title);
-    for (r, published) in runs.iter().zip([pp, pf, pa]) {
-        *md += &row(&r.controller, r, f, a, Some(published));
+    let published = [Some(pp), Some(pf), Some(pa)];
+    for (i, r) in runs.iter().enumerate() {
+        *md += &row(&r.controller, r, f, a, published.get(i).copied().flatten());
     }
     let _ = writeln!(
         md,
@@ -736,7 +870,8 @@ fn case_section(
             &figures.join(&file),
             &format!("Experiment {e}: {what} by hour, {}", case.title),
             unit,
-            &hourly_bands(runs, f),
+            // PPO and the study's two baselines, as its figures
+            &hourly_bands(&runs[..3], f),
         )?;
         let _ = writeln!(md, "![](figures/{file})");
     }
