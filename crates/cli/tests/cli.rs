@@ -155,3 +155,113 @@ fn bad_input_is_one_clear_error_not_a_panic() {
         }
     }
 }
+
+#[test]
+fn classical_baselines_run_on_both_backends() {
+    for controller in ["webster", "max-pressure", "gap-actuated"] {
+        let run = |backend: &str| {
+            metrics(&[
+                "simulate",
+                "--controller",
+                controller,
+                "--backend",
+                backend,
+                "--day",
+                "sun",
+                "--scale",
+                "3",
+                "--horizon",
+                "3600",
+                "--format",
+                "json",
+            ])
+        };
+        let (native, sumo) = (run("native"), run("sumo"));
+        let f = |v: &serde_json::Value, k: &str| v[k].as_f64().unwrap();
+        assert!(
+            f(&native, "throughput_veh") > 300.0,
+            "{controller}: {native}"
+        );
+        let rel = |k: &str| (f(&native, k) - f(&sumo, k)).abs() / f(&sumo, k);
+        assert!(
+            rel("throughput_veh") < 0.02,
+            "{controller}: {native} vs {sumo}"
+        );
+        assert!(
+            rel("mean_green_s") < 0.1,
+            "{controller}: {native} vs {sumo}"
+        );
+        for m in [&native, &sumo] {
+            assert!(
+                (15.0..=60.0).contains(&f(m, "mean_green_s")),
+                "{controller}: {m}"
+            );
+        }
+        if controller == "gap-actuated" {
+            // vehicles keep arriving at ×3 night demand: some greens were extended
+            assert!(f(&native, "mean_green_s") > 15.5, "{native}");
+        }
+    }
+}
+
+#[test]
+fn webster_writes_its_hourly_plans() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("w");
+    let (code, _, err) = greentime(&[
+        "simulate",
+        "--controller",
+        "webster",
+        "--horizon",
+        "7200",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert_eq!(code, 0, "{err}");
+    let text = std::fs::read_to_string(out.join("webster-plan.csv")).unwrap();
+    let lines: Vec<&str> = text.lines().collect();
+    assert_eq!(lines.len(), 25, "a header and 24 hours");
+    assert!(lines[0].starts_with("hour,flow_ratio_sum"));
+    // 07:00 of the weekday: the morning peak needs a cycle above the 72-s minimum
+    let peak: Vec<&str> = lines[8].split(',').collect();
+    assert_eq!(peak[0], "7");
+    assert!(peak[3].parse::<f64>().unwrap() > 72.0, "{}", lines[8]);
+}
+
+#[test]
+fn baseline_options_are_checked() {
+    for (args, needle) in [
+        (
+            vec!["--controller", "gap-actuated", "--max-gap", "-1"],
+            "--max-gap",
+        ),
+        (
+            vec!["--controller", "max-pressure", "--pressure-threshold", "0"],
+            "--pressure-threshold",
+        ),
+    ] {
+        let mut all = vec!["simulate"];
+        all.extend(args);
+        let (code, _, err) = greentime(&all);
+        assert_ne!(code, 0);
+        assert!(
+            err.contains(needle) && err.contains("not a positive"),
+            "{err}"
+        );
+        assert!(!err.contains("panicked"), "{err}");
+    }
+}
+
+#[test]
+fn saturation_flow_prints_every_lane() {
+    let (code, out, err) = greentime(&["saturation-flow"]);
+    assert_eq!(code, 0, "{err}");
+    for lane in ["N2C_0", "E2C_1", "W2C_3"] {
+        let line = out
+            .lines()
+            .find(|l| l.trim_start().starts_with(lane))
+            .unwrap();
+        let veh_per_h: f64 = line.split_whitespace().nth(1).unwrap().parse().unwrap();
+        assert!((1200.0..2200.0).contains(&veh_per_h), "{line}");
+    }
+}

@@ -33,12 +33,12 @@ fn peak(s: &Scenario) -> Demand {
     Demand::new(s, &p, 1.5).unwrap()
 }
 
-/// Runs `controller` and records, after every step, the detector and outgoing readings.
-fn trace(
-    sim: &mut dyn Simulator,
-    s: &Scenario,
-    controller: &mut dyn Controller,
-) -> (Vec<u32>, Vec<Vec<f64>>, Vec<Vec<u32>>) {
+/// What a controller did and saw: its greens, and at every question the detectors' seconds
+/// since detection and the outgoing lanes' vehicles.
+type Trace = (Vec<u32>, Vec<Vec<f64>>, Vec<Vec<u32>>);
+
+/// Runs `controller` and records what it saw each time the loop asked it to extend.
+fn trace(sim: &mut dyn Simulator, s: &Scenario, controller: &mut dyn Controller) -> Trace {
     let mut day = DecisionLoop::new(sim, &s.signal, HORIZON_S);
     let (mut since, mut down) = (Vec::new(), Vec::new());
     let mut greens = Vec::new();
@@ -57,10 +57,7 @@ fn trace(
     (greens, since, down)
 }
 
-fn both(
-    s: &Scenario,
-    make: impl Fn() -> Box<dyn Controller>,
-) -> [(Vec<u32>, Vec<Vec<f64>>, Vec<Vec<u32>>); 2] {
+fn both(s: &Scenario, make: impl Fn() -> Box<dyn Controller>) -> [Trace; 2] {
     let demand = peak(s);
     let seed = 3;
     let mut engine = Engine::new(
@@ -124,7 +121,7 @@ fn max_pressure_and_webster_decide_the_same_on_both_backends() {
         distinct.len() > 5,
         "max-pressure greens hardly vary: {distinct:?}"
     );
-    // the downstream counts it saw at every green start
+    // the downstream counts at the end of every green
     assert_eq!(native.2, sumo.2);
     assert!(native.2.iter().flatten().any(|&v| v > 0));
 
