@@ -1,7 +1,7 @@
 //! Controllers: each picks the duration of the green about to start.
 
 use greentime_scenario::SignalPlan;
-use greentime_simulator::LaneReading;
+use greentime_simulator::{LaneReading, Sensors};
 
 /// What a controller sees at a decision: the start of a green or, for a controller that
 /// extends greens, each second after the planned part.
@@ -48,6 +48,11 @@ pub trait Controller {
     /// the loop runs the green as planned.
     fn extend(&mut self, _now: &Decision<'_>) -> bool {
         false
+    }
+    /// The readings beyond the basic per-lane counts the controller uses; the loop refuses
+    /// to run it on a simulator without them.
+    fn sensors(&self) -> Sensors {
+        Sensors::default()
     }
 }
 

@@ -216,6 +216,13 @@ pub fn run_day(
     controller: &mut dyn Controller,
     horizon_s: u32,
 ) -> Result<DayRun, SimError> {
+    let (needs, has) = (controller.sensors(), sim.sensors());
+    if !has.covers(needs) {
+        return Err(SimError(format!(
+            "controller `{}` needs readings the simulator was started without ({needs:?}; it has {has:?}); start it with those sensors (SumoOptions::sensors)",
+            controller.name()
+        )));
+    }
     let mut day = DecisionLoop::new(sim, plan, horizon_s);
     let who = format!("controller `{}`", controller.name());
     while !day.done() {

@@ -1,5 +1,7 @@
 //! Gap-based actuation, the extend-on-demand rule of practice (SUMO's `actuated` type).
 
+use greentime_simulator::Sensors;
+
 use crate::controllers::{Controller, Decision};
 
 /// Each green runs its minimum, then is extended one second at a time while a vehicle has been
@@ -25,6 +27,13 @@ impl Controller for GapActuated {
 
     fn green_s(&mut self, d: &Decision<'_>) -> f64 {
         f64::from(d.plan.min_green_s)
+    }
+
+    fn sensors(&self) -> Sensors {
+        Sensors {
+            detectors: true,
+            ..Sensors::default()
+        }
     }
 
     fn extend(&mut self, d: &Decision<'_>) -> bool {

@@ -1,5 +1,7 @@
 //! Max-pressure, adapted to the study's fixed phase order.
 
+use greentime_simulator::Sensors;
+
 use crate::controllers::{Controller, Decision};
 
 /// At each green start the phase's pressure P is its upstream halting vehicles (on the lanes it
@@ -29,6 +31,13 @@ impl MaxPressure {
 impl Controller for MaxPressure {
     fn name(&self) -> String {
         "max-pressure".into()
+    }
+
+    fn sensors(&self) -> Sensors {
+        Sensors {
+            outgoing: true,
+            ..Sensors::default()
+        }
     }
 
     fn green_s(&mut self, d: &Decision<'_>) -> f64 {

@@ -4,7 +4,7 @@
 use greentime_control::webster::{CriticalLane, lane_flows_per_hour, split, webster_delay_s};
 use greentime_control::{Controller, Decision, GapActuated, MaxPressure, Webster, run_day};
 use greentime_scenario::{DayProfile, IntervalCounts, Scenario};
-use greentime_simulator::{LaneReading, RunTotals, SimError, Simulator, StepStats};
+use greentime_simulator::{LaneReading, RunTotals, Sensors, SimError, Simulator, StepStats};
 
 fn lane(s: &Scenario, id: &str) -> usize {
     s.controlled_lane_ids()
@@ -129,6 +129,7 @@ struct Scripted {
     down: Vec<LaneReading>,
     holds: Vec<(u32, u32)>,
     states: Vec<(u32, String)>,
+    sensors: Sensors,
 }
 
 impl Scripted {
@@ -147,6 +148,7 @@ impl Scripted {
             down: vec![LaneReading::default(); 12],
             holds: Vec::new(),
             states: Vec::new(),
+            sensors: Sensors::ALL,
         }
     }
 }
@@ -180,6 +182,9 @@ impl Simulator for Scripted {
     }
     fn outgoing_readings(&self) -> &[LaneReading] {
         &self.down
+    }
+    fn sensors(&self) -> Sensors {
+        self.sensors
     }
     fn finish(&mut self) -> Result<RunTotals, SimError> {
         Ok(RunTotals::default())
@@ -338,4 +343,32 @@ fn webster_lane_flows_split_each_movement_over_its_lanes_per_hour() {
     // hour 1, phase 0's critical lane: 60/1800; phase 2's: N2C_0 at 120/1800
     assert!((w.plans[1].flow_ratios[0] - 60.0 / 1800.0).abs() < 1e-12);
     assert!((w.plans[1].flow_ratios[2] - 120.0 / 1800.0).abs() < 1e-12);
+}
+
+#[test]
+fn the_loop_refuses_a_controller_whose_readings_the_simulator_lacks() {
+    let s = Scenario::default_scenario();
+    let mut sim = Scripted::new(0, 0);
+    sim.sensors = Sensors {
+        detectors: false,
+        outgoing: true,
+    };
+    let e = run_day(&mut sim, &s.signal, &mut GapActuated::default(), 100).unwrap_err();
+    assert!(
+        e.0.contains("gap-actuated") && e.0.contains("detectors"),
+        "{}",
+        e.0
+    );
+    assert_eq!(sim.time_s, 0, "nothing ran");
+    // max-pressure needs only the outgoing lanes, which this simulator has
+    let run = run_day(
+        &mut sim,
+        &s.signal,
+        &mut MaxPressure {
+            threshold_veh: 50.0,
+        },
+        100,
+    )
+    .unwrap();
+    assert_eq!(run.metrics.sim_seconds, 100.0);
 }

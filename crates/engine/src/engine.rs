@@ -3,7 +3,7 @@
 use std::collections::{HashMap, VecDeque};
 
 use greentime_scenario::{ArrivalStream, Demand, LaneId, Scenario, mix_seed};
-use greentime_simulator::{LaneReading, RunTotals, SimError, Simulator, StepStats};
+use greentime_simulator::{LaneReading, RunTotals, Sensors, SimError, Simulator, StepStats};
 use rand::{RngExt, SeedableRng};
 use rand_distr::{Distribution, Normal};
 use rand_pcg::Pcg64Mcg;
@@ -806,6 +806,10 @@ impl Simulator for Engine {
 
     fn outgoing_readings(&self) -> &[LaneReading] {
         &self.outgoing_readings
+    }
+
+    fn sensors(&self) -> Sensors {
+        Sensors::ALL
     }
 
     fn finish(&mut self) -> Result<RunTotals, SimError> {

@@ -21,8 +21,32 @@ pub struct LaneReading {
     /// Running count of vehicles that crossed the lane's stop line since the start.
     pub crossed: u64,
     /// Seconds since a vehicle was last over the lane's upstream detector (0 while one is on
-    /// it; SUMO `inductionloop.getTimeSinceDetection`). Controlled lanes only; 0 elsewhere.
+    /// it; SUMO `inductionloop.getTimeSinceDetection`), when the simulator has
+    /// [`Sensors::detectors`] (NaN otherwise).
     pub since_detection_s: f64,
+}
+
+/// Readings beyond the basic per-lane counts, which a simulator may provide only on request
+/// (each costs the SUMO backend a subscription per lane and step).
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
+pub struct Sensors {
+    /// [`LaneReading::since_detection_s`] from the upstream detectors.
+    pub detectors: bool,
+    /// [`Simulator::outgoing_readings`].
+    pub outgoing: bool,
+}
+
+impl Sensors {
+    /// Every reading.
+    pub const ALL: Sensors = Sensors {
+        detectors: true,
+        outgoing: true,
+    };
+
+    /// Whether every reading `other` asks for is among these.
+    pub fn covers(self, other: Sensors) -> bool {
+        (self.detectors || !other.detectors) && (self.outgoing || !other.outgoing)
+    }
 }
 
 /// What one simulation step did, network-wide.
@@ -72,8 +96,11 @@ pub trait Simulator {
     /// Per-lane detector readings after the last step, in [`Simulator::lane_ids`] order.
     fn readings(&self) -> &[LaneReading];
     /// Readings of the lanes the junction's links lead to (the scenario's outgoing lanes, in
-    /// its order): `vehicles` only, the other fields are 0.
+    /// its order): `vehicles` only, the other fields are 0. Empty without
+    /// [`Sensors::outgoing`].
     fn outgoing_readings(&self) -> &[LaneReading];
+    /// The readings beyond the basic ones this simulator provides.
+    fn sensors(&self) -> Sensors;
     /// Ends the run and returns the emission totals of arrived vehicles (and what else the
     /// simulator could only report at the end).
     fn finish(&mut self) -> Result<RunTotals, SimError>;
@@ -103,6 +130,9 @@ macro_rules! forward_simulator {
             }
             fn outgoing_readings(&self) -> &[LaneReading] {
                 (**self).outgoing_readings()
+            }
+            fn sensors(&self) -> Sensors {
+                (**self).sensors()
             }
             fn finish(&mut self) -> Result<RunTotals, SimError> {
                 (**self).finish()

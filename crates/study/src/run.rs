@@ -154,6 +154,7 @@ pub fn run_on(
                 sumo_bin: sumo_bin.map(Path::to_path_buf),
                 seed,
                 horizon_s: inputs.horizon_s,
+                sensors: controller.sensors(),
                 ..SumoOptions::default()
             };
             let mut sumo = SumoSim::launch(&inputs.scenario, &demand, &opts)?;

@@ -73,6 +73,7 @@ fn both(s: &Scenario, make: impl Fn() -> Box<dyn Controller>) -> [Trace; 2] {
         seed,
         horizon_s: HORIZON_S,
         vtype: deterministic(),
+        sensors: greentime_simulator::Sensors::ALL,
         ..SumoOptions::default()
     };
     let mut sumo =

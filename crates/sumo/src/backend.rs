@@ -8,7 +8,7 @@ use std::process::{Child, Command, Stdio};
 use std::time::Duration;
 
 use greentime_scenario::{ArrivalStream, Demand, Scenario, VehicleType};
-use greentime_simulator::{LaneReading, RunTotals, SimError, Simulator, StepStats};
+use greentime_simulator::{LaneReading, RunTotals, Sensors, SimError, Simulator, StepStats};
 use greentime_traci::constants::{
     CMD_SET_TL_VARIABLE, CMD_SUBSCRIBE_INDUCTIONLOOP_VARIABLE, CMD_SUBSCRIBE_LANE_VARIABLE,
     CMD_SUBSCRIBE_SIM_VARIABLE, INVALID_DOUBLE_VALUE, LAST_STEP_TIME_SINCE_DETECTION,
@@ -52,6 +52,8 @@ pub struct SumoOptions {
     pub vtype: VehicleType,
     /// Keep SUMO's files (routes, tripinfo, stderr) here instead of a temporary directory.
     pub keep_dir: Option<PathBuf>,
+    /// The readings beyond the basic ones to subscribe to (they cost SUMO time every step).
+    pub sensors: Sensors,
 }
 
 enum WorkDir {
@@ -84,6 +86,7 @@ pub struct SumoSim {
     lane_index: HashMap<String, usize>,
     outgoing: Vec<String>,
     outgoing_readings: Vec<LaneReading>,
+    sensors: Sensors,
     /// Index of each outgoing lane id.
     outgoing_index: HashMap<String, usize>,
     /// Controlled-lane index of the vehicles of each route-file flow (the id up to the last '.').
@@ -153,8 +156,6 @@ impl SumoSim {
                 .arg(&exported.net)
                 .arg("-r")
                 .arg(&exported.routes)
-                .arg("-a")
-                .arg(&exported.detectors)
                 .args([
                     "--remote-port",
                     &port.to_string(),
@@ -178,13 +179,20 @@ impl SumoSim {
                 .arg("--summary-output")
                 .arg(dir.path().join("summary.xml"))
                 .args(["--device.emissions.probability", "1"])
+                .args(
+                    opts.sensors
+                        .detectors
+                        .then(|| ["-a".into(), exported.detectors.clone().into_os_string()])
+                        .into_iter()
+                        .flatten(),
+                )
                 .stdin(Stdio::null())
                 .stdout(Stdio::null())
                 .stderr(stderr)
                 .spawn()
                 .map_err(|e| SimError(format!("cannot start {}: {e}", bin.display())))?;
             match connect_with_retry(port, &mut child, Duration::from_secs(30)) {
-                Ok(conn) => return Self::start(child, conn, dir, scenario, demand),
+                Ok(conn) => return Self::start(child, conn, dir, scenario, demand, opts.sensors),
                 Err(e) => {
                     let _ = child.kill();
                     let _ = child.wait();
@@ -204,6 +212,7 @@ impl SumoSim {
         dir: WorkDir,
         scenario: &Scenario,
         demand: &Demand,
+        sensors: Sensors,
     ) -> Result<SumoSim, SimError> {
         let controlled: Vec<String> = scenario
             .controlled_lane_ids()
@@ -211,17 +220,28 @@ impl SumoSim {
             .map(str::to_string)
             .collect();
         let flow_lane = flow_lanes(scenario, demand, &controlled);
-        let outgoing: Vec<String> = scenario
-            .outgoing_lane_ids()
-            .into_iter()
-            .map(str::to_string)
-            .collect();
+        let outgoing: Vec<String> = if sensors.outgoing {
+            scenario
+                .outgoing_lane_ids()
+                .into_iter()
+                .map(str::to_string)
+                .collect()
+        } else {
+            Vec::new()
+        };
         let mut sim = SumoSim {
             child,
             conn: None,
             dir,
             traffic_light: scenario.traffic_light.clone(),
-            readings: vec![LaneReading::default(); controlled.len()],
+            readings: vec![
+                LaneReading {
+                    since_detection_s: if sensors.detectors { 0.0 } else { f64::NAN },
+                    ..LaneReading::default()
+                };
+                controlled.len()
+            ],
+            sensors,
             on_lane: vec![0; controlled.len()],
             lane_index: controlled
                 .iter()
@@ -276,7 +296,7 @@ impl SumoSim {
                     end,
                 );
             }
-            for lane in &sim.controlled {
+            for lane in sim.controlled.iter().filter(|_| sensors.detectors) {
                 batch.subscribe(
                     CMD_SUBSCRIBE_INDUCTIONLOOP_VARIABLE,
                     &format!("{DETECTOR_PREFIX}{lane}"),
@@ -487,6 +507,10 @@ impl Simulator for SumoSim {
 
     fn outgoing_readings(&self) -> &[LaneReading] {
         &self.outgoing_readings
+    }
+
+    fn sensors(&self) -> Sensors {
+        self.sensors
     }
 
     fn finish(&mut self) -> Result<RunTotals, SimError> {
