@@ -5,14 +5,14 @@ use std::path::PathBuf;
 
 use anyhow::{Context, Result};
 use clap::Args;
-use greentime_control::{Actuated, Controller, FixedTime};
+use greentime_control::{Actuated, Controller, FixedTime, GapActuated, MaxPressure};
 use greentime_scenario::DaySpec;
 use greentime_simulator::Metrics;
 use indicatif::{ProgressBar, ProgressStyle};
 use rayon::prelude::*;
 
 use crate::inputs::{ScenarioArgs, parse_seeds};
-use crate::simulate::{Backend, mean_std, run_on};
+use crate::simulate::{Backend, DEFAULT_PRESSURE_THRESHOLD, mean_std, run_on};
 
 #[derive(Debug, Clone, Args)]
 pub struct ValidateArgs {
@@ -40,6 +40,9 @@ pub struct ValidateArgs {
     /// Parallel runs (default: the number of cores).
     #[arg(long)]
     pub jobs: Option<usize>,
+    /// Also validate the classical baselines (webster, max-pressure, gap-actuated) on every case.
+    #[arg(long)]
+    pub baselines: bool,
 }
 
 /// Metric, relative tolerance.
@@ -81,7 +84,18 @@ pub fn validate(args: &ValidateArgs) -> Result<()> {
         .horizon
         .unwrap_or(if args.quick { 6 * 3600 } else { 86_400 });
     let mut cases = Vec::new();
-    for controller in ["fixed", "actuated"] {
+    let controllers: &[&'static str] = if args.baselines {
+        &[
+            "fixed",
+            "actuated",
+            "webster",
+            "max-pressure",
+            "gap-actuated",
+        ]
+    } else {
+        &["fixed", "actuated"]
+    };
+    for &controller in controllers {
         let days: &[(&str, f64)] = if args.quick {
             &[("weekday", 1.0)]
         } else {
@@ -145,6 +159,11 @@ pub fn validate(args: &ValidateArgs) -> Result<()> {
                     "fixed" => Box::new(FixedTime {
                         green_s: f64::from(inputs.scenario.signal.fixed_green_s),
                     }),
+                    "webster" => Box::new(inputs.webster()?),
+                    "max-pressure" => Box::new(MaxPressure {
+                        threshold_veh: DEFAULT_PRESSURE_THRESHOLD,
+                    }),
+                    "gap-actuated" => Box::new(GapActuated::default()),
                     _ => Box::new(Actuated {
                         threshold_veh: 50.0,
                     }),

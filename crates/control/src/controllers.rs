@@ -20,6 +20,7 @@ pub struct Decision<'a> {
     pub downstream: &'a [LaneReading],
     /// Seconds since this phase's last green ended (0 before its first green). The study's
     /// "elapsed time spent in that phase" is always 0 at a green's start, so this is used instead.
+    /// While a green is extended it still counts from that previous green.
     pub since_last_green_s: f64,
     pub plan: &'a SignalPlan,
 }

@@ -165,55 +165,45 @@ pub fn split(
     let mut cycle = c_min;
     while cycle <= c_max + 1e-9 {
         let greens = shares(&y, cycle - lost_s, min_green_s, max_green_s);
-        let delay = webster_delay_s(critical, cycle, &greens);
+        let delay = webster_delay_s(critical, lost_s + greens.iter().sum::<f64>(), &greens);
         if delay < best.0 {
             best = (delay, cycle, greens);
         }
         cycle += 1.0;
     }
-    (best.1, optimum, best.2)
+    // the cycle the greens make up (less than the target only when phases without flow sit
+    // at the minimum while all others are at the maximum)
+    let (_, _, greens) = best;
+    (lost_s + greens.iter().sum::<f64>(), optimum, greens)
 }
 
 /// `effective_s` shared in proportion to `y` (equally where all are 0), each share within
-/// [min, max]: a share out of bounds is held at the bound and the rest re-shared.
+/// [min, max]: gᵢ = clamp(k·yᵢ, min, max) with the k that makes them sum to `effective_s`
+/// (found by bisection: the sum grows with k), so a share held at a bound gives its excess or
+/// shortfall to the others. Outside [n·min, n·max] every share sits at the nearer bound.
 fn shares(y: &[f64], effective_s: f64, min_s: f64, max_s: f64) -> Vec<f64> {
-    let n = y.len();
-    let mut greens = vec![0.0; n];
-    let mut held = vec![false; n];
-    // each pass holds at least one more phase at a bound, so n + 1 passes suffice
-    for _ in 0..=n {
-        let held_s: f64 = (0..n).filter(|&i| held[i]).map(|i| greens[i]).sum();
-        let free: Vec<usize> = (0..n).filter(|&i| !held[i]).collect();
-        let y_free: f64 = free.iter().map(|&i| y[i]).sum();
-        for &i in &free {
-            greens[i] = if y_free > 0.0 {
-                (effective_s - held_s) * y[i] / y_free
-            } else {
-                (effective_s - held_s) / free.len() as f64
-            };
-        }
-        // hold the shortfalls first (raising them shrinks the others), then the excesses
-        let below: Vec<usize> = free
-            .iter()
-            .copied()
-            .filter(|&i| greens[i] < min_s)
-            .collect();
-        let above: Vec<usize> = free
-            .iter()
-            .copied()
-            .filter(|&i| greens[i] > max_s)
-            .collect();
-        let (fix, to) = match (below.is_empty(), above.is_empty()) {
-            (false, _) => (below, min_s),
-            (true, false) => (above, max_s),
-            (true, true) => break,
-        };
-        for i in fix {
-            greens[i] = to;
-            held[i] = true;
+    let n = y.len() as f64;
+    let total: f64 = y.iter().sum();
+    if total <= 0.0 {
+        return vec![(effective_s / n).clamp(min_s, max_s); y.len()];
+    }
+    let at = |k: f64| -> Vec<f64> { y.iter().map(|&v| (k * v).clamp(min_s, max_s)).collect() };
+    let y_min = y
+        .iter()
+        .copied()
+        .filter(|&v| v > 0.0)
+        .fold(f64::INFINITY, f64::min);
+    // at k_hi every phase with flow is at the maximum; phases without flow stay at the minimum
+    let (mut lo, mut hi) = (0.0, max_s / y_min);
+    for _ in 0..200 {
+        let mid = 0.5 * (lo + hi);
+        if at(mid).iter().sum::<f64>() < effective_s {
+            lo = mid;
+        } else {
+            hi = mid;
         }
     }
-    greens
+    at(0.5 * (lo + hi))
 }
 
 /// Webster's delay (its first two terms), summed over the critical lanes weighted by flow,

@@ -372,3 +372,22 @@ fn the_loop_refuses_a_controller_whose_readings_the_simulator_lacks() {
     .unwrap();
     assert_eq!(run.metrics.sim_seconds, 100.0);
 }
+
+#[test]
+fn webster_shares_give_a_capped_phase_excess_to_the_others() {
+    let c = |y: f64| CriticalLane {
+        flow_vps: y * 0.5,
+        flow_ratio: y,
+    };
+    // oversaturated (Y = 1.04): the longest cycle, 12 + 4·60 = 252 s; with the heavy phases
+    // capped at 60 s their excess goes to the light ones, so all four get 60 s (no green is
+    // held at a bound it no longer needs)
+    let (cycle, _, greens) = split(&[c(0.02), c(0.5), c(0.5), c(0.02)], 12.0, 15.0, 60.0);
+    assert!((cycle - 252.0).abs() < 1e-6, "{cycle} {greens:?}");
+    assert!(
+        (greens.iter().sum::<f64>() - 240.0).abs() < 1e-6,
+        "{greens:?}"
+    );
+    assert!((greens[1] - 60.0).abs() < 1e-9 && (greens[2] - 60.0).abs() < 1e-9);
+    assert!((greens[0] - 60.0).abs() < 1e-6, "{greens:?}");
+}

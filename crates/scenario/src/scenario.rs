@@ -28,6 +28,9 @@ struct ScenarioFile {
     movements: BTreeMap<String, MovementFile>,
 }
 
+/// How far an upstream detector must lie from either end of its lane, m.
+pub const MIN_DETECTOR_CLEARANCE_M: f64 = 10.0;
+
 fn default_detector_gap_s() -> f64 {
     2.0
 }
@@ -248,13 +251,25 @@ impl Scenario {
                 ),
             ));
         }
-        let detector_pos_m = controlled_lanes
-            .iter()
-            .map(|&l| {
-                let lane = &net.lanes[l];
-                (lane.length_m - file.detector_gap_s * lane.speed_mps).max(0.0)
-            })
-            .collect();
+        let mut detector_pos_m = Vec::new();
+        for &l in &controlled_lanes {
+            let lane = &net.lanes[l];
+            let from_stop_m = file.detector_gap_s * lane.speed_mps;
+            // the engine's loops see the vehicles whose front is on the lane: a vehicle must be
+            // past the loop before it reaches the stop line, and enter the lane before it
+            if from_stop_m < MIN_DETECTOR_CLEARANCE_M
+                || lane.length_m - from_stop_m < MIN_DETECTOR_CLEARANCE_M
+            {
+                return Err(field_err(
+                    "detector_gap_s",
+                    format!(
+                        "{} s of travel at {} m/s puts the detector of lane `{}` {from_stop_m:.1} m before its stop line, on a {:.1} m lane; expected it at least {MIN_DETECTOR_CLEARANCE_M} m from both ends of the lane",
+                        file.detector_gap_s, lane.speed_mps, lane.id, lane.length_m
+                    ),
+                ));
+            }
+            detector_pos_m.push(lane.length_m - from_stop_m);
+        }
 
         let check_state = |field: String, state: &str| -> Result<(), ScenarioError> {
             if state.chars().count() != n_links {

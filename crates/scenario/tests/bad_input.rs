@@ -246,3 +246,31 @@ fn default_inputs_are_valid() {
     let d = Demand::new(&s, &p, 1.15).unwrap();
     assert!((d.expected_veh(86_400) - 1.15 * p.total_veh()).abs() < 1e-6);
 }
+
+#[test]
+fn detector_too_close_to_a_lane_end() {
+    // 0 s puts the detectors on the stop lines
+    let m = scenario_err(|t| t.replace("detector_gap_s = 2.0", "detector_gap_s = 0"));
+    assert_has(
+        &m,
+        &[
+            "my.toml",
+            "detector_gap_s",
+            "N2C_0",
+            "0.0 m before",
+            "at least 10 m",
+        ],
+    );
+    // 30 s at 13.89 m/s is 416.7 m, beyond the start of the 383.2 m lane
+    let m = scenario_err(|t| t.replace("detector_gap_s = 2.0", "detector_gap_s = 30"));
+    assert_has(
+        &m,
+        &[
+            "detector_gap_s",
+            "416.7 m before its stop line",
+            "383.2 m lane",
+        ],
+    );
+    let m = scenario_err(|t| t.replace("detector_gap_s = 2.0", "detector_gap_s = -1"));
+    assert_has(&m, &["detector_gap_s", "expected seconds >= 0"]);
+}

@@ -74,6 +74,12 @@ pub fn measure(
     setup: &SaturationSetup,
 ) -> Result<Vec<LaneSaturation>, SimError> {
     let plan = &scenario.signal;
+    if setup.startup_s >= setup.green_s {
+        return Err(SimError(format!(
+            "saturation flow: the {} s start-up left out leaves nothing of a {} s green; expected a green longer than the start-up",
+            setup.startup_s, setup.green_s
+        )));
+    }
     let lanes = scenario.controlled_lanes.len();
     let (mut vehicles, mut seconds) = (vec![0u64; lanes], vec![0u32; lanes]);
     let mut cycle = 0;
@@ -120,6 +126,13 @@ pub fn measure(
         cycle += 1;
     }
     sim.finish()?;
+    let ids = scenario.controlled_lane_ids();
+    if let Some(l) = (0..lanes).find(|&l| seconds[l] == 0) {
+        return Err(SimError(format!(
+            "saturation flow: lane {} never had a saturated green in {} s (no green started with more vehicles queued than it served); expected a lane served by a phase, with a longer horizon or more demand",
+            ids[l], setup.horizon_s
+        )));
+    }
     Ok(scenario
         .controlled_lane_ids()
         .into_iter()

@@ -459,8 +459,9 @@ impl Simulator for SumoSim {
                 if r.domain_response == RESPONSE_SUBSCRIBE_INDUCTIONLOOP_VARIABLE {
                     let lane = r.id.strip_prefix(DETECTOR_PREFIX).unwrap_or(&r.id);
                     if let Some(&i) = self.lane_index.get(lane) {
+                        // NaN, never "occupied", if SUMO sent something else
                         self.readings[i].since_detection_s =
-                            r.f64(LAST_STEP_TIME_SINCE_DETECTION).unwrap_or(0.0);
+                            r.f64(LAST_STEP_TIME_SINCE_DETECTION).unwrap_or(f64::NAN);
                     }
                     continue;
                 }

@@ -186,7 +186,7 @@ pub fn detectors_xml(scenario: &Scenario) -> String {
     {
         let _ = writeln!(
             s,
-            "    <inductionLoop id=\"{DETECTOR_PREFIX}{lane}\" lane=\"{lane}\" pos=\"{pos_m:.2}\" period=\"86400\" file=\"NUL\"/>"
+            "    <inductionLoop id=\"{DETECTOR_PREFIX}{lane}\" lane=\"{lane}\" pos=\"{pos_m}\" period=\"86400\" file=\"NUL\"/>"
         );
     }
     s += "</additional>\n";
