@@ -36,6 +36,32 @@ fn quick_reproduction_writes_every_table_and_figure() {
     assert!(!md.contains("NaN") && !md.contains("inf"), "{md}");
     let rows = md.lines().filter(|l| l.starts_with("| ppo |")).count();
     assert_eq!(rows, 5, "PPO rows in experiments 1, 2 (two) and 3 (two)");
+    // every classical baseline in every case, with PPO's margin over the best of them
+    for baseline in [
+        "| webster |",
+        "| gap-actuated |",
+        "| max-pressure (T = ",
+        "| actuated (T = ",
+    ] {
+        let n = md.lines().filter(|l| l.starts_with(baseline)).count();
+        assert_eq!(n, 5, "{baseline} rows in experiments 1, 2 and 3");
+    }
+    assert_eq!(md.matches("Best classical baseline: ").count(), 5);
+    let every = md
+        .split("## Every baseline")
+        .nth(1)
+        .expect("the every-baseline section");
+    let case_rows: Vec<&str> = every
+        .lines()
+        .filter(|l| l.starts_with("| weekday") || l.starts_with("| fri") || l.starts_with("| sat"))
+        .collect();
+    assert_eq!(case_rows.len(), 5, "{every}");
+    for row in case_rows {
+        let last = row.trim_end_matches(" |").rsplit("| ").next().unwrap();
+        assert!(last.ends_with('%') && last.parse::<f64>().is_err(), "{row}");
+        let pct: f64 = last.trim_end_matches('%').parse().unwrap();
+        assert!(pct.abs() < 100.0, "{row}");
+    }
     // tables are contiguous (a blank line would end a Markdown table)
     assert!(!md.contains("|---|---|---|---|---|---|---|---|---|\n\n"));
     for f in [
