@@ -51,16 +51,46 @@ fn quick_reproduction_writes_every_table_and_figure() {
         .split("## Every baseline")
         .nth(1)
         .expect("the every-baseline section");
+    let split = |l: &str| -> Vec<String> {
+        l.trim_matches('|')
+            .split('|')
+            .map(|c| c.trim().to_string())
+            .collect()
+    };
+    let header = split(
+        every
+            .lines()
+            .find(|l| l.starts_with("| case |"))
+            .expect("the table header"),
+    );
     let case_rows: Vec<&str> = every
         .lines()
         .filter(|l| l.starts_with("| weekday") || l.starts_with("| fri") || l.starts_with("| sat"))
         .collect();
     assert_eq!(case_rows.len(), 5, "{every}");
     for row in case_rows {
-        let last = row.trim_end_matches(" |").rsplit("| ").next().unwrap();
-        assert!(last.ends_with('%') && last.parse::<f64>().is_err(), "{row}");
-        let pct: f64 = last.trim_end_matches('%').parse().unwrap();
-        assert!(pct.abs() < 100.0, "{row}");
+        let cells = split(row);
+        assert_eq!(cells.len(), header.len(), "{row}");
+        let value = |name: &str| -> Option<f64> {
+            let at = header.iter().position(|h| h == name)?;
+            cells[at].parse().ok()
+        };
+        // the named best is the lowest delay among the baselines, and the margin is PPO's
+        // delay against it
+        let baselines: Vec<f64> = header[1..header.len() - 2]
+            .iter()
+            .filter(|h| !h.starts_with("ppo"))
+            .filter_map(|h| value(h))
+            .collect();
+        assert_eq!(baselines.len(), 6, "{row}");
+        let best = value(&cells[header.len() - 2]).unwrap();
+        assert!(baselines.iter().all(|&b| b >= best), "{row}");
+        let ppo = value("ppo").unwrap();
+        let margin: f64 = cells[header.len() - 1]
+            .trim_end_matches('%')
+            .parse()
+            .unwrap();
+        assert!((margin - (ppo - best) / best * 100.0).abs() < 0.1, "{row}");
     }
     // tables are contiguous (a blank line would end a Markdown table)
     assert!(!md.contains("|---|---|---|---|---|---|---|---|---|\n\n"));
