@@ -39,14 +39,23 @@ pub struct Webster {
 pub fn lane_flows_per_hour(scenario: &Scenario, profile: &DayProfile, scale: f64) -> Vec<Vec<f64>> {
     let mut flows = vec![vec![0.0; scenario.controlled_lanes.len()]; 24];
     for iv in &profile.intervals {
-        let hour = (iv.start_s / 3600) as usize;
-        if hour >= 24 {
+        let length_s = f64::from(iv.end_s.saturating_sub(iv.start_s));
+        if length_s <= 0.0 {
             continue;
         }
-        for (m, &veh) in scenario.movements.iter().zip(&iv.veh) {
-            for path in &m.paths {
-                if let Some(l) = scenario.controlled_lanes.iter().position(|&c| c == path[0]) {
-                    flows[hour][l] += veh * scale / m.paths.len() as f64;
+        // an interval's vehicles go to the hours it covers, in proportion to the overlap
+        for (hour, row) in flows.iter_mut().enumerate() {
+            let (h0, h1) = (hour as u32 * 3600, (hour as u32 + 1) * 3600);
+            let overlap_s = f64::from(iv.end_s.min(h1).saturating_sub(iv.start_s.max(h0)));
+            if overlap_s <= 0.0 {
+                continue;
+            }
+            let share = overlap_s / length_s;
+            for (m, &veh) in scenario.movements.iter().zip(&iv.veh) {
+                for path in &m.paths {
+                    if let Some(l) = scenario.controlled_lanes.iter().position(|&c| c == path[0]) {
+                        row[l] += veh * share * scale / m.paths.len() as f64;
+                    }
                 }
             }
         }

@@ -320,6 +320,23 @@ fn webster_lane_flows_split_each_movement_over_its_lanes_per_hour() {
             },
         ],
     };
+    // an interval spanning two hours is shared between them in proportion to the overlap
+    let long = DayProfile {
+        label: "long".into(),
+        intervals: vec![IntervalCounts {
+            start_s: 1800,
+            end_s: 9000,
+            veh: profile.intervals[0].veh.clone(),
+        }],
+    };
+    let spread = lane_flows_per_hour(&s, &long, 1.0);
+    let w2c_1 = lane(&s, "W2C_1");
+    // 15 vehicles on W2C_1 over 7200 s: 3.75 in 00:30-01:00, 7.5 in hour 1, 3.75 in 02:00-02:30
+    assert!((spread[0][w2c_1] - 3.75).abs() < 1e-12);
+    assert!((spread[1][w2c_1] - 7.5).abs() < 1e-12);
+    assert!((spread[2][w2c_1] - 3.75).abs() < 1e-12);
+    assert_eq!(spread[3][w2c_1], 0.0);
+
     let flows = lane_flows_per_hour(&s, &profile, 2.0);
     assert_eq!(flows.len(), 24);
     assert!(flows[0].iter().all(|&f| f == 0.0));
