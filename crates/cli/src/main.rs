@@ -51,8 +51,8 @@ fn main() {
     let cli = Cli::parse();
     let result = match cli.command {
         Command::Simulate(a) => simulate::simulate(&a),
-        Command::TuneActuated(a) => simulate::tune(&a, simulate::Tuned::Actuated),
-        Command::TuneMaxPressure(a) => simulate::tune(&a, simulate::Tuned::MaxPressure),
+        Command::TuneActuated(a) => simulate::tune(&a, simulate::ThresholdRule::Actuated),
+        Command::TuneMaxPressure(a) => simulate::tune(&a, simulate::ThresholdRule::MaxPressure),
         Command::SaturationFlow(a) => simulate::saturation_flow(&a),
         Command::Bench(a) => bench::bench(&a),
         Command::ExportSumo(a) => export::export_sumo(&a),

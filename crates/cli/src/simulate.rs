@@ -7,9 +7,10 @@ use clap::{Args, ValueEnum};
 use greentime_control::{Actuated, Controller, DayRun, FixedTime, GapActuated, MaxPressure};
 use greentime_simulator::Metrics;
 use indicatif::{ProgressBar, ProgressStyle};
-use rayon::prelude::*;
 
 use crate::inputs::{ScenarioArgs, parse_seeds};
+pub use greentime_study::evaluate::ThresholdRule;
+use greentime_study::evaluate::grid_search;
 pub use greentime_study::{Backend, Inputs, mean_std, run_on};
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
@@ -141,14 +142,16 @@ pub struct SimulateArgs {
     pub out: Option<PathBuf>,
 }
 
-/// Runs one day of `controller` on the native engine.
-pub fn run_native(inputs: &Inputs, controller: &mut dyn Controller, seed: u64) -> Result<DayRun> {
-    run_on(Backend::Native, None, inputs, controller, seed)
-}
-
 pub fn simulate(args: &SimulateArgs) -> Result<()> {
     let inputs = args.inputs.load()?;
-    let mut controller = args.controller.build(&inputs)?;
+    // Webster's plans are kept for `webster-plan.csv`
+    let webster = (args.controller.controller == ControllerKind::Webster)
+        .then(|| inputs.webster())
+        .transpose()?;
+    let mut controller: Box<dyn Controller + Send> = match &webster {
+        Some(w) => Box::new(w.clone()),
+        None => args.controller.build(&inputs)?,
+    };
     let b = &args.backend;
     let run = run_on(
         b.backend,
@@ -173,8 +176,7 @@ pub fn simulate(args: &SimulateArgs) -> Result<()> {
     }
     if let Some(dir) = &args.out {
         write_run(dir, &run)?;
-        if args.controller.controller == ControllerKind::Webster {
-            let webster = inputs.webster()?;
+        if let Some(webster) = &webster {
             let mut w = csv::Writer::from_path(dir.join("webster-plan.csv"))?;
             w.write_record([
                 "hour",
@@ -259,30 +261,6 @@ pub struct TuneArgs {
     pub out: Option<PathBuf>,
 }
 
-/// Which threshold rule a grid search tunes.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum Tuned {
-    /// The study's actuated rule (Eq. 2).
-    Actuated,
-    /// Max-pressure.
-    MaxPressure,
-}
-
-impl Tuned {
-    fn name(self) -> &'static str {
-        match self {
-            Tuned::Actuated => "actuated",
-            Tuned::MaxPressure => "max-pressure",
-        }
-    }
-    fn controller(self, threshold_veh: f64) -> Box<dyn Controller> {
-        match self {
-            Tuned::Actuated => Box::new(Actuated { threshold_veh }),
-            Tuned::MaxPressure => Box::new(MaxPressure { threshold_veh }),
-        }
-    }
-}
-
 /// One row of the tuning table.
 #[derive(Debug, Clone, serde::Serialize)]
 pub struct TuneRow {
@@ -295,38 +273,21 @@ pub struct TuneRow {
 
 /// Grid search of a rule's threshold: every T × seed on the native engine, the table printed
 /// (and written with `--out`), the best T by mean delay.
-pub fn tune(args: &TuneArgs, rule: Tuned) -> Result<()> {
+pub fn tune(args: &TuneArgs, rule: ThresholdRule) -> Result<()> {
     let inputs = args.inputs.load()?;
     if let Some(t) = args.grid.iter().find(|t| !(t.is_finite() && **t > 0.0)) {
         anyhow::bail!("--grid: {t} is not a positive threshold");
     }
-    let jobs: Vec<(f64, u64)> = args
-        .grid
-        .iter()
-        .flat_map(|&t| args.seeds.iter().map(move |&s| (t, s)))
-        .collect();
-    let bar = ProgressBar::new(jobs.len() as u64).with_style(
+    let bar = ProgressBar::new((args.grid.len() * args.seeds.len()) as u64).with_style(
         ProgressStyle::with_template("{msg} [{bar:40}] {pos}/{len} runs, ETA {eta}")
             .expect("valid template"),
     );
     bar.set_message(format!("tune-{}", rule.name()));
-    let results: Vec<Result<(f64, Metrics)>> = jobs
-        .par_iter()
-        .map(|&(t, seed)| {
-            let r = run_native(&inputs, rule.controller(t).as_mut(), seed).map(|r| (t, r.metrics));
-            bar.inc(1);
-            r
-        })
-        .collect();
+    let runs = grid_search(rule, &args.grid, &inputs, &args.seeds, Some(&bar))?;
     bar.finish_and_clear();
-    let results: Vec<(f64, Metrics)> = results.into_iter().collect::<Result<_>>()?;
     let mut rows = Vec::new();
-    for &t in &args.grid {
-        let ms: Vec<&Metrics> = results
-            .iter()
-            .filter(|(x, _)| *x == t)
-            .map(|(_, m)| m)
-            .collect();
+    for (&t, r) in args.grid.iter().zip(&runs) {
+        let ms: Vec<&Metrics> = r.runs.iter().map(|d| &d.metrics).collect();
         let (delay, delay_std) =
             mean_std(&ms.iter().map(|m| m.delay_s_per_veh).collect::<Vec<_>>());
         let (queue, _) = mean_std(&ms.iter().map(|m| m.queue_veh).collect::<Vec<_>>());
@@ -390,33 +351,13 @@ pub struct SaturationArgs {
 
 /// `saturation-flow`: every lane's discharge rate from a standing queue, on one backend.
 pub fn saturation_flow(args: &SaturationArgs) -> Result<()> {
-    use greentime_study::saturation::{SaturationSetup, measure};
     let scenario = match &args.scenario {
         Some(p) => greentime_scenario::Scenario::from_file(p)?,
         None => greentime_scenario::Scenario::default_scenario(),
     };
-    let setup = SaturationSetup::for_scenario(&scenario);
-    let demand = greentime_scenario::Demand::new(&scenario, &setup.profile(&scenario), 1.0)?;
     let b = &args.backend;
-    let table = match b.backend {
-        Backend::Native => {
-            let mut engine = greentime_engine::Engine::new(
-                &scenario,
-                greentime_engine::Departures::Poisson(demand),
-                greentime_engine::EngineConfig::default(),
-            );
-            measure(&mut engine, &scenario, &setup)?
-        }
-        Backend::Sumo => {
-            let opts = greentime_sumo::SumoOptions {
-                sumo_bin: b.sumo_bin.clone(),
-                horizon_s: setup.horizon_s,
-                ..greentime_sumo::SumoOptions::default()
-            };
-            let mut sumo = greentime_sumo::SumoSim::launch(&scenario, &demand, &opts)?;
-            measure(&mut sumo, &scenario, &setup)?
-        }
-    };
+    let (setup, table) =
+        greentime_study::saturation::measure_on(&scenario, b.backend, b.sumo_bin.as_deref())?;
     println!(
         "saturation flow on the {} backend: {} veh/h per lane arriving, {} s greens, first {} s of each left out, {} s",
         b.backend, setup.demand_veh_per_h, setup.green_s, setup.startup_s, setup.horizon_s

@@ -4,9 +4,10 @@ use std::path::{Path, PathBuf};
 
 use anyhow::{Context, Result};
 use greentime_control::env::observation_dim;
-use greentime_control::{Actuated, Controller, DayRun, FixedTime};
+use greentime_control::{Actuated, Controller, DayRun, FixedTime, MaxPressure};
 use greentime_rl::{Manifest, Policy};
 use greentime_simulator::Metrics;
+use indicatif::ProgressBar;
 use serde::Serialize;
 use serde_json::{Map, Value};
 
@@ -86,77 +87,49 @@ pub fn evaluate(
     sumo_bin: Option<&PathBuf>,
     threshold_veh: f64,
 ) -> Result<Vec<ControllerRuns>> {
-    use rayon::prelude::*;
-    let fixed_green = f64::from(inputs.scenario.signal.fixed_green_s);
-    let mut names: Vec<String> = Vec::new();
-    if let Some((_, name)) = policy {
-        names.push(name.to_string());
+    let green_s = f64::from(inputs.scenario.signal.fixed_green_s);
+    let mut controllers: Vec<NamedController> = Vec::new();
+    if let Some((policy, name)) = policy {
+        let (policy, name) = (policy.clone(), name.to_string());
+        controllers.push((
+            name.clone(),
+            Box::new(move || {
+                Box::new(PolicyController {
+                    policy: policy.clone(),
+                    name: name.clone(),
+                })
+            }),
+        ));
     }
-    names.push("fixed".into());
-    names.push("actuated".into());
-    let policy = policy.map(|(p, _)| p.clone());
-    let jobs: Vec<(usize, u64)> = (0..names.len())
-        .flat_map(|c| seeds.iter().map(move |&s| (c, s)))
-        .collect();
-    // a pool of its own: the global one is sized for candle (one thread, see `main`)
-    let pool = rayon::ThreadPoolBuilder::new()
-        .num_threads(std::thread::available_parallelism().map_or(1, usize::from))
-        .build()?;
-    let runs: Vec<Result<(usize, DayRun)>> = pool.install(|| {
-        jobs.par_iter()
-            .map(|&(c, seed)| {
-                let name = &names[c];
-                let mut controller: Box<dyn Controller> = match (c, &policy) {
-                    (0, Some(p)) => Box::new(PolicyController {
-                        policy: p.clone(),
-                        name: name.clone(),
-                    }),
-                    _ if name == "fixed" => Box::new(FixedTime {
-                        green_s: fixed_green,
-                    }),
-                    _ => Box::new(Actuated { threshold_veh }),
-                };
-                let run = run_on(
-                    backend,
-                    sumo_bin.map(PathBuf::as_path),
-                    inputs,
-                    controller.as_mut(),
-                    seed,
-                )
-                .with_context(|| format!("{name} seed {seed} on {backend}"))?;
-                Ok((c, run))
-            })
-            .collect()
-    });
-    let mut out: Vec<ControllerRuns> = names
-        .iter()
-        .map(|n| ControllerRuns {
-            controller: n.clone(),
-            runs: Vec::new(),
-        })
-        .collect();
-    for r in runs {
-        let (c, run) = r?;
-        out[c].runs.push(run);
-    }
-    Ok(out)
+    controllers.push((
+        "fixed".into(),
+        Box::new(move || Box::new(FixedTime { green_s })),
+    ));
+    controllers.push((
+        "actuated".into(),
+        Box::new(move || Box::new(Actuated { threshold_veh })),
+    ));
+    evaluate_controllers(&controllers, inputs, seeds, backend, sumo_bin, None)
 }
 
 /// A controller to evaluate: its table name and how to build a fresh one per run.
 pub type NamedController = (String, Box<dyn Fn() -> Box<dyn Controller> + Sync>);
 
-/// Runs each of `controllers` on every seed on `backend`, in parallel across the cores.
+/// Runs each of `controllers` on every seed on `backend`, in parallel across the cores,
+/// advancing `progress` by one per run.
 pub fn evaluate_controllers(
     controllers: &[NamedController],
     inputs: &Inputs,
     seeds: &[u64],
     backend: Backend,
     sumo_bin: Option<&PathBuf>,
+    progress: Option<&ProgressBar>,
 ) -> Result<Vec<ControllerRuns>> {
     use rayon::prelude::*;
     let jobs: Vec<(usize, u64)> = (0..controllers.len())
         .flat_map(|c| seeds.iter().map(move |&s| (c, s)))
         .collect();
+    // a pool of its own: the global one is sized for candle (one thread, see `main`)
     let pool = rayon::ThreadPoolBuilder::new()
         .num_threads(std::thread::available_parallelism().map_or(1, usize::from))
         .build()?;
@@ -172,6 +145,9 @@ pub fn evaluate_controllers(
                     seed,
                 )
                 .with_context(|| format!("{name} seed {seed} on {backend}"))?;
+                if let Some(bar) = progress {
+                    bar.inc(1);
+                }
                 Ok((c, run))
             })
             .collect()
@@ -188,4 +164,56 @@ pub fn evaluate_controllers(
         out[c].runs.push(run);
     }
     Ok(out)
+}
+
+/// A controller with one threshold T tuned by grid search.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum ThresholdRule {
+    /// The study's actuated rule (Eq. 2).
+    Actuated,
+    /// Max-pressure.
+    MaxPressure,
+}
+
+impl ThresholdRule {
+    pub fn name(self) -> &'static str {
+        match self {
+            ThresholdRule::Actuated => "actuated",
+            ThresholdRule::MaxPressure => "max-pressure",
+        }
+    }
+
+    pub fn controller(self, threshold_veh: f64) -> Box<dyn Controller> {
+        match self {
+            ThresholdRule::Actuated => Box::new(Actuated { threshold_veh }),
+            ThresholdRule::MaxPressure => Box::new(MaxPressure { threshold_veh }),
+        }
+    }
+}
+
+/// Runs `rule` with every threshold of `grid` on every seed on the native engine; one
+/// [`ControllerRuns`] per threshold, in grid order.
+pub fn grid_search(
+    rule: ThresholdRule,
+    grid: &[f64],
+    inputs: &Inputs,
+    seeds: &[u64],
+    progress: Option<&ProgressBar>,
+) -> Result<Vec<ControllerRuns>> {
+    let controllers: Vec<NamedController> = grid
+        .iter()
+        .map(|&t| -> NamedController { (t.to_string(), Box::new(move || rule.controller(t))) })
+        .collect();
+    evaluate_controllers(&controllers, inputs, seeds, Backend::Native, None, progress)
+}
+
+/// The threshold of `grid` with the lowest mean delay in `runs` (as [`grid_search`] returns).
+pub fn best_threshold(grid: &[f64], runs: &[ControllerRuns]) -> f64 {
+    let delay = |r: &ControllerRuns| mean_of(&r.runs, |m| m.delay_s_per_veh);
+    let (t, _) = grid
+        .iter()
+        .zip(runs)
+        .min_by(|a, b| delay(a.1).total_cmp(&delay(b.1)))
+        .expect("a non-empty grid");
+    *t
 }

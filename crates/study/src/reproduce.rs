@@ -15,7 +15,8 @@ use rayon::prelude::*;
 use serde_json::{Value, json};
 
 use crate::evaluate::{
-    ControllerRuns, NamedController, evaluate, evaluate_controllers, load_policy, mean_of,
+    ControllerRuns, NamedController, ThresholdRule, best_threshold, evaluate, evaluate_controllers,
+    grid_search, load_policy, mean_of,
 };
 use crate::figures::{Band, Series, band_chart, bar_chart, line_chart};
 use crate::run::{Backend, Inputs, mean_std};
@@ -365,8 +366,8 @@ pub fn reproduce(spec: &ReproduceSpec) -> Result<PathBuf> {
     let sf = eval(Some((&study_form, "ppo (study form)")), &base, spec.backend)?;
     exp1.insert(1, sf[0].clone());
     // the stronger classical baselines, thresholds grid-searched on these data
-    let actuated_t = tune_threshold(&base, seeds, Rule::Actuated)?;
-    let pressure_t = tune_threshold(&base, seeds, Rule::MaxPressure)?;
+    let actuated_t = tune_threshold(&base, seeds, ThresholdRule::Actuated)?;
+    let pressure_t = tune_threshold(&base, seeds, ThresholdRule::MaxPressure)?;
     let classical = |inputs: &Inputs| -> Result<Vec<ControllerRuns>> {
         bar.set_message(format!(
             "classical baselines on {} ×{}",
@@ -378,6 +379,7 @@ pub fn reproduce(spec: &ReproduceSpec) -> Result<PathBuf> {
             seeds,
             spec.backend,
             spec.sumo_bin.as_ref(),
+            None,
         )
     };
     let mut every_baseline: Vec<(String, Vec<ControllerRuns>)> = Vec::new();
@@ -678,40 +680,13 @@ pub fn reproduce(spec: &ReproduceSpec) -> Result<PathBuf> {
     Ok(report)
 }
 
-/// A threshold rule tuned by grid search.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-enum Rule {
-    Actuated,
-    MaxPressure,
-}
-
 /// The threshold of `rule` with the lowest mean delay over `seeds` on the native engine.
-fn tune_threshold(inputs: &Inputs, seeds: &[u64], rule: Rule) -> Result<f64> {
+fn tune_threshold(inputs: &Inputs, seeds: &[u64], rule: ThresholdRule) -> Result<f64> {
     let grid = [50.0, 75.0, 100.0, 150.0, 200.0, 300.0];
-    let controllers: Vec<NamedController> = grid
-        .iter()
-        .map(|&t| -> NamedController {
-            (
-                t.to_string(),
-                Box::new(move || -> Box<dyn greentime_control::Controller> {
-                    match rule {
-                        Rule::Actuated => Box::new(Actuated { threshold_veh: t }),
-                        Rule::MaxPressure => Box::new(MaxPressure { threshold_veh: t }),
-                    }
-                }),
-            )
-        })
-        .collect();
-    let runs = evaluate_controllers(&controllers, inputs, seeds, Backend::Native, None)?;
-    let best = grid
-        .iter()
-        .zip(&runs)
-        .min_by(|a, b| {
-            mean_of(&a.1.runs, |m| m.delay_s_per_veh)
-                .total_cmp(&mean_of(&b.1.runs, |m| m.delay_s_per_veh))
-        })
-        .expect("a non-empty grid");
-    Ok(*best.0)
+    Ok(best_threshold(
+        &grid,
+        &grid_search(rule, &grid, inputs, seeds, None)?,
+    ))
 }
 
 /// The classical baselines beyond the study's two: the actuated rule and max-pressure with
@@ -753,14 +728,21 @@ fn classical_baselines(
 
 /// The baseline with the lowest mean delay among `runs` (every row but PPO's), and PPO's
 /// margin over it, as a sentence.
-fn margin_over_best(runs: &[ControllerRuns]) -> String {
-    let delay = |r: &ControllerRuns| mean_of(&r.runs, |m| m.delay_s_per_veh);
-    let ppo = delay(&runs[0]);
-    let best = runs
-        .iter()
+fn delay(r: &ControllerRuns) -> f64 {
+    mean_of(&r.runs, |m| m.delay_s_per_veh)
+}
+
+/// The classical controller (every row but PPO's) with the lowest mean delay.
+fn best_baseline(runs: &[ControllerRuns]) -> &ControllerRuns {
+    runs.iter()
         .filter(|r| !r.controller.starts_with("ppo"))
         .min_by(|a, b| delay(a).total_cmp(&delay(b)))
-        .expect("baselines evaluated");
+        .expect("baselines evaluated")
+}
+
+fn margin_over_best(runs: &[ControllerRuns]) -> String {
+    let ppo = delay(&runs[0]);
+    let best = best_baseline(runs);
     let d = delay(best);
     format!(
         "Best classical baseline: {} at {d:.2} s/veh; PPO ({ppo:.2}) is {} against it ({}).\n\n",
@@ -794,7 +776,6 @@ fn baselines_section(
         "---|".repeat(names.len())
     );
     for (case, runs) in cases {
-        let delay = |r: &ControllerRuns| mean_of(&r.runs, |m| m.delay_s_per_veh);
         let cells: Vec<String> = names
             .iter()
             .map(|n| {
@@ -804,11 +785,7 @@ fn baselines_section(
             })
             .collect();
         let ppo = delay(&runs[0]);
-        let best = runs
-            .iter()
-            .filter(|r| !r.controller.starts_with("ppo"))
-            .min_by(|a, b| delay(a).total_cmp(&delay(b)))
-            .expect("baselines evaluated");
+        let best = best_baseline(runs);
         let _ = writeln!(
             md,
             "| {case} | {} | {} | {} |",

@@ -10,7 +10,7 @@ use greentime_engine::{Departures, Engine, EngineConfig};
 use greentime_scenario::{Counts, DayProfile, DaySpec, Demand, Scenario};
 use greentime_sumo::{SumoOptions, SumoSim};
 
-use crate::saturation::{self, LaneSaturation, SaturationSetup};
+use crate::saturation::{self, LaneSaturation};
 
 /// Which simulator runs the day.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
@@ -94,14 +94,7 @@ impl Inputs {
     /// The saturation flow of every controlled lane, measured on the native engine
     /// ([`crate::saturation`]; deterministic, a few milliseconds).
     pub fn saturation_flows(&self) -> Result<Vec<LaneSaturation>> {
-        let setup = SaturationSetup::for_scenario(&self.scenario);
-        let demand = Demand::new(&self.scenario, &setup.profile(&self.scenario), 1.0)?;
-        let mut engine = Engine::new(
-            &self.scenario,
-            Departures::Poisson(demand),
-            EngineConfig::default(),
-        );
-        Ok(saturation::measure(&mut engine, &self.scenario, &setup)?)
+        Ok(saturation::measure_on(&self.scenario, Backend::Native, None)?.1)
     }
 
     /// Webster's hourly plans for this day and scale, from saturation flows measured on the

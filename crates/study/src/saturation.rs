@@ -1,9 +1,15 @@
 //! Saturation flow of each controlled lane, measured on a simulator: the rate at which a standing
 //! queue discharges during green once the start-up is over.
 
-use greentime_scenario::{DayProfile, IntervalCounts, Scenario};
+use std::path::Path;
+
+use greentime_engine::{Departures, Engine, EngineConfig};
+use greentime_scenario::{DayProfile, Demand, IntervalCounts, Scenario};
 use greentime_simulator::{SimError, Simulator};
+use greentime_sumo::{SumoOptions, SumoSim};
 use serde::Serialize;
+
+use crate::run::Backend;
 
 /// How the measurement is run.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -148,4 +154,35 @@ pub fn measure(
             }
         })
         .collect())
+}
+
+/// [`measure`] with [`SaturationSetup::for_scenario`] on `backend` (SUMO from `sumo_bin` or
+/// the usual places); returns the setup too, for reports.
+pub fn measure_on(
+    scenario: &Scenario,
+    backend: Backend,
+    sumo_bin: Option<&Path>,
+) -> anyhow::Result<(SaturationSetup, Vec<LaneSaturation>)> {
+    let setup = SaturationSetup::for_scenario(scenario);
+    let demand = Demand::new(scenario, &setup.profile(scenario), 1.0)?;
+    let table = match backend {
+        Backend::Native => {
+            let mut engine = Engine::new(
+                scenario,
+                Departures::Poisson(demand),
+                EngineConfig::default(),
+            );
+            measure(&mut engine, scenario, &setup)?
+        }
+        Backend::Sumo => {
+            let opts = SumoOptions {
+                sumo_bin: sumo_bin.map(Path::to_path_buf),
+                horizon_s: setup.horizon_s,
+                ..SumoOptions::default()
+            };
+            let mut sumo = SumoSim::launch(scenario, &demand, &opts)?;
+            measure(&mut sumo, scenario, &setup)?
+        }
+    };
+    Ok((setup, table))
 }
