@@ -81,6 +81,12 @@ struct LaneState {
     backlog: VecDeque<Pending>,
     /// Vehicles whose front left this lane.
     crossed: u64,
+    /// Halting vehicles on the lane after the last step (kept up to date as vehicles come and
+    /// go, so that the readings need no second pass over the queue).
+    halting: u32,
+    /// Sum of the lane's vehicles' waiting times after the last step, s (whole seconds, so
+    /// the running sum is exact whatever the order).
+    waiting_sum_s: f64,
     /// Position of the lane's upstream detector (an induction loop), m from the lane's start.
     detector_m: Option<f64>,
     /// Whether a vehicle is over the detector after the last step.
@@ -578,8 +584,10 @@ impl Engine {
             }
             let p = self.lanes[lane].backlog.pop_front().expect("checked");
             let last_lane = self.paths[p.path as usize].lanes.len() == 1;
-            let leave_at_m = leave_at(self.lanes[lane].length_m, last_lane);
-            self.lanes[lane].vehicles.push_back(Vehicle {
+            let l = &mut self.lanes[lane];
+            let leave_at_m = leave_at(l.length_m, last_lane);
+            l.halting += u32::from(speed < HALTING_SPEED_MPS);
+            l.vehicles.push_back(Vehicle {
                 path: p.path,
                 idx: 0,
                 leave_at_m,
@@ -624,6 +632,7 @@ impl Engine {
             }
             let detector_m = l.detector_m;
             let (mut on_detector, mut left_s) = (false, l.detector_left_s);
+            let (mut lane_halting, mut lane_waiting_s) = (0u32, 0.0f64);
             for (veh, &v_pos) in l.vehicles.as_mut_slice().iter_mut().zip(&mut planned_iter) {
                 let v_next = if v_pos == 0.0 && veh.speed_mps == 0.0 {
                     0.0 // stays standing whatever the dawdle draw (so none is drawn)
@@ -652,24 +661,30 @@ impl Engine {
                 let (co2, fuel) = co2_fuel_mg_per_s(v_next, accel);
                 veh.co2_mg += co2;
                 veh.fuel_mg += fuel;
-                if v_next <= HALTING_SPEED_MPS && accel <= wait_accel {
-                    veh.waiting_s += 1.0;
+                veh.waiting_s = if v_next <= HALTING_SPEED_MPS && accel <= wait_accel {
+                    veh.waiting_s + 1.0
                 } else {
-                    veh.waiting_s = 0.0;
-                }
-                if v_next < HALTING_SPEED_MPS {
-                    halting += 1;
-                }
+                    0.0
+                };
+                lane_waiting_s += veh.waiting_s;
+                lane_halting += u32::from(v_next < HALTING_SPEED_MPS);
             }
+            halting += lane_halting;
             l.on_detector = on_detector;
             l.detector_left_s = left_s;
+            l.halting = lane_halting;
+            l.waiting_sum_s = lane_waiting_s;
             // hand over vehicles whose front passed the lane end (front first, order is kept)
             while self.lanes[lane]
                 .vehicles
                 .front()
                 .is_some_and(|v| v.pos_m > v.leave_at_m)
             {
-                let mut veh = self.lanes[lane].vehicles.pop_front().expect("checked");
+                let l = &mut self.lanes[lane];
+                let mut veh = l.vehicles.pop_front().expect("checked");
+                let veh_halting = veh.speed_mps < HALTING_SPEED_MPS;
+                l.halting -= u32::from(veh_halting);
+                l.waiting_sum_s -= veh.waiting_s;
                 let path = &self.paths[veh.path as usize];
                 let last = path.lanes.len() - 1;
                 let mut idx = veh.idx as usize;
@@ -688,9 +703,7 @@ impl Engine {
                 if veh.pos_m > veh.leave_at_m {
                     // arrived: the front passed the end of the route (SUMO: pos > length − POSITION_EPS)
                     arrived += 1;
-                    if veh.speed_mps < HALTING_SPEED_MPS {
-                        halting -= 1;
-                    }
+                    halting -= u32::from(veh_halting);
                     self.emissions.arrived += 1;
                     self.emissions.co2_mg += veh.co2_mg;
                     self.emissions.fuel_mg += veh.fuel_mg;
@@ -701,7 +714,10 @@ impl Engine {
         }
         let mut transfers = std::mem::take(&mut self.transfers);
         for (veh, lane) in transfers.drain(..) {
-            let list = &mut self.lanes[lane].vehicles;
+            let l = &mut self.lanes[lane];
+            l.halting += u32::from(veh.speed_mps < HALTING_SPEED_MPS);
+            l.waiting_sum_s += veh.waiting_s;
+            let list = &mut l.vehicles;
             let mut at = list.len();
             while at > 0 && list.as_slice()[at - 1].pos_m < veh.pos_m {
                 at -= 1;
@@ -715,7 +731,9 @@ impl Engine {
         halting += inserted_halting;
         for (r, &lane) in self.readings.iter_mut().zip(&self.controlled) {
             let l = &self.lanes[lane];
-            let mut reading = LaneReading {
+            *r = LaneReading {
+                halting: l.halting,
+                waiting_s: l.waiting_sum_s,
                 crossed: l.crossed,
                 vehicles: l.vehicles.len() as u32,
                 since_detection_s: if l.on_detector {
@@ -723,13 +741,7 @@ impl Engine {
                 } else {
                     f64::from(self.time_s + 1) - l.detector_left_s
                 },
-                ..LaneReading::default()
             };
-            for veh in l.vehicles.as_slice() {
-                reading.halting += u32::from(veh.speed_mps < HALTING_SPEED_MPS);
-                reading.waiting_s += veh.waiting_s;
-            }
-            *r = reading;
         }
         for (r, &lane) in self.outgoing_readings.iter_mut().zip(&self.outgoing) {
             r.vehicles = self.lanes[lane].vehicles.len() as u32;
