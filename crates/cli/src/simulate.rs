@@ -29,6 +29,14 @@ pub enum ControllerKind {
     GapActuated,
 }
 
+impl std::fmt::Display for ControllerKind {
+    /// The name `--controller` takes.
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        let name = self.to_possible_value().expect("no skipped kinds");
+        f.write_str(name.get_name())
+    }
+}
+
 /// Backend options shared by the commands.
 #[derive(Debug, Clone, Args)]
 pub struct BackendArgs {
@@ -81,6 +89,18 @@ fn positive(option: &str, value: f64, what: &str) -> Result<f64> {
 }
 
 impl ControllerArgs {
+    /// The options of `kind` with every other option at its command-line default (what
+    /// `--controller <kind>` alone gives).
+    pub fn defaults(kind: ControllerKind) -> ControllerArgs {
+        #[derive(clap::Parser)]
+        struct Only {
+            #[command(flatten)]
+            controller: ControllerArgs,
+        }
+        <Only as clap::Parser>::parse_from(["greentime", "--controller", &kind.to_string()])
+            .controller
+    }
+
     pub fn build(&self, inputs: &Inputs) -> Result<Box<dyn Controller + Send>> {
         let plan = &inputs.scenario.signal;
         Ok(match self.controller {
@@ -381,4 +401,22 @@ pub fn saturation_flow(args: &SaturationArgs) -> Result<()> {
         w.flush()?;
     }
     Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn defaults_are_the_command_line_defaults_of_each_kind() {
+        for &kind in ControllerKind::value_variants() {
+            let args = ControllerArgs::defaults(kind);
+            assert_eq!(args.controller, kind);
+            assert_eq!(ControllerKind::from_str(&kind.to_string(), false), Ok(kind));
+            assert_eq!(args.threshold, 50.0);
+            assert_eq!(args.pressure_threshold, DEFAULT_PRESSURE_THRESHOLD);
+            assert_eq!(args.max_gap, 3.0);
+            assert_eq!(args.green, None);
+        }
+    }
 }

@@ -5,14 +5,13 @@ use std::path::PathBuf;
 
 use anyhow::{Context, Result};
 use clap::Args;
-use greentime_control::{Actuated, Controller, FixedTime, GapActuated, MaxPressure};
 use greentime_scenario::DaySpec;
 use greentime_simulator::Metrics;
 use indicatif::{ProgressBar, ProgressStyle};
 use rayon::prelude::*;
 
 use crate::inputs::{ScenarioArgs, parse_seeds};
-use crate::simulate::{Backend, DEFAULT_PRESSURE_THRESHOLD, mean_std, run_on};
+use crate::simulate::{Backend, ControllerArgs, ControllerKind, mean_std, run_on};
 
 #[derive(Debug, Clone, Args)]
 pub struct ValidateArgs {
@@ -67,7 +66,7 @@ fn metric(m: &Metrics, name: &str) -> f64 {
 
 #[derive(Debug, Clone)]
 struct Case {
-    controller: &'static str,
+    controller: ControllerKind,
     day: &'static str,
     scale: f64,
 }
@@ -84,16 +83,16 @@ pub fn validate(args: &ValidateArgs) -> Result<()> {
         .horizon
         .unwrap_or(if args.quick { 6 * 3600 } else { 86_400 });
     let mut cases = Vec::new();
-    let controllers: &[&'static str] = if args.baselines {
+    let controllers: &[ControllerKind] = if args.baselines {
         &[
-            "fixed",
-            "actuated",
-            "webster",
-            "max-pressure",
-            "gap-actuated",
+            ControllerKind::Fixed,
+            ControllerKind::Actuated,
+            ControllerKind::Webster,
+            ControllerKind::MaxPressure,
+            ControllerKind::GapActuated,
         ]
     } else {
-        &["fixed", "actuated"]
+        &[ControllerKind::Fixed, ControllerKind::Actuated]
     };
     for &controller in controllers {
         let days: &[(&str, f64)] = if args.quick {
@@ -155,19 +154,7 @@ pub fn validate(args: &ValidateArgs) -> Result<()> {
             .map(|&(c, backend, seed)| {
                 let case = &cases[c];
                 let inputs = inputs_for(case)?;
-                let mut controller: Box<dyn Controller> = match case.controller {
-                    "fixed" => Box::new(FixedTime {
-                        green_s: f64::from(inputs.scenario.signal.fixed_green_s),
-                    }),
-                    "webster" => Box::new(inputs.webster()?),
-                    "max-pressure" => Box::new(MaxPressure {
-                        threshold_veh: DEFAULT_PRESSURE_THRESHOLD,
-                    }),
-                    "gap-actuated" => Box::new(GapActuated::default()),
-                    _ => Box::new(Actuated {
-                        threshold_veh: 50.0,
-                    }),
-                };
+                let mut controller = ControllerArgs::defaults(case.controller).build(&inputs)?;
                 let run = run_on(
                     backend,
                     args.sumo_bin.as_deref(),

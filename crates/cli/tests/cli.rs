@@ -265,3 +265,68 @@ fn saturation_flow_prints_every_lane() {
         assert!((1200.0..2200.0).contains(&veh_per_h), "{line}");
     }
 }
+
+#[test]
+fn validate_compares_both_backends_and_its_verdicts_follow_the_tolerances() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("v");
+    let (code, _, err) = greentime(&[
+        "validate",
+        "--quick",
+        "--baselines",
+        "--seeds",
+        "0",
+        "--horizon",
+        "1800",
+        "--jobs",
+        "2",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    let csv = std::fs::read_to_string(out.join("validation.csv")).unwrap();
+    let md = std::fs::read_to_string(out.join("validation.md")).unwrap();
+    let mut rows = csv::Reader::from_reader(csv.as_bytes());
+    let header = rows.headers().unwrap().clone();
+    let col = |name: &str| header.iter().position(|h| h == name).unwrap();
+    let mut failures = 0;
+    let mut seen = std::collections::BTreeSet::new();
+    for row in rows.records() {
+        let row = row.unwrap();
+        let num = |name: &str| row[col(name)].parse::<f64>().unwrap();
+        let (native, sumo, rel, tol) = (
+            num("native_mean"),
+            num("sumo_mean"),
+            num("rel_diff"),
+            num("tolerance"),
+        );
+        assert!(native > 0.0 && sumo > 0.0, "{row:?}");
+        assert!(((native - sumo) / sumo - rel).abs() < 1e-12, "{row:?}");
+        let pass = rel.abs() <= tol;
+        assert_eq!(&row[col("result")], if pass { "PASS" } else { "FAIL" });
+        failures += usize::from(!pass);
+        seen.insert((
+            row[col("controller")].to_string(),
+            row[col("metric")].to_string(),
+        ));
+    }
+    // five controllers × five metrics on the one quick case
+    assert_eq!(seen.len(), 25, "{seen:?}");
+    for c in [
+        "fixed",
+        "actuated",
+        "webster",
+        "max-pressure",
+        "gap-actuated",
+    ] {
+        assert!(
+            seen.contains(&(c.to_string(), "delay_s_per_veh".to_string())),
+            "{c}"
+        );
+    }
+    assert!(
+        md.contains(&format!("{} of 25 checks pass", 25 - failures)),
+        "{md}"
+    );
+    // exits non-zero exactly when a check fails
+    assert_eq!(code == 0, failures == 0, "{err}");
+}
