@@ -470,7 +470,16 @@ impl Engine {
         let t = &self.vtype;
         let me = &vehicles[k];
         let v = me.speed_mps;
-        let path = &self.paths[me.path as usize];
+        if k > 0 && v == 0.0 {
+            let leader = &vehicles[k - 1];
+            let gap = leader.pos_m - t.length_m - me.pos_m - t.min_gap_m;
+            if leader.speed_mps == 0.0 && gap < EPS + SPEED_SNAP_MPS {
+                // standing closed up behind a standing leader: v_stop(gap) < the snap speed, and
+                // every other bound can only be lower, so the vehicle stays put (the most common
+                // vehicle-step of a congested day, hence tested before anything else)
+                return 0.0;
+            }
+        }
         let max_v = t.max_next_speed(v);
         let v_min_comfort = (v - t.decel_mps2).max2(0.0);
         let b = t.decel_mps2;
@@ -489,12 +498,6 @@ impl Engine {
         if k > 0 {
             let leader = &vehicles[k - 1];
             let gap = leader.pos_m - t.length_m - me.pos_m - t.min_gap_m;
-            if v == 0.0 && leader.speed_mps == 0.0 && gap < EPS + SPEED_SNAP_MPS {
-                // standing closed up behind a standing leader: v_stop(gap) < the snap speed, and
-                // every other bound can only be lower, so the vehicle stays put (the most common
-                // vehicle-step of a congested day)
-                return 0.0;
-            }
             if binds(gap, leader.speed_mps, v_pos) {
                 v_pos = v_pos.min2(t.follow_speed(gap, v, leader.speed_mps));
             }
@@ -512,6 +515,7 @@ impl Engine {
             }
         }
 
+        let path = &self.paths[me.path as usize];
         if !here.siblings.is_empty() {
             v_pos = self.adapt_to_siblings(me, path, me.idx as usize, seen, v_pos, None);
         }
