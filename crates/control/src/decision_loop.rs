@@ -197,7 +197,6 @@ impl<S: Simulator> DecisionLoop<S> {
     /// The metrics so far, ending the simulation (emissions are read at the end).
     pub fn finish(mut self) -> Result<DayRun, SimError> {
         let emissions = self.sim.finish()?;
-        self.recorder.apply_totals(&emissions);
         Ok(DayRun {
             metrics: self
                 .recorder

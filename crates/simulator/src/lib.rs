@@ -52,8 +52,7 @@ impl Sensors {
 /// What one simulation step did, network-wide.
 #[derive(Debug, Clone, Copy, Default, PartialEq)]
 pub struct StepStats {
-    /// Vehicles in the network (all lanes) with speed < 0.1 m/s after the step (a simulator
-    /// that reports it only at the end, in [`RunTotals::halting_per_step`], may put 0).
+    /// Vehicles in the network (all lanes) with speed < 0.1 m/s after the step.
     pub halting: u32,
     /// Vehicles inserted during the step.
     pub departed: u32,
@@ -62,16 +61,12 @@ pub struct StepStats {
 }
 
 /// What a simulator reports at the end of a run: emission totals over the vehicles that
-/// arrived within the horizon and, from a simulator that cannot report it every step, the
-/// network's halting count per step.
+/// arrived within the horizon.
 #[derive(Debug, Clone, Default, PartialEq)]
 pub struct RunTotals {
     pub arrived: u64,
     pub co2_mg: f64,
     pub fuel_mg: f64,
-    /// Halting vehicles in the whole network after each step (step 0 first); replaces
-    /// [`StepStats::halting`] for the delay metric when present.
-    pub halting_per_step: Option<Vec<u32>>,
 }
 
 /// A simulator failure: the message says what happened and, where it can, how to fix it.

@@ -91,22 +91,6 @@ impl MetricsRecorder {
         h.greens += 1;
     }
 
-    /// Takes the network halting counts a simulator reported at the end instead of those of
-    /// the steps (see [`RunTotals::halting_per_step`]).
-    pub fn apply_totals(&mut self, totals: &RunTotals) {
-        let Some(per_step) = &totals.halting_per_step else {
-            return;
-        };
-        self.total.halting_veh_s = 0.0;
-        for h in &mut self.hours {
-            h.halting_veh_s = 0.0;
-        }
-        for (t, &h) in per_step.iter().enumerate().take(self.total.steps as usize) {
-            self.total.halting_veh_s += f64::from(h);
-            self.hour(t as u32).halting_veh_s += f64::from(h);
-        }
-    }
-
     /// Final metrics, given the run's totals and the wall time.
     pub fn finish(&self, emissions: &RunTotals, wall_seconds: f64) -> Metrics {
         let t = &self.total;

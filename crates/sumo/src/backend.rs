@@ -10,18 +10,19 @@ use std::time::Duration;
 use greentime_scenario::{ArrivalStream, Demand, Scenario, VehicleType};
 use greentime_simulator::{LaneReading, RunTotals, Sensors, SimError, Simulator, StepStats};
 use greentime_traci::constants::{
-    CMD_SET_TL_VARIABLE, CMD_SUBSCRIBE_INDUCTIONLOOP_VARIABLE, CMD_SUBSCRIBE_LANE_VARIABLE,
-    CMD_SUBSCRIBE_SIM_VARIABLE, INVALID_DOUBLE_VALUE, LAST_STEP_TIME_SINCE_DETECTION,
-    LAST_STEP_VEHICLE_HALTING_NUMBER, LAST_STEP_VEHICLE_NUMBER,
-    RESPONSE_SUBSCRIBE_INDUCTIONLOOP_VARIABLE, RESPONSE_SUBSCRIBE_LANE_VARIABLE,
-    RESPONSE_SUBSCRIBE_SIM_VARIABLE, TL_RED_YELLOW_GREEN_STATE, VAR_ARRIVED_VEHICLES_NUMBER,
-    VAR_DEPARTED_VEHICLES_IDS, VAR_WAITING_TIME,
+    CMD_SET_TL_VARIABLE, CMD_SUBSCRIBE_EDGE_VARIABLE, CMD_SUBSCRIBE_INDUCTIONLOOP_VARIABLE,
+    CMD_SUBSCRIBE_LANE_VARIABLE, CMD_SUBSCRIBE_SIM_VARIABLE, INVALID_DOUBLE_VALUE,
+    LAST_STEP_TIME_SINCE_DETECTION, LAST_STEP_VEHICLE_HALTING_NUMBER, LAST_STEP_VEHICLE_NUMBER,
+    RESPONSE_SUBSCRIBE_EDGE_VARIABLE, RESPONSE_SUBSCRIBE_INDUCTIONLOOP_VARIABLE,
+    RESPONSE_SUBSCRIBE_LANE_VARIABLE, RESPONSE_SUBSCRIBE_SIM_VARIABLE, TL_RED_YELLOW_GREEN_STATE,
+    VAR_ARRIVED_VEHICLES_NUMBER, VAR_DEPARTED_VEHICLES_IDS, VAR_WAITING_TIME,
 };
 use greentime_traci::{Batch, Connection, InFlight, Value, connect_with_retry, free_port};
 
+use crate::core_share::SharedCore;
 use crate::export::{DETECTOR_PREFIX, Routes, export_scenario};
 use crate::locate::{find_sumo, sumo_version};
-use crate::standalone::{read_summary_halting, read_tripinfo_emissions};
+use crate::standalone::read_tripinfo_emissions;
 
 /// Most step requests in flight at once.
 const PIPELINE_DEPTH: u32 = 64;
@@ -40,6 +41,18 @@ pub enum SumoArrivals {
     Flows,
 }
 
+/// Where SUMO runs relative to the thread that drives it.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
+pub enum CoreSharing {
+    /// SUMO and the driving thread pinned to one CPU (the one fewest other runs use), which
+    /// makes each reply a direct hand-over instead of a cross-core wake-up (see
+    /// `core_share.rs`); the thread gets its former CPUs back when the run ends.
+    #[default]
+    OneCore,
+    /// Both wherever the scheduler puts them.
+    Free,
+}
+
 /// How to run SUMO.
 #[derive(Debug, Clone, Default)]
 pub struct SumoOptions {
@@ -54,6 +67,7 @@ pub struct SumoOptions {
     pub keep_dir: Option<PathBuf>,
     /// The readings beyond the basic ones to subscribe to (they cost SUMO time every step).
     pub sensors: Sensors,
+    pub cores: CoreSharing,
 }
 
 enum WorkDir {
@@ -73,6 +87,8 @@ impl WorkDir {
 /// A running SUMO instance.
 pub struct SumoSim {
     child: Child,
+    /// Set while SUMO and the driving thread share a CPU.
+    core: Option<SharedCore>,
     conn: Option<Connection>,
     dir: WorkDir,
     traffic_light: String,
@@ -176,8 +192,6 @@ impl SumoSim {
                 ])
                 .arg("--tripinfo-output")
                 .arg(dir.path().join("tripinfo.xml"))
-                .arg("--summary-output")
-                .arg(dir.path().join("summary.xml"))
                 .args(["--device.emissions.probability", "1"])
                 .args(
                     opts.sensors
@@ -192,7 +206,12 @@ impl SumoSim {
                 .spawn()
                 .map_err(|e| SimError(format!("cannot start {}: {e}", bin.display())))?;
             match connect_with_retry(port, &mut child, Duration::from_secs(30)) {
-                Ok(conn) => return Self::start(child, conn, dir, scenario, demand, opts.sensors),
+                Ok(conn) => {
+                    let core = (opts.cores == CoreSharing::OneCore)
+                        .then(|| SharedCore::pin(child.id()))
+                        .flatten();
+                    return Self::start(child, core, conn, dir, scenario, demand, opts.sensors);
+                }
                 Err(e) => {
                     let _ = child.kill();
                     let _ = child.wait();
@@ -208,6 +227,7 @@ impl SumoSim {
 
     fn start(
         child: Child,
+        core: Option<SharedCore>,
         mut conn: Connection,
         dir: WorkDir,
         scenario: &Scenario,
@@ -231,6 +251,7 @@ impl SumoSim {
         };
         let mut sim = SumoSim {
             child,
+            core,
             conn: None,
             dir,
             traffic_light: scenario.traffic_light.clone(),
@@ -280,9 +301,6 @@ impl SumoSim {
                 begin,
                 end,
             );
-            // the controlled lanes only: the network-wide halting count per step comes from
-            // SUMO's summary output at the end (a subscription per lane of the net costs more
-            // per step than SUMO's own step does)
             for lane in &sim.controlled {
                 batch.subscribe(
                     CMD_SUBSCRIBE_LANE_VARIABLE,
@@ -305,11 +323,36 @@ impl SumoSim {
                     end,
                 );
             }
+            // the rest of the network's halting vehicles: SUMO evaluates every subscribed
+            // variable every step (~0.8 µs each), so whole edges where it can
+            let (edges, mut lanes) = uncontrolled_halting_sources(scenario, &sim.controlled);
+            for edge in &edges {
+                batch.subscribe(
+                    CMD_SUBSCRIBE_EDGE_VARIABLE,
+                    edge,
+                    &[LAST_STEP_VEHICLE_HALTING_NUMBER],
+                    begin,
+                    end,
+                );
+            }
+            // one subscription per lane: a second one on the same lane would replace the first
             for lane in &sim.outgoing {
+                let halting_too = lanes
+                    .iter()
+                    .position(|l| l == lane)
+                    .map(|i| lanes.remove(i));
+                let vars: &[u8] = if halting_too.is_some() {
+                    &[LAST_STEP_VEHICLE_NUMBER, LAST_STEP_VEHICLE_HALTING_NUMBER]
+                } else {
+                    &[LAST_STEP_VEHICLE_NUMBER]
+                };
+                batch.subscribe(CMD_SUBSCRIBE_LANE_VARIABLE, lane, vars, begin, end);
+            }
+            for lane in &lanes {
                 batch.subscribe(
                     CMD_SUBSCRIBE_LANE_VARIABLE,
                     lane,
-                    &[LAST_STEP_VEHICLE_NUMBER],
+                    &[LAST_STEP_VEHICLE_HALTING_NUMBER],
                     begin,
                     end,
                 );
@@ -343,6 +386,12 @@ impl SumoSim {
         ))
     }
 
+    /// The CPU SUMO and the driving thread share, when they were pinned to one
+    /// ([`CoreSharing::OneCore`]).
+    pub fn shared_cpu(&self) -> Option<usize> {
+        self.core.as_ref().map(SharedCore::cpu)
+    }
+
     /// Process id of the `sumo` child.
     pub fn pid(&self) -> u32 {
         self.child.id()
@@ -372,6 +421,31 @@ fn flow_lanes(
         }
     }
     out
+}
+
+/// Where the halting vehicles off the controlled lanes are counted: (edges none of whose lanes
+/// is controlled, the other uncontrolled lanes one by one). With the controlled lanes they
+/// cover the network once, so their halting counts sum to SUMO's network-wide count.
+fn uncontrolled_halting_sources(
+    scenario: &Scenario,
+    controlled: &[String],
+) -> (Vec<String>, Vec<String>) {
+    let lanes = &scenario.net.lanes;
+    let is_controlled = |id: &str| controlled.iter().any(|c| c == id);
+    let mut edges: Vec<String> = Vec::new();
+    let mut single: Vec<String> = Vec::new();
+    for lane in lanes.iter().filter(|l| !is_controlled(&l.id)) {
+        let whole_edge = lanes
+            .iter()
+            .filter(|o| o.edge == lane.edge)
+            .all(|o| !is_controlled(&o.id));
+        if !whole_edge {
+            single.push(lane.id.clone());
+        } else if !edges.contains(&lane.edge) {
+            edges.push(lane.edge.clone());
+        }
+    }
+    (edges, single)
 }
 
 fn read_tail(path: &Path) -> String {
@@ -456,6 +530,12 @@ impl Simulator for SumoSim {
             }
             for r in results {
                 let vehicles = || r.i32(LAST_STEP_VEHICLE_NUMBER).unwrap_or(0).max(0) as u32;
+                // 0 where not subscribed (an outgoing lane whose edge is counted as a whole)
+                let halting = r.i32(LAST_STEP_VEHICLE_HALTING_NUMBER).unwrap_or(0).max(0) as u32;
+                if r.domain_response == RESPONSE_SUBSCRIBE_EDGE_VARIABLE {
+                    stats.halting += halting;
+                    continue;
+                }
                 if r.domain_response == RESPONSE_SUBSCRIBE_INDUCTIONLOOP_VARIABLE {
                     let lane = r.id.strip_prefix(DETECTOR_PREFIX).unwrap_or(&r.id);
                     if let Some(&i) = self.lane_index.get(lane) {
@@ -468,14 +548,11 @@ impl Simulator for SumoSim {
                 if r.domain_response != RESPONSE_SUBSCRIBE_LANE_VARIABLE {
                     continue;
                 }
+                stats.halting += halting;
                 if let Some(&i) = self.outgoing_index.get(&r.id) {
                     self.outgoing_readings[i].vehicles = vehicles();
                     continue;
                 }
-                let halting = r.i32(LAST_STEP_VEHICLE_HALTING_NUMBER).unwrap_or(0).max(0) as u32;
-                // provisional (the controlled lanes only): finish() reports the network's count
-                // per step from SUMO's summary output
-                stats.halting += halting;
                 if let Some(&i) = self.lane_index.get(&r.id) {
                     let vehicles = vehicles();
                     let reading = &mut self.readings[i];
@@ -532,6 +609,7 @@ impl Simulator for SumoSim {
             .child
             .wait()
             .map_err(|e| SimError(format!("waiting for sumo: {e}")))?;
+        self.core = None; // the thread's CPUs back
         if !status.success() {
             return Err(SimError(format!(
                 "sumo exited with {status}: {}",
@@ -541,12 +619,10 @@ impl Simulator for SumoSim {
         // tripinfo is complete only once SUMO has exited
         let (arrived, co2_mg, fuel_mg) =
             read_tripinfo_emissions(&self.dir.path().join("tripinfo.xml")).map_err(err)?;
-        let halting = read_summary_halting(&self.dir.path().join("summary.xml")).map_err(err)?;
         Ok(RunTotals {
             arrived,
             co2_mg,
             fuel_mg,
-            halting_per_step: Some(halting),
         })
     }
 }

@@ -5,10 +5,11 @@
 //! uses ([`export`]), and running `sumo` standalone and reading its outputs ([`standalone`]).
 
 pub mod backend;
+mod core_share;
 pub mod export;
 pub mod locate;
 pub mod standalone;
 
-pub use backend::{SUMO_VERSION, SumoArrivals, SumoOptions, SumoSim};
+pub use backend::{CoreSharing, SUMO_VERSION, SumoArrivals, SumoOptions, SumoSim};
 pub use export::{ExportedScenario, RouteVehicle, Routes, SignalProgram, export_scenario};
 pub use locate::{SumoError, find_sumo};

@@ -23,20 +23,16 @@ fn demand(s: &Scenario) -> Demand {
     Demand::new(s, &p, 1.0).unwrap()
 }
 
-/// Sum over the steps of SUMO's `--summary-output` halting count, and vehicles inserted.
-fn standalone_totals(summary: &Path) -> (u64, u64) {
+/// Vehicles inserted by the end, from SUMO's `--summary-output`.
+fn standalone_inserted(summary: &Path) -> u64 {
     let text = std::fs::read_to_string(summary).unwrap();
     let doc = roxmltree::Document::parse(&text).unwrap();
-    let (mut halting, mut inserted) = (0u64, 0u64);
-    for step in doc
+    let last = doc
         .root_element()
         .children()
-        .filter(|n| n.has_tag_name("step"))
-    {
-        halting += step.attribute("halting").unwrap().parse::<u64>().unwrap();
-        inserted = step.attribute("inserted").unwrap().parse().unwrap();
-    }
-    (halting, inserted)
+        .rfind(|n| n.has_tag_name("step"))
+        .unwrap();
+    last.attribute("inserted").unwrap().parse().unwrap()
 }
 
 #[test]
@@ -54,17 +50,21 @@ fn backend_equals_sumo_standalone() {
         ..SumoOptions::default()
     };
     let mut sim = SumoSim::launch(&s, &d, &opts).unwrap();
+    if std::thread::available_parallelism().map_or(1, usize::from) > 1 {
+        assert!(
+            sim.shared_cpu().is_some(),
+            "SUMO and its driver share a core"
+        );
+    }
     let mut departed = 0u64;
+    let mut per_step = Vec::new();
     for t in 0..HORIZON_S {
         sim.set_signal(program.state_at(t)).unwrap();
-        departed += u64::from(sim.step().unwrap().departed);
+        let stats = sim.step().unwrap();
+        departed += u64::from(stats.departed);
+        per_step.push(stats.halting);
     }
     let emissions = sim.finish().unwrap();
-    let per_step = emissions
-        .halting_per_step
-        .clone()
-        .expect("the network's halting per step");
-    assert_eq!(per_step.len(), HORIZON_S as usize);
     let halting: u64 = per_step.iter().map(|&h| u64::from(h)).sum();
 
     // sumo standalone on the exported scenario: same routes, the plan as a static program
@@ -98,14 +98,19 @@ fn backend_equals_sumo_standalone() {
         .status()
         .unwrap();
     assert!(status.success());
-    let (sa_halting, sa_inserted) = standalone_totals(&summary);
+    let sa_per_step = greentime_sumo::standalone::read_summary_halting(&summary).unwrap();
+    let sa_inserted = standalone_inserted(&summary);
     assert!(departed > 1500, "a busy two hours: {departed}");
     assert!(
         halting > 10_000,
         "queues formed: {halting} halting vehicle-steps"
     );
     assert_eq!(departed, sa_inserted, "throughput");
-    assert_eq!(halting, sa_halting, "halting vehicle-steps");
+    // the network's halting count of every step: controlled lanes plus the rest of the network
+    assert_eq!(per_step.len(), sa_per_step.len());
+    for (t, (a, b)) in per_step.iter().zip(&sa_per_step).enumerate() {
+        assert_eq!(a, b, "halting vehicles after step {t}");
+    }
     assert!(emissions.arrived > 1000 && emissions.co2_mg > 0.0);
 
     // and the standalone runner (tripinfo) agrees on the emissions of the arrived vehicles

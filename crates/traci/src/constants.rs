@@ -43,6 +43,8 @@ pub const CMD_SUBSCRIBE_VEHICLE_VARIABLE: u8 = 0xD4;
 pub const CMD_SUBSCRIBE_INDUCTIONLOOP_VARIABLE: u8 = 0xD0;
 /// Subscribe simulation variables (id "").
 pub const CMD_SUBSCRIBE_SIM_VARIABLE: u8 = 0xDB;
+/// Subscribe to edge variables.
+pub const CMD_SUBSCRIBE_EDGE_VARIABLE: u8 = 0xDA;
 /// Response to a traffic-light variable subscription.
 pub const RESPONSE_SUBSCRIBE_TL_VARIABLE: u8 = 0xE2;
 /// Response to a lane variable subscription.
@@ -53,6 +55,8 @@ pub const RESPONSE_SUBSCRIBE_VEHICLE_VARIABLE: u8 = 0xE4;
 pub const RESPONSE_SUBSCRIBE_INDUCTIONLOOP_VARIABLE: u8 = 0xE0;
 /// Response to a simulation variable subscription.
 pub const RESPONSE_SUBSCRIBE_SIM_VARIABLE: u8 = 0xEB;
+/// Response to an edge variable subscription.
+pub const RESPONSE_SUBSCRIBE_EDGE_VARIABLE: u8 = 0xEA;
 
 // ---- status results ----
 /// Status: OK.
