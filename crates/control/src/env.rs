@@ -7,7 +7,7 @@
 //! [−1, 1] mapped linearly to the green in [min, max]. Reward: the study's Eq. 1, or a
 //! time-consistent form; see [`RewardForm`].
 
-use greentime_simulator::{SimError, Simulator};
+use greentime_simulator::{Sensors, SimError, Simulator};
 use serde::{Deserialize, Serialize};
 
 use crate::controllers::Decision;
@@ -107,6 +107,14 @@ pub struct EnvStep {
     pub green_s: u32,
 }
 
+/// The readings the observation and the reward use beyond the halting counts.
+pub const ENV_SENSORS: Sensors = Sensors {
+    waiting: true,
+    counts: true,
+    detectors: false,
+    outgoing: false,
+};
+
 /// Builds the simulator of an episode from its seed.
 pub type SimFactory<S> = Box<dyn FnMut(u64) -> Result<S, SimError> + Send>;
 
@@ -150,6 +158,12 @@ impl<S: Simulator> SignalEnv<S> {
     /// Starts a new episode on a fresh simulation with `seed`.
     pub fn reset(&mut self, seed: u64) -> Result<Vec<f32>, SimError> {
         let sim = (self.factory)(seed)?;
+        if !sim.sensors().covers(ENV_SENSORS) {
+            return Err(SimError(format!(
+                "the environment observes waiting times and rewards stop-line crossings, which the simulator was started without (it has {:?}); start it with {ENV_SENSORS:?}",
+                sim.sensors()
+            )));
+        }
         let day = DecisionLoop::new(sim, &self.plan, self.horizon_s);
         let obs = observe(&day);
         self.day = Some(day);

@@ -368,7 +368,7 @@ fn the_loop_refuses_a_controller_whose_readings_the_simulator_lacks() {
     let mut sim = Scripted::new(0, 0);
     sim.sensors = Sensors {
         detectors: false,
-        outgoing: true,
+        ..Sensors::ALL
     };
     let e = run_day(&mut sim, &s.signal, &mut GapActuated::default(), 100).unwrap_err();
     assert!(
@@ -407,4 +407,42 @@ fn webster_shares_give_a_capped_phase_excess_to_the_others() {
     );
     assert!((greens[1] - 60.0).abs() < 1e-9 && (greens[2] - 60.0).abs() < 1e-9);
     assert!((greens[0] - 60.0).abs() < 1e-6, "{greens:?}");
+}
+
+#[test]
+fn the_environment_refuses_a_simulator_without_waiting_times_or_crossings() {
+    use greentime_control::env::{ENV_SENSORS, RewardConfig, RewardForm, RewardPreset, SignalEnv};
+    let s = Scenario::default_scenario();
+    let env_on = |sensors: Sensors| {
+        let mut env = SignalEnv::new(
+            Box::new(move |_seed| {
+                let mut sim = Scripted::new(0, 0);
+                sim.sensors = sensors;
+                Ok(sim)
+            }),
+            &s.signal,
+            12,
+            600,
+            RewardConfig::preset(RewardPreset::Full, RewardForm::Study),
+        );
+        env.reset(0).map(|_| ())
+    };
+    for lacking in [
+        Sensors {
+            waiting: false,
+            ..Sensors::ALL
+        },
+        Sensors {
+            counts: false,
+            ..Sensors::ALL
+        },
+    ] {
+        let e = env_on(lacking).unwrap_err();
+        assert!(
+            e.0.contains("waiting times") && e.0.contains("crossings"),
+            "{}",
+            e.0
+        );
+    }
+    assert!(env_on(ENV_SENSORS).is_ok());
 }

@@ -14,11 +14,13 @@ pub use metrics::{HourMetrics, Metrics, MetricsRecorder};
 pub struct LaneReading {
     /// Vehicles on the lane with speed < 0.1 m/s (SUMO `getLastStepHaltingNumber`).
     pub halting: u32,
-    /// Sum of the current waiting times of the lane's vehicles, s (SUMO `lane.getWaitingTime`).
+    /// Sum of the current waiting times of the lane's vehicles, s (SUMO `lane.getWaitingTime`),
+    /// when the simulator has [`Sensors::waiting`] (NaN otherwise).
     pub waiting_s: f64,
-    /// Vehicles whose front is on the lane.
+    /// Vehicles whose front is on the lane, when the simulator has [`Sensors::counts`].
     pub vehicles: u32,
-    /// Running count of vehicles that crossed the lane's stop line since the start.
+    /// Running count of vehicles that crossed the lane's stop line since the start, when the
+    /// simulator has [`Sensors::counts`].
     pub crossed: u64,
     /// Seconds since a vehicle was last over the lane's upstream detector (0 while one is on
     /// it; SUMO `inductionloop.getTimeSinceDetection`), when the simulator has
@@ -26,10 +28,15 @@ pub struct LaneReading {
     pub since_detection_s: f64,
 }
 
-/// Readings beyond the basic per-lane counts, which a simulator may provide only on request
-/// (each costs the SUMO backend a subscription per lane and step).
+/// Readings beyond the halting count of each controlled lane (which every simulator gives),
+/// that a simulator may provide only on request: SUMO evaluates each subscribed variable every
+/// step, ~0.8 µs per variable and lane, so the backend subscribes only what is asked for.
 #[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
 pub struct Sensors {
+    /// [`LaneReading::waiting_s`].
+    pub waiting: bool,
+    /// [`LaneReading::vehicles`] and [`LaneReading::crossed`].
+    pub counts: bool,
     /// [`LaneReading::since_detection_s`] from the upstream detectors.
     pub detectors: bool,
     /// [`Simulator::outgoing_readings`].
@@ -39,13 +46,18 @@ pub struct Sensors {
 impl Sensors {
     /// Every reading.
     pub const ALL: Sensors = Sensors {
+        waiting: true,
+        counts: true,
         detectors: true,
         outgoing: true,
     };
 
     /// Whether every reading `other` asks for is among these.
     pub fn covers(self, other: Sensors) -> bool {
-        (self.detectors || !other.detectors) && (self.outgoing || !other.outgoing)
+        (self.waiting || !other.waiting)
+            && (self.counts || !other.counts)
+            && (self.detectors || !other.detectors)
+            && (self.outgoing || !other.outgoing)
     }
 }
 

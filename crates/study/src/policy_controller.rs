@@ -3,6 +3,7 @@
 use greentime_control::env::{action_to_green, observation};
 use greentime_control::{Controller, Decision};
 use greentime_rl::Policy;
+use greentime_simulator::Sensors;
 
 /// Picks each green with a trained PPO policy's mean action.
 pub struct PolicyController {
@@ -22,6 +23,14 @@ impl Controller for PolicyController {
             // a loaded policy whose layout was checked cannot fail on a well-sized observation;
             // the loop rejects NaN with a clear error
             Err(_) => f64::NAN,
+        }
+    }
+
+    /// The observation holds each lane's waiting time.
+    fn sensors(&self) -> Sensors {
+        Sensors {
+            waiting: true,
+            ..Sensors::default()
         }
     }
 }

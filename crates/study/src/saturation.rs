@@ -5,7 +5,7 @@ use std::path::Path;
 
 use greentime_engine::{Departures, Engine, EngineConfig};
 use greentime_scenario::{DayProfile, Demand, IntervalCounts, Scenario};
-use greentime_simulator::{SimError, Simulator};
+use greentime_simulator::{Sensors, SimError, Simulator};
 use greentime_sumo::{SumoOptions, SumoSim};
 use serde::Serialize;
 
@@ -71,6 +71,14 @@ pub struct LaneSaturation {
     pub seconds: u32,
 }
 
+/// What [`measure`] reads beyond the halting counts: the stop-line crossings.
+pub const SATURATION_SENSORS: Sensors = Sensors {
+    waiting: false,
+    counts: true,
+    detectors: false,
+    outgoing: false,
+};
+
 /// Runs the cycle with `setup`'s greens on `sim` (which must carry `setup.profile` as its
 /// demand) and measures each controlled lane's discharge rate in the saturated part of its
 /// greens: after the start-up, in greens whose queue at the start outnumbered what they served.
@@ -80,6 +88,12 @@ pub fn measure(
     setup: &SaturationSetup,
 ) -> Result<Vec<LaneSaturation>, SimError> {
     let plan = &scenario.signal;
+    if !sim.sensors().covers(SATURATION_SENSORS) {
+        return Err(SimError(format!(
+            "saturation flow: the discharge is counted at the stop lines, which the simulator was started without (it has {:?}); start it with {SATURATION_SENSORS:?}",
+            sim.sensors()
+        )));
+    }
     if setup.startup_s >= setup.green_s {
         return Err(SimError(format!(
             "saturation flow: the {} s start-up left out leaves nothing of a {} s green; expected a green longer than the start-up",
@@ -178,6 +192,7 @@ pub fn measure_on(
             let opts = SumoOptions {
                 sumo_bin: sumo_bin.map(Path::to_path_buf),
                 horizon_s: setup.horizon_s,
+                sensors: SATURATION_SENSORS,
                 ..SumoOptions::default()
             };
             let mut sumo = SumoSim::launch(scenario, &demand, &opts)?;

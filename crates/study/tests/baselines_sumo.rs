@@ -152,6 +152,16 @@ fn saturation_flows_agree_between_the_engine_and_sumo() {
         ..SumoOptions::default()
     };
     find_sumo(None).unwrap_or_else(|e| panic!("this test needs SUMO: {e}"));
+    // without the crossings the measurement refuses to run rather than read zeros
+    let mut blind = SumoSim::launch(&s, &demand, &opts).unwrap();
+    let e = measure(&mut blind, &s, &setup).unwrap_err();
+    assert!(e.0.contains("stop lines"), "{}", e.0);
+    drop(blind);
+    let opts = SumoOptions {
+        sensors: greentime_study::saturation::SATURATION_SENSORS,
+        ..opts
+    };
+    find_sumo(None).unwrap_or_else(|e| panic!("this test needs SUMO: {e}"));
     let mut sumo = SumoSim::launch(&s, &demand, &opts).unwrap();
     let on_sumo = measure(&mut sumo, &s, &setup).unwrap();
     for (a, b) in native.iter().zip(&on_sumo) {

@@ -15,7 +15,8 @@ use greentime_traci::constants::{
     LAST_STEP_TIME_SINCE_DETECTION, LAST_STEP_VEHICLE_HALTING_NUMBER, LAST_STEP_VEHICLE_NUMBER,
     RESPONSE_SUBSCRIBE_EDGE_VARIABLE, RESPONSE_SUBSCRIBE_INDUCTIONLOOP_VARIABLE,
     RESPONSE_SUBSCRIBE_LANE_VARIABLE, RESPONSE_SUBSCRIBE_SIM_VARIABLE, TL_RED_YELLOW_GREEN_STATE,
-    VAR_ARRIVED_VEHICLES_NUMBER, VAR_DEPARTED_VEHICLES_IDS, VAR_WAITING_TIME,
+    VAR_ARRIVED_VEHICLES_NUMBER, VAR_DEPARTED_VEHICLES_IDS, VAR_DEPARTED_VEHICLES_NUMBER,
+    VAR_WAITING_TIME,
 };
 use greentime_traci::{Batch, Connection, InFlight, Value, connect_with_retry, free_port};
 
@@ -257,6 +258,7 @@ impl SumoSim {
             traffic_light: scenario.traffic_light.clone(),
             readings: vec![
                 LaneReading {
+                    waiting_s: if sensors.waiting { 0.0 } else { f64::NAN },
                     since_detection_s: if sensors.detectors { 0.0 } else { f64::NAN },
                     ..LaneReading::default()
                 };
@@ -297,22 +299,28 @@ impl SumoSim {
             batch.subscribe(
                 CMD_SUBSCRIBE_SIM_VARIABLE,
                 "",
-                &[VAR_DEPARTED_VEHICLES_IDS, VAR_ARRIVED_VEHICLES_NUMBER],
+                // the departed ids tell on which lane each vehicle was inserted (for the
+                // crossings), the number suffices otherwise
+                &[
+                    if sensors.counts {
+                        VAR_DEPARTED_VEHICLES_IDS
+                    } else {
+                        VAR_DEPARTED_VEHICLES_NUMBER
+                    },
+                    VAR_ARRIVED_VEHICLES_NUMBER,
+                ],
                 begin,
                 end,
             );
+            let mut lane_vars = vec![LAST_STEP_VEHICLE_HALTING_NUMBER];
+            if sensors.waiting {
+                lane_vars.push(VAR_WAITING_TIME);
+            }
+            if sensors.counts {
+                lane_vars.push(LAST_STEP_VEHICLE_NUMBER);
+            }
             for lane in &sim.controlled {
-                batch.subscribe(
-                    CMD_SUBSCRIBE_LANE_VARIABLE,
-                    lane,
-                    &[
-                        LAST_STEP_VEHICLE_HALTING_NUMBER,
-                        VAR_WAITING_TIME,
-                        LAST_STEP_VEHICLE_NUMBER,
-                    ],
-                    begin,
-                    end,
-                );
+                batch.subscribe(CMD_SUBSCRIBE_LANE_VARIABLE, lane, &lane_vars, begin, end);
             }
             for lane in sim.controlled.iter().filter(|_| sensors.detectors) {
                 batch.subscribe(
@@ -519,7 +527,11 @@ impl Simulator for SumoSim {
                     .get(VAR_DEPARTED_VEHICLES_IDS)
                     .and_then(Value::as_string_list)
                     .unwrap_or(&[]);
-                stats.departed = ids.len() as u32;
+                stats.departed = if self.sensors.counts {
+                    ids.len() as u32
+                } else {
+                    r.i32(VAR_DEPARTED_VEHICLES_NUMBER).unwrap_or(0).max(0) as u32
+                };
                 for id in ids {
                     let flow = id.rsplit_once('.').map_or(id.as_str(), |(f, _)| f);
                     if let Some(&i) = self.flow_lane.get(flow) {
@@ -554,14 +566,18 @@ impl Simulator for SumoSim {
                     continue;
                 }
                 if let Some(&i) = self.lane_index.get(&r.id) {
-                    let vehicles = vehicles();
                     let reading = &mut self.readings[i];
-                    reading.crossed +=
-                        u64::from((self.on_lane[i] + inserted[i]).saturating_sub(vehicles));
                     reading.halting = halting;
-                    reading.waiting_s = r.f64(VAR_WAITING_TIME).unwrap_or(0.0);
-                    reading.vehicles = vehicles;
-                    self.on_lane[i] = vehicles;
+                    if self.sensors.waiting {
+                        reading.waiting_s = r.f64(VAR_WAITING_TIME).unwrap_or(f64::NAN);
+                    }
+                    if self.sensors.counts {
+                        let vehicles = vehicles();
+                        reading.crossed +=
+                            u64::from((self.on_lane[i] + inserted[i]).saturating_sub(vehicles));
+                        reading.vehicles = vehicles;
+                        self.on_lane[i] = vehicles;
+                    }
                 }
             }
             Ok(stats)

@@ -185,3 +185,59 @@ fn wrong_sumo_bin_names_the_fix() {
     assert!(m.contains("/nonexistent/sumo"), "{m}");
     assert!(m.contains("pip install eclipse-sumo==1.28.0"), "{m}");
 }
+
+#[test]
+fn waiting_times_and_crossings_are_read_only_on_request() {
+    let s = Scenario::default_scenario();
+    let d = demand(&s);
+    let program = SignalProgram::fixed_time(&s.signal, 30);
+    let horizon_s = 900;
+    let run = |sensors: greentime_simulator::Sensors| {
+        let opts = SumoOptions {
+            seed: 3,
+            horizon_s,
+            sensors,
+            ..SumoOptions::default()
+        };
+        let mut sim = SumoSim::launch(&s, &d, &opts).unwrap();
+        assert_eq!(sim.sensors(), sensors);
+        let (mut departed, mut halting) = (0u64, Vec::new());
+        for t in 0..horizon_s {
+            sim.set_signal(program.state_at(t)).unwrap();
+            let stats = sim.step().unwrap();
+            departed += u64::from(stats.departed);
+            halting.push(stats.halting);
+        }
+        let readings = sim.readings().to_vec();
+        sim.finish().unwrap();
+        (departed, halting, readings)
+    };
+    let basic = run(greentime_simulator::Sensors::default());
+    let full = run(greentime_simulator::Sensors {
+        waiting: true,
+        counts: true,
+        ..Default::default()
+    });
+    // the same simulation either way
+    assert_eq!(basic.0, full.0);
+    assert_eq!(basic.1, full.1);
+    assert!(basic.0 > 200, "{} departed", basic.0);
+    for r in &basic.2 {
+        assert!(r.waiting_s.is_nan(), "{r:?}");
+        assert_eq!((r.vehicles, r.crossed), (0, 0));
+    }
+    assert!(
+        full.2
+            .iter()
+            .all(|r| r.waiting_s.is_finite() && r.waiting_s >= 0.0)
+    );
+    assert!(
+        full.2.iter().any(|r| r.waiting_s > 0.0),
+        "queues wait at red"
+    );
+    // every vehicle inserted on a controlled lane is still on it or has crossed its stop line
+    let on_lanes: u64 = full.2.iter().map(|r| u64::from(r.vehicles)).sum();
+    let crossed: u64 = full.2.iter().map(|r| r.crossed).sum();
+    assert!(crossed > 150, "{crossed}");
+    assert_eq!(crossed + on_lanes, full.0);
+}
