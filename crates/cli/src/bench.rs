@@ -6,10 +6,13 @@ use std::time::Instant;
 
 use anyhow::Result;
 use clap::Args;
-use greentime_control::{Actuated, FixedTime};
+use greentime_control::{Actuated, FixedTime, run_day};
+use greentime_simulator::Sensors;
 use greentime_scenario::{ArrivalStream, VehicleType};
 use greentime_sumo::standalone::{RunOptions, run};
-use greentime_sumo::{Routes, SignalProgram, export_scenario, find_sumo};
+use greentime_sumo::{
+    CoreSharing, Routes, SignalProgram, SumoOptions, SumoSim, export_scenario, find_sumo,
+};
 
 use crate::inputs::ScenarioArgs;
 use crate::simulate::{Backend, run_on};
@@ -132,12 +135,41 @@ pub fn bench(args: &BenchArgs) -> Result<()> {
             .map(|_| ())
         })?;
         println!(
-            "  SUMO backend (TraCI), actuated{:>9.3} s ({:.3})",
+            "  SUMO backend (TraCI), actuated{:>9.3} s ({:.3})  SUMO and client on one core, the readings actuated uses",
             backend.0, backend.1
         );
         println!(
             "  backend / standalone          {:>9.2}×",
             backend.0 / standalone.0
+        );
+        // what the two choices behind that figure are worth, one run each
+        let variant = |sensors: Sensors, cores: CoreSharing| -> Result<f64> {
+            let demand = inputs.demand(args.seed)?;
+            let opts = SumoOptions {
+                sumo_bin: Some(sumo.clone()),
+                seed: args.seed,
+                horizon_s: inputs.horizon_s,
+                sensors,
+                cores,
+                ..SumoOptions::default()
+            };
+            let t = Instant::now();
+            let mut sim = SumoSim::launch(&inputs.scenario, &demand, &opts)?;
+            let mut actuated = Actuated {
+                threshold_veh: 50.0,
+            };
+            run_day(&mut sim, plan, &mut actuated, inputs.horizon_s)?;
+            Ok(t.elapsed().as_secs_f64())
+        };
+        let all = variant(Sensors::ALL, CoreSharing::OneCore)?;
+        println!(
+            "    with every reading subscribed{all:>9.3} s (1 run)  waiting, counts, detectors, downstream: {:.2}×",
+            all / standalone.0
+        );
+        let free = variant(Sensors::default(), CoreSharing::Free)?;
+        println!(
+            "    SUMO and client not pinned   {free:>9.3} s (1 run)  {:.2}×",
+            free / standalone.0
         );
     }
     Ok(())
