@@ -7,8 +7,8 @@ use std::time::Instant;
 use anyhow::Result;
 use clap::Args;
 use greentime_control::{Actuated, FixedTime, run_day};
-use greentime_simulator::Sensors;
 use greentime_scenario::{ArrivalStream, VehicleType};
+use greentime_simulator::Sensors;
 use greentime_sumo::standalone::{RunOptions, run};
 use greentime_sumo::{
     CoreSharing, Routes, SignalProgram, SumoOptions, SumoSim, export_scenario, find_sumo,
