@@ -97,7 +97,8 @@ impl ControllerArgs {
             #[command(flatten)]
             controller: ControllerArgs,
         }
-        <Only as clap::Parser>::parse_from(["greentime", "--controller", &kind.to_string()])
+        <Only as clap::Parser>::try_parse_from(["greentime", "--controller", &kind.to_string()])
+            .expect("every controller kind parses with the defaults")
             .controller
     }
 

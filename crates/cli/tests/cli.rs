@@ -327,6 +327,41 @@ fn validate_compares_both_backends_and_its_verdicts_follow_the_tolerances() {
         md.contains(&format!("{} of 25 checks pass", 25 - failures)),
         "{md}"
     );
+    // its runs are `simulate`'s: the same controller options, the same numbers
+    for (controller, backend) in [("actuated", "sumo"), ("max-pressure", "native")] {
+        let direct = metrics(&[
+            "simulate",
+            "--controller",
+            controller,
+            "--backend",
+            backend,
+            "--horizon",
+            "1800",
+            "--seed",
+            "0",
+            "--format",
+            "json",
+        ]);
+        let column = if backend == "sumo" {
+            "sumo_mean"
+        } else {
+            "native_mean"
+        };
+        let row = csv::Reader::from_reader(csv.as_bytes())
+            .records()
+            .map(Result::unwrap)
+            .find(|r| &r[col("controller")] == controller && &r[col("metric")] == "delay_s_per_veh")
+            .unwrap();
+        // (serde_json's float parsing may be one ulp off)
+        let (v, d) = (
+            row[col(column)].parse::<f64>().unwrap(),
+            direct["delay_s_per_veh"].as_f64().unwrap(),
+        );
+        assert!(
+            (v - d).abs() <= 1e-12 * d,
+            "{controller} on {backend}: {v} vs {d}"
+        );
+    }
     // exits non-zero exactly when a check fails
     assert_eq!(code == 0, failures == 0, "{err}");
 }

@@ -294,6 +294,16 @@ impl SumoSim {
                     "TraCI server is `{software}` (API {api}); expected SUMO {SUMO_VERSION}"
                 )));
             }
+            if let Some(lane) = sim
+                .outgoing
+                .iter()
+                .find(|l| sim.lane_index.contains_key(*l))
+            {
+                // SUMO keeps one subscription per lane: the second would replace the first
+                return Err(SimError(format!(
+                    "lane {lane} is both a controlled and an outgoing lane of the scenario; the SUMO backend reads each lane once, so the downstream readings cannot be combined with this net"
+                )));
+            }
             let (begin, end) = (INVALID_DOUBLE_VALUE, INVALID_DOUBLE_VALUE);
             let mut batch = Batch::new();
             batch.subscribe(
@@ -651,5 +661,38 @@ impl Drop for SumoSim {
             let _ = self.child.kill();
         }
         let _ = self.child.wait();
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn halting_sources_cover_every_uncontrolled_lane_once() {
+        let s = Scenario::default_scenario();
+        let all: Vec<String> = s
+            .controlled_lane_ids()
+            .into_iter()
+            .map(str::to_string)
+            .collect();
+        let (edges, lanes) = uncontrolled_halting_sources(&s, &all);
+        // the default net: 4 outgoing and 16 internal edges, no edge half controlled
+        assert_eq!(edges.len(), 20, "{edges:?}");
+        assert!(lanes.is_empty(), "{lanes:?}");
+        assert!(!edges.iter().any(|e| e.ends_with("2C")), "{edges:?}");
+        // one lane of an approach left uncontrolled: that lane alone, not its edge
+        let fewer: Vec<String> = all.iter().filter(|l| *l != "W2C_0").cloned().collect();
+        let (edges, lanes) = uncontrolled_halting_sources(&s, &fewer);
+        assert_eq!(lanes, vec!["W2C_0".to_string()]);
+        assert_eq!(edges.len(), 20);
+        assert!(!edges.contains(&"W2C".to_string()));
+        // every lane of the net is counted exactly once: controlled, alone, or in its edge
+        for lane in &s.net.lanes {
+            let n = usize::from(fewer.contains(&lane.id))
+                + usize::from(lanes.contains(&lane.id))
+                + usize::from(edges.contains(&lane.edge));
+            assert_eq!(n, 1, "{}", lane.id);
+        }
     }
 }

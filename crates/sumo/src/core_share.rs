@@ -5,54 +5,81 @@
 //! interrupt and the pair keeps migrating: measured on this 2-core VM, a 24-h day costs SUMO
 //! ~3 s more user and system time than with both on one core, where a reply is a direct
 //! hand-over (docs/engine.md, "Speed"). The client's own work is small, so one core suffices.
+//!
+//! The pin is per thread: a run stays on the thread that launched it ([`SharedCore`] is not
+//! `Send`), and a second run launched from a thread that is already pinned is not pinned (its
+//! SUMO gets the thread's former CPUs back instead of the inherited single one).
 
+use std::cell::RefCell;
+use std::marker::PhantomData;
 use std::sync::Mutex;
 
-use nix::sched::{CpuSet, sched_getaffinity, sched_setaffinity};
+use nix::sched::{CpuSet, sched_getaffinity, sched_getcpu, sched_setaffinity};
 use nix::unistd::{Pid, gettid};
 
-/// How many SUMO runs share each CPU with their client now, so that parallel runs spread out.
+/// How many SUMO runs of this process share each CPU with their client now, so that parallel
+/// runs spread out.
 static PAIRS_ON_CPU: Mutex<Vec<u32>> = Mutex::new(Vec::new());
+
+thread_local! {
+    /// The thread's CPUs before its current pin, while it is pinned.
+    static UNPINNED: RefCell<Option<CpuSet>> = const { RefCell::new(None) };
+}
+
+fn cpus(set: &CpuSet) -> Vec<usize> {
+    (0..CpuSet::count())
+        .filter(|&c| set.is_set(c).unwrap_or(false))
+        .collect()
+}
 
 /// SUMO and the calling thread pinned to one CPU; dropping it gives the thread its former
 /// CPUs back.
 #[derive(Debug)]
 pub(crate) struct SharedCore {
     cpu: usize,
-    thread: Pid,
     previous: CpuSet,
+    /// Bound to the pinned thread.
+    _not_send: PhantomData<*const ()>,
 }
 
 impl SharedCore {
-    /// Pins the process `sumo_pid` and the calling thread to the allowed CPU that the fewest
-    /// other runs share. `None` when only one CPU is allowed (nothing to gain) or the OS
-    /// refuses; both then run where the scheduler puts them.
+    /// Pins the process `sumo_pid` and the calling thread to one allowed CPU: the one the
+    /// fewest other runs of this process share, preferring the CPU the thread runs on now
+    /// (which the scheduler chose, so other processes' runs spread too). `None` when only one
+    /// CPU is allowed (nothing to gain), when the thread is already pinned by another run, or
+    /// when the OS refuses; both then run where the scheduler puts them.
     pub(crate) fn pin(sumo_pid: u32) -> Option<SharedCore> {
-        let thread = gettid();
-        let previous = sched_getaffinity(thread).ok()?;
-        let allowed: Vec<usize> = (0..CpuSet::count())
-            .filter(|&c| previous.is_set(c).unwrap_or(false))
-            .collect();
+        let sumo = Pid::from_raw(i32::try_from(sumo_pid).ok()?);
+        if let Some(unpinned) = UNPINNED.with(|u| u.borrow().clone()) {
+            // SUMO inherited this thread's single CPU: give it the CPUs the thread had
+            let _ = sched_setaffinity(sumo, &unpinned);
+            return None;
+        }
+        let previous = sched_getaffinity(gettid()).ok()?;
+        let allowed = cpus(&previous);
         if allowed.len() < 2 {
             return None;
         }
+        let here = sched_getcpu().ok();
         let mut pairs = PAIRS_ON_CPU.lock().unwrap_or_else(|e| e.into_inner());
         let n = pairs.len().max(CpuSet::count());
         pairs.resize(n, 0);
-        let cpu = *allowed.iter().min_by_key(|&&c| pairs[c])?;
+        let cpu = *allowed
+            .iter()
+            .min_by_key(|&&c| (pairs[c], Some(c) != here, c))?;
         let mut one = CpuSet::new();
         one.set(cpu).ok()?;
-        let sumo = Pid::from_raw(i32::try_from(sumo_pid).ok()?);
         sched_setaffinity(sumo, &one).ok()?;
-        if sched_setaffinity(thread, &one).is_err() {
+        if sched_setaffinity(gettid(), &one).is_err() {
             let _ = sched_setaffinity(sumo, &previous);
             return None;
         }
         pairs[cpu] += 1;
+        UNPINNED.with(|u| *u.borrow_mut() = Some(previous));
         Some(SharedCore {
             cpu,
-            thread,
             previous,
+            _not_send: PhantomData,
         })
     }
 
@@ -64,7 +91,9 @@ impl SharedCore {
 
 impl Drop for SharedCore {
     fn drop(&mut self) {
-        let _ = sched_setaffinity(self.thread, &self.previous);
+        // not `Send`, so this runs on the pinned thread
+        let _ = sched_setaffinity(gettid(), &self.previous);
+        UNPINNED.with(|u| *u.borrow_mut() = None);
         let mut pairs = PAIRS_ON_CPU.lock().unwrap_or_else(|e| e.into_inner());
         if let Some(n) = pairs.get_mut(self.cpu) {
             *n = n.saturating_sub(1);
@@ -76,49 +105,68 @@ impl Drop for SharedCore {
 mod tests {
     use super::*;
 
-    #[test]
-    fn pins_both_and_restores_the_thread() {
-        let before = sched_getaffinity(gettid()).unwrap();
-        let allowed = (0..CpuSet::count())
-            .filter(|&c| before.is_set(c).unwrap())
-            .count();
-        let mut child = std::process::Command::new("sleep")
+    fn sleeper() -> std::process::Child {
+        std::process::Command::new("sleep")
             .arg("5")
             .spawn()
-            .unwrap();
+            .unwrap()
+    }
+
+    fn affinity(pid: u32) -> Vec<usize> {
+        cpus(&sched_getaffinity(Pid::from_raw(pid as i32)).unwrap())
+    }
+
+    #[test]
+    fn pins_both_spreads_parallel_runs_and_restores_the_thread() {
+        let before = cpus(&sched_getaffinity(gettid()).unwrap());
+        // the second run's thread and process exist before the first pin (threads and
+        // children inherit their creator's CPUs)
+        let (go, wait) = std::sync::mpsc::channel::<()>();
+        let (report, result) = std::sync::mpsc::channel();
+        let mut other = sleeper();
+        let other_pid = other.id();
+        let second = std::thread::spawn(move || {
+            wait.recv().unwrap();
+            let pinned = SharedCore::pin(other_pid);
+            report.send(pinned.as_ref().map(SharedCore::cpu)).unwrap();
+            // hold the pin until the first run checked
+            wait.recv().unwrap();
+        });
+        let mut child = sleeper();
         let pinned = SharedCore::pin(child.id());
-        if allowed < 2 {
+        if before.len() < 2 {
             assert!(pinned.is_none());
         } else {
-            let pinned = pinned.unwrap();
-            let only = |set: &CpuSet| {
-                (0..CpuSet::count())
-                    .filter(|&c| set.is_set(c).unwrap())
-                    .collect::<Vec<_>>()
-            };
-            let sumo = Pid::from_raw(child.id() as i32);
-            assert_eq!(only(&sched_getaffinity(sumo).unwrap()), vec![pinned.cpu()]);
+            let pinned = pinned.expect("two CPUs allowed: SUMO and its thread pinned");
+            assert_eq!(affinity(child.id()), vec![pinned.cpu()]);
             assert_eq!(
-                only(&sched_getaffinity(gettid()).unwrap()),
+                cpus(&sched_getaffinity(gettid()).unwrap()),
                 vec![pinned.cpu()]
             );
-            // a second run goes to another CPU
-            let mut other = std::process::Command::new("sleep")
-                .arg("5")
-                .spawn()
-                .unwrap();
-            let second = std::thread::scope(|s| {
-                s.spawn(|| SharedCore::pin(other.id()).map(|p| p.cpu()))
-                    .join()
-                    .unwrap()
-            });
-            assert_ne!(second, Some(pinned.cpu()));
-            let _ = other.kill();
-            let _ = other.wait();
+            go.send(()).unwrap();
+            let cpu2 = result
+                .recv()
+                .unwrap()
+                .expect("the second run is pinned too");
+            assert_ne!(cpu2, pinned.cpu(), "parallel runs on different CPUs");
+            assert_eq!(affinity(other_pid), vec![cpu2]);
+            // a run launched from an already pinned thread is not pinned, and its SUMO gets
+            // the thread's former CPUs instead of the inherited one
+            let mut nested = sleeper();
+            assert_eq!(affinity(nested.id()), vec![pinned.cpu()], "inherited");
+            assert!(SharedCore::pin(nested.id()).is_none());
+            assert_eq!(affinity(nested.id()), before);
+            let _ = nested.kill();
+            let _ = nested.wait();
             drop(pinned);
-            assert_eq!(only(&sched_getaffinity(gettid()).unwrap()), only(&before));
+            assert_eq!(cpus(&sched_getaffinity(gettid()).unwrap()), before);
         }
-        let _ = child.kill();
-        let _ = child.wait();
+        let _ = go.send(());
+        let _ = go.send(());
+        second.join().unwrap();
+        for c in [&mut child, &mut other] {
+            let _ = c.kill();
+            let _ = c.wait();
+        }
     }
 }
