@@ -10,7 +10,7 @@
 //! `Send`), and a second run launched from a thread that is already pinned is not pinned (its
 //! SUMO gets the thread's former CPUs back instead of the inherited single one).
 
-use std::cell::RefCell;
+use std::cell::Cell;
 use std::marker::PhantomData;
 use std::sync::Mutex;
 
@@ -23,7 +23,7 @@ static PAIRS_ON_CPU: Mutex<Vec<u32>> = Mutex::new(Vec::new());
 
 thread_local! {
     /// The thread's CPUs before its current pin, while it is pinned.
-    static UNPINNED: RefCell<Option<CpuSet>> = const { RefCell::new(None) };
+    static UNPINNED: Cell<Option<CpuSet>> = const { Cell::new(None) };
 }
 
 fn cpus(set: &CpuSet) -> Vec<usize> {
@@ -50,7 +50,7 @@ impl SharedCore {
     /// when the OS refuses; both then run where the scheduler puts them.
     pub(crate) fn pin(sumo_pid: u32) -> Option<SharedCore> {
         let sumo = Pid::from_raw(i32::try_from(sumo_pid).ok()?);
-        if let Some(unpinned) = UNPINNED.with(|u| u.borrow().clone()) {
+        if let Some(unpinned) = UNPINNED.with(Cell::get) {
             // SUMO inherited this thread's single CPU: give it the CPUs the thread had
             let _ = sched_setaffinity(sumo, &unpinned);
             return None;
@@ -75,7 +75,7 @@ impl SharedCore {
             return None;
         }
         pairs[cpu] += 1;
-        UNPINNED.with(|u| *u.borrow_mut() = Some(previous));
+        UNPINNED.with(|u| u.set(Some(previous)));
         Some(SharedCore {
             cpu,
             previous,
@@ -93,7 +93,7 @@ impl Drop for SharedCore {
     fn drop(&mut self) {
         // not `Send`, so this runs on the pinned thread
         let _ = sched_setaffinity(gettid(), &self.previous);
-        UNPINNED.with(|u| *u.borrow_mut() = None);
+        UNPINNED.with(|u| u.set(None));
         let mut pairs = PAIRS_ON_CPU.lock().unwrap_or_else(|e| e.into_inner());
         if let Some(n) = pairs.get_mut(self.cpu) {
             *n = n.saturating_sub(1);
