@@ -6,6 +6,12 @@
 //! ~3 s more user and system time than with both on one core, where a reply is a direct
 //! hand-over (docs/engine.md, "Speed"). The client's own work is small, so one core suffices.
 //!
+//! On one core each reply would still wake the client and preempt SUMO, and each command wake
+//! SUMO and preempt the client: two context switches a step. Both run under `SCHED_BATCH`
+//! while they share the core, which turns off wake-up preemption: SUMO works through the
+//! pipelined steps until it waits for a command, then the client reads the replies that have
+//! piled up (measured: 175,000 context switches a day become 18,000).
+//!
 //! The pin is per thread: a run stays on the thread that launched it ([`SharedCore`] is not
 //! `Send`), and a second run launched from a thread that is already pinned is not pinned (its
 //! SUMO gets the thread's former CPUs back instead of the inherited single one).
@@ -32,12 +38,28 @@ fn cpus(set: &CpuSet) -> Vec<usize> {
         .collect()
 }
 
+/// Sets the scheduling policy of thread or process `pid` (0: the calling thread), priority 0;
+/// false if the OS refuses.
+fn set_policy(pid: i32, policy: i32) -> bool {
+    let param = libc::sched_param { sched_priority: 0 };
+    // SAFETY: `param` is a valid sched_param for the duration of the call
+    unsafe { libc::sched_setscheduler(pid, policy, &param) == 0 }
+}
+
+/// The scheduling policy of thread or process `pid` (0: the calling thread).
+fn policy_of(pid: i32) -> i32 {
+    // SAFETY: no pointers involved
+    unsafe { libc::sched_getscheduler(pid) }
+}
+
 /// SUMO and the calling thread pinned to one CPU; dropping it gives the thread its former
-/// CPUs back.
+/// CPUs and scheduling policy back.
 #[derive(Debug)]
 pub(crate) struct SharedCore {
     cpu: usize,
     previous: CpuSet,
+    /// The thread's policy before, when it was switched to `SCHED_BATCH`.
+    previous_policy: Option<i32>,
     /// Bound to the pinned thread.
     _not_send: PhantomData<*const ()>,
 }
@@ -76,9 +98,16 @@ impl SharedCore {
         }
         pairs[cpu] += 1;
         UNPINNED.with(|u| u.set(Some(previous)));
+        // only from the default policy: a real-time or idle thread keeps what it was given
+        let before = policy_of(0);
+        let previous_policy = (before == libc::SCHED_OTHER
+            && set_policy(sumo.as_raw(), libc::SCHED_BATCH)
+            && set_policy(0, libc::SCHED_BATCH))
+        .then_some(before);
         Some(SharedCore {
             cpu,
             previous,
+            previous_policy,
             _not_send: PhantomData,
         })
     }
@@ -93,6 +122,9 @@ impl Drop for SharedCore {
     fn drop(&mut self) {
         // not `Send`, so this runs on the pinned thread
         let _ = sched_setaffinity(gettid(), &self.previous);
+        if let Some(policy) = self.previous_policy {
+            set_policy(0, policy);
+        }
         UNPINNED.with(|u| u.set(None));
         let mut pairs = PAIRS_ON_CPU.lock().unwrap_or_else(|e| e.into_inner());
         if let Some(n) = pairs.get_mut(self.cpu) {
@@ -143,6 +175,8 @@ mod tests {
                 cpus(&sched_getaffinity(gettid()).unwrap()),
                 vec![pinned.cpu()]
             );
+            assert_eq!(policy_of(0), libc::SCHED_BATCH);
+            assert_eq!(policy_of(child.id() as i32), libc::SCHED_BATCH);
             go.send(()).unwrap();
             let cpu2 = result
                 .recv()
@@ -160,6 +194,7 @@ mod tests {
             let _ = nested.wait();
             drop(pinned);
             assert_eq!(cpus(&sched_getaffinity(gettid()).unwrap()), before);
+            assert_eq!(policy_of(0), libc::SCHED_OTHER);
         }
         let _ = go.send(());
         let _ = go.send(());
