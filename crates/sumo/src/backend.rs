@@ -45,9 +45,11 @@ pub enum SumoArrivals {
 /// Where SUMO runs relative to the thread that drives it.
 #[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
 pub enum CoreSharing {
-    /// SUMO and the driving thread pinned to one CPU (the one fewest other runs use), which
-    /// makes each reply a direct hand-over instead of a cross-core wake-up (see
-    /// `core_share.rs`); the thread gets its former CPUs back when the run ends.
+    /// SUMO and the driving thread pinned to one CPU (the one fewest other runs of the
+    /// process use) and scheduled `SCHED_BATCH`, which makes each reply a hand-over on one
+    /// core instead of a cross-core wake-up and lets SUMO work through the pipelined steps
+    /// without being preempted (see `core_share.rs`); the thread gets its former CPUs and
+    /// policy back when the run ends.
     #[default]
     OneCore,
     /// Both wherever the scheduler puts them.
@@ -68,6 +70,7 @@ pub struct SumoOptions {
     pub keep_dir: Option<PathBuf>,
     /// The readings beyond the basic ones to subscribe to (they cost SUMO time every step).
     pub sensors: Sensors,
+    /// Where SUMO runs relative to the driving thread (default: on its core).
     pub cores: CoreSharing,
 }
 
