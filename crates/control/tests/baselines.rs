@@ -120,10 +120,10 @@ fn gap_actuated_extends_only_on_a_served_lane_within_the_gap() {
 }
 
 /// A simulator whose only content is a detector script: lane `lane` sees vehicles until
-/// `busy_until_s`, then nothing.
+/// `busy_until_s`, then nothing (no lane: the readings never change).
 struct Scripted {
     time_s: u32,
-    lane: usize,
+    lane: Option<usize>,
     busy_until_s: u32,
     readings: Vec<LaneReading>,
     down: Vec<LaneReading>,
@@ -136,7 +136,7 @@ impl Scripted {
     fn new(lane: usize, busy_until_s: u32) -> Scripted {
         Scripted {
             time_s: 0,
-            lane,
+            lane: Some(lane),
             busy_until_s,
             readings: vec![
                 LaneReading {
@@ -167,11 +167,13 @@ impl Simulator for Scripted {
     fn step(&mut self) -> Result<StepStats, SimError> {
         self.time_s += 1;
         let t = self.time_s;
-        self.readings[self.lane].since_detection_s = if t <= self.busy_until_s {
-            0.0
-        } else {
-            f64::from(t - self.busy_until_s)
-        };
+        if let Some(lane) = self.lane {
+            self.readings[lane].since_detection_s = if t <= self.busy_until_s {
+                0.0
+            } else {
+                f64::from(t - self.busy_until_s)
+            };
+        }
         Ok(StepStats::default())
     }
     fn time_s(&self) -> u32 {
@@ -447,73 +449,34 @@ fn the_environment_refuses_a_simulator_without_waiting_times_or_crossings() {
     assert!(env_on(ENV_SENSORS).is_ok());
 }
 
-/// A simulator whose readings never change: each lane's halting count is its index, and the
-/// readings beyond the halting counts are `extra` where the controller declared them.
-struct Frozen {
-    time_s: u32,
-    readings: Vec<LaneReading>,
-    down: Vec<LaneReading>,
-    sensors: Sensors,
-}
-
-impl Frozen {
-    /// Undeclared readings are `poison` (NaN, u32::MAX) or plausible values.
-    fn new(sensors: Sensors, poison: bool) -> Frozen {
-        let (waiting, vehicles, crossed, gap, down) = if poison {
-            (f64::NAN, u32::MAX, u64::MAX, f64::NAN, u32::MAX)
-        } else {
-            (7.0, 3, 10, 1.0, 2)
-        };
-        let readings = (0..12)
-            .map(|i| LaneReading {
-                halting: i,
-                waiting_s: if sensors.waiting { 40.0 } else { waiting },
-                vehicles: if sensors.counts { i + 1 } else { vehicles },
-                crossed: if sensors.counts { 5 } else { crossed },
-                since_detection_s: if sensors.detectors { 2.0 } else { gap },
-            })
-            .collect();
-        let down = (0..12)
-            .map(|i| LaneReading {
-                vehicles: if sensors.outgoing { i % 4 } else { down },
-                ..LaneReading::default()
-            })
-            .collect();
-        Frozen {
-            time_s: 0,
-            readings,
-            down,
-            sensors,
-        }
-    }
-}
-
-impl Simulator for Frozen {
-    fn lane_ids(&self) -> Vec<String> {
-        (0..12).map(|i| format!("l{i}")).collect()
-    }
-    fn set_signal(&mut self, _state: &str) -> Result<(), SimError> {
-        Ok(())
-    }
-    fn step(&mut self) -> Result<StepStats, SimError> {
-        self.time_s += 1;
-        Ok(StepStats::default())
-    }
-    fn time_s(&self) -> u32 {
-        self.time_s
-    }
-    fn readings(&self) -> &[LaneReading] {
-        &self.readings
-    }
-    fn outgoing_readings(&self) -> &[LaneReading] {
-        &self.down
-    }
-    fn sensors(&self) -> Sensors {
-        self.sensors
-    }
-    fn finish(&mut self) -> Result<RunTotals, SimError> {
-        Ok(RunTotals::default())
-    }
+/// A simulator whose readings never change: each lane's halting count is its index; the
+/// readings beyond the halting counts are plausible where the controller declared them and,
+/// where it did not, `poison` (NaN, u32::MAX) or other plausible values.
+fn frozen(sensors: Sensors, poison: bool) -> Scripted {
+    let (waiting, vehicles, crossed, gap, down) = if poison {
+        (f64::NAN, u32::MAX, u64::MAX, f64::NAN, u32::MAX)
+    } else {
+        (7.0, 3, 10, 1.0, 2)
+    };
+    let mut sim = Scripted::new(0, 0);
+    sim.lane = None;
+    sim.sensors = sensors;
+    sim.readings = (0..12)
+        .map(|i| LaneReading {
+            halting: i,
+            waiting_s: if sensors.waiting { 40.0 } else { waiting },
+            vehicles: if sensors.counts { i + 1 } else { vehicles },
+            crossed: if sensors.counts { 5 } else { crossed },
+            since_detection_s: if sensors.detectors { 2.0 } else { gap },
+        })
+        .collect();
+    sim.down = (0..12)
+        .map(|i| LaneReading {
+            vehicles: if sensors.outgoing { i % 4 } else { down },
+            ..LaneReading::default()
+        })
+        .collect();
+    sim
 }
 
 #[test]
@@ -537,7 +500,7 @@ fn controllers_read_nothing_they_did_not_declare() {
     for make in &controllers {
         let greens = |poison: bool| {
             let mut c = make();
-            let mut sim = Frozen::new(c.sensors(), poison);
+            let mut sim = frozen(c.sensors(), poison);
             let run = run_day(&mut sim, &s.signal, c.as_mut(), 900)
                 .unwrap_or_else(|e| panic!("{}: {}", c.name(), e.0));
             run.greens.iter().map(|g| g.green_s).collect::<Vec<_>>()

@@ -35,6 +35,18 @@ fn standalone_inserted(summary: &Path) -> u64 {
     last.attribute("inserted").unwrap().parse().unwrap()
 }
 
+/// Runs `program` on `sim` for `horizon_s` steps: vehicles departed, halting count per step.
+fn drive(sim: &mut SumoSim, program: &SignalProgram, horizon_s: u32) -> (u64, Vec<u32>) {
+    let (mut departed, mut halting) = (0u64, Vec::new());
+    for t in 0..horizon_s {
+        sim.set_signal(program.state_at(t)).unwrap();
+        let stats = sim.step().unwrap();
+        departed += u64::from(stats.departed);
+        halting.push(stats.halting);
+    }
+    (departed, halting)
+}
+
 #[test]
 fn backend_equals_sumo_standalone() {
     let sumo = find_sumo(None).unwrap_or_else(|e| panic!("this test needs SUMO: {e}"));
@@ -56,14 +68,7 @@ fn backend_equals_sumo_standalone() {
             "SUMO and its driver share a core"
         );
     }
-    let mut departed = 0u64;
-    let mut per_step = Vec::new();
-    for t in 0..HORIZON_S {
-        sim.set_signal(program.state_at(t)).unwrap();
-        let stats = sim.step().unwrap();
-        departed += u64::from(stats.departed);
-        per_step.push(stats.halting);
-    }
+    let (departed, per_step) = drive(&mut sim, &program, HORIZON_S);
     let emissions = sim.finish().unwrap();
     let halting: u64 = per_step.iter().map(|&h| u64::from(h)).sum();
 
@@ -201,13 +206,7 @@ fn waiting_times_and_crossings_are_read_only_on_request() {
         };
         let mut sim = SumoSim::launch(&s, &d, &opts).unwrap();
         assert_eq!(sim.sensors(), sensors);
-        let (mut departed, mut halting) = (0u64, Vec::new());
-        for t in 0..horizon_s {
-            sim.set_signal(program.state_at(t)).unwrap();
-            let stats = sim.step().unwrap();
-            departed += u64::from(stats.departed);
-            halting.push(stats.halting);
-        }
+        let (departed, halting) = drive(&mut sim, &program, horizon_s);
         let readings = sim.readings().to_vec();
         sim.finish().unwrap();
         (departed, halting, readings)
