@@ -218,7 +218,7 @@ pub fn run_day(
     let (needs, has) = (controller.sensors(), sim.sensors());
     if !has.covers(needs) {
         return Err(SimError(format!(
-            "controller `{}` needs readings the simulator was started without ({needs:?}; it has {has:?}); start it with those sensors (SumoOptions::sensors)",
+            "controller `{}` needs readings the simulator was started without ({needs:?}; it has {has:?}); start it with those sensors (SumoOptions::sensors, EngineConfig::sensors)",
             controller.name()
         )));
     }

@@ -16,11 +16,26 @@ use crate::krauss::{
 };
 
 /// Engine settings.
-#[derive(Debug, Clone, Copy, PartialEq, Default)]
+#[derive(Debug, Clone, Copy, PartialEq)]
 pub struct EngineConfig {
     pub vtype: VehicleType,
     /// Seeds the run's independent streams: arrivals, speed factors, dawdling.
     pub seed: u64,
+    /// The readings to keep: waiting times and the upstream detectors cost ~6% of a day's
+    /// time, so a run whose controller reads neither leaves them out (the counts and the
+    /// downstream occupancies are kept whatever is asked, as they cost nothing). Every
+    /// reading by default.
+    pub sensors: Sensors,
+}
+
+impl Default for EngineConfig {
+    fn default() -> EngineConfig {
+        EngineConfig {
+            vtype: VehicleType::default(),
+            seed: 0,
+            sensors: Sensors::ALL,
+        }
+    }
 }
 
 /// A vehicle with a given departure time and lane path (for replays and tests).
@@ -194,6 +209,8 @@ pub struct Engine {
     outgoing_readings: Vec<LaneReading>,
     emissions: RunTotals,
     transfers: Vec<(Vehicle, LaneId)>,
+    /// The readings kept (see [`EngineConfig::sensors`]).
+    sensors: Sensors,
 }
 
 /// See [`Vehicle::leave_at_m`].
@@ -279,6 +296,11 @@ impl Engine {
             outgoing_readings: vec![LaneReading::default(); scenario.outgoing_lanes.len()],
             emissions: RunTotals::default(),
             transfers: Vec::new(),
+            sensors: Sensors {
+                counts: true,
+                outgoing: true,
+                ..config.sensors
+            },
         };
         let mut path_ids: HashMap<Vec<LaneId>, u32> = HashMap::new();
         let mut path_id = |engine: &mut Engine, lanes: &[LaneId]| -> u32 {
@@ -628,13 +650,14 @@ impl Engine {
         let wait_accel = 0.5 * t.accel_mps2;
         let mut planned_iter = planned.iter();
         let step_start_s = f64::from(self.time_s);
+        let (waiting, detectors) = (self.sensors.waiting, self.sensors.detectors);
         for lane in 0..self.lanes.len() {
             let l = &mut self.lanes[lane];
             l.on_detector = false;
             if l.vehicles.is_empty() {
                 continue; // most lanes are empty most of the time
             }
-            let detector_m = l.detector_m;
+            let detector_m = l.detector_m.filter(|_| detectors);
             let (mut on_detector, mut left_s) = (false, l.detector_left_s);
             let (mut lane_halting, mut lane_waiting_s) = (0u32, 0.0f64);
             for (veh, &v_pos) in l.vehicles.as_mut_slice().iter_mut().zip(&mut planned_iter) {
@@ -665,12 +688,14 @@ impl Engine {
                 let (co2, fuel) = co2_fuel_mg_per_s(v_next, accel);
                 veh.co2_mg += co2;
                 veh.fuel_mg += fuel;
-                veh.waiting_s = if v_next <= HALTING_SPEED_MPS && accel <= wait_accel {
-                    veh.waiting_s + 1.0
-                } else {
-                    0.0
-                };
-                lane_waiting_s += veh.waiting_s;
+                if waiting {
+                    veh.waiting_s = if v_next <= HALTING_SPEED_MPS && accel <= wait_accel {
+                        veh.waiting_s + 1.0
+                    } else {
+                        0.0
+                    };
+                    lane_waiting_s += veh.waiting_s;
+                }
                 lane_halting += u32::from(v_next < HALTING_SPEED_MPS);
             }
             halting += lane_halting;
@@ -737,10 +762,12 @@ impl Engine {
             let l = &self.lanes[lane];
             *r = LaneReading {
                 halting: l.halting,
-                waiting_s: l.waiting_sum_s,
+                waiting_s: if waiting { l.waiting_sum_s } else { f64::NAN },
                 crossed: l.crossed,
                 vehicles: l.vehicles.len() as u32,
-                since_detection_s: if l.on_detector {
+                since_detection_s: if !detectors {
+                    f64::NAN
+                } else if l.on_detector {
                     0.0
                 } else {
                     f64::from(self.time_s + 1) - l.detector_left_s
@@ -825,7 +852,7 @@ impl Simulator for Engine {
     }
 
     fn sensors(&self) -> Sensors {
-        Sensors::ALL
+        self.sensors
     }
 
     fn finish(&mut self) -> Result<RunTotals, SimError> {

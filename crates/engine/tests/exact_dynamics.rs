@@ -149,7 +149,10 @@ fn native_matches_sumo_fcd_exactly() {
     let mut engine = Engine::new(
         &s,
         Departures::Explicit(explicit),
-        EngineConfig { vtype, seed: 0 },
+        EngineConfig {
+            vtype,
+            ..EngineConfig::default()
+        },
     );
     let mut native_rows = HashMap::new();
     for t in 0..END_S {

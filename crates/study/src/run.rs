@@ -8,6 +8,7 @@ use anyhow::Result;
 use greentime_control::{Controller, DayRun, Webster, run_day};
 use greentime_engine::{Departures, Engine, EngineConfig};
 use greentime_scenario::{Counts, DayProfile, DaySpec, Demand, Scenario};
+use greentime_simulator::Sensors;
 use greentime_sumo::{SumoOptions, SumoSim};
 
 use crate::saturation::{self, LaneSaturation};
@@ -113,14 +114,15 @@ impl Inputs {
         ))
     }
 
-    /// The native engine for the run with `seed`.
-    pub fn engine(&self, seed: u64) -> Result<Engine> {
+    /// The native engine for the run with `seed`, keeping the readings `sensors`.
+    pub fn engine(&self, seed: u64, sensors: Sensors) -> Result<Engine> {
         let demand = self.demand(seed)?;
         Ok(Engine::new(
             &self.scenario,
             Departures::Poisson(demand),
             EngineConfig {
                 seed,
+                sensors,
                 ..EngineConfig::default()
             },
         ))
@@ -138,7 +140,7 @@ pub fn run_on(
     let plan = &inputs.scenario.signal;
     Ok(match backend {
         Backend::Native => {
-            let mut engine = inputs.engine(seed)?;
+            let mut engine = inputs.engine(seed, controller.sensors())?;
             run_day(&mut engine, plan, controller, inputs.horizon_s)?
         }
         Backend::Sumo => {

@@ -2,7 +2,7 @@
 //! new simulation seed per episode, the day drawn per episode for a `weekdays` mix, truncation
 //! (not termination) at the horizon.
 
-use greentime_control::env::{RewardConfig, SignalEnv};
+use greentime_control::env::{ENV_SENSORS, RewardConfig, SignalEnv};
 use greentime_engine::Engine;
 use greentime_rl::{Env, EpisodeInfo, Transition};
 use greentime_simulator::SimError;
@@ -22,7 +22,7 @@ impl TrafficEnv {
         let factory_inputs = inputs.clone();
         let factory = Box::new(move |seed: u64| -> Result<Engine, SimError> {
             factory_inputs
-                .engine(seed)
+                .engine(seed, ENV_SENSORS)
                 .map_err(|e| SimError(format!("{e:#}")))
         });
         let s = &inputs.scenario;

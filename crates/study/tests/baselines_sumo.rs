@@ -66,6 +66,7 @@ fn both(s: &Scenario, make: impl Fn() -> Box<dyn Controller>) -> [Trace; 2] {
         EngineConfig {
             vtype: deterministic(),
             seed,
+            ..EngineConfig::default()
         },
     );
     let native = trace(&mut engine, s, make().as_mut());

@@ -1,0 +1,85 @@
+//! Readings on request: an engine started without waiting times and detectors simulates the
+//! same day, step for step, and reports those readings as absent instead of as numbers.
+
+use greentime_engine::{Departures, Engine, EngineConfig};
+use greentime_scenario::{Counts, DaySpec, Demand, Scenario};
+use greentime_simulator::{Sensors, Simulator};
+
+/// Two hours from 07:00, the morning peak of the default week.
+const START_S: u32 = 7 * 3600;
+const HORIZON_S: u32 = 9 * 3600;
+
+fn engine(s: &Scenario, d: &Demand, sensors: Sensors) -> Engine {
+    Engine::new(
+        s,
+        Departures::Poisson(d.clone()),
+        EngineConfig {
+            seed: 4,
+            sensors,
+            ..EngineConfig::default()
+        },
+    )
+}
+
+/// A 30-s green, 3-s yellow cycle through the scenario's phases.
+fn signal_at(s: &Scenario, t: u32) -> &str {
+    let phases = &s.signal.phases;
+    let (green, yellow) = (30, s.signal.yellow_s);
+    let in_cycle = t % ((green + yellow) * phases.len() as u32);
+    let phase = &phases[(in_cycle / (green + yellow)) as usize];
+    if in_cycle % (green + yellow) < green {
+        &phase.green
+    } else {
+        &phase.yellow
+    }
+}
+
+#[test]
+fn readings_left_out_change_nothing_else() {
+    let s = Scenario::default_scenario();
+    let counts = Counts::default_counts(&s);
+    let profile = counts.profile(DaySpec::AverageWeekday, || 0).unwrap();
+    let d = Demand::new(&s, &profile, 1.0).unwrap();
+    let mut all = engine(&s, &d, Sensors::ALL);
+    let mut bare = engine(&s, &d, Sensors::default());
+    assert_eq!(all.sensors(), Sensors::ALL);
+    // the counts and downstream occupancies cost nothing and are always kept
+    assert_eq!(
+        bare.sensors(),
+        Sensors {
+            counts: true,
+            outgoing: true,
+            ..Sensors::default()
+        }
+    );
+    let (mut waited, mut detected, mut halted) = (false, false, 0u64);
+    for t in 0..HORIZON_S {
+        all.set_signal(signal_at(&s, t)).unwrap();
+        bare.set_signal(signal_at(&s, t)).unwrap();
+        let (a, b) = (all.step().unwrap(), bare.step().unwrap());
+        assert_eq!(a, b, "step {t}");
+        halted += u64::from(a.halting);
+        for (ra, rb) in all.readings().iter().zip(bare.readings()) {
+            assert_eq!(
+                (ra.halting, ra.vehicles, ra.crossed),
+                (rb.halting, rb.vehicles, rb.crossed),
+                "step {t}"
+            );
+            assert!(ra.waiting_s.is_finite() && ra.since_detection_s.is_finite());
+            assert!(rb.waiting_s.is_nan() && rb.since_detection_s.is_nan());
+            waited |= ra.waiting_s > 0.0;
+            detected |= t >= START_S && ra.since_detection_s == 0.0;
+        }
+        let occupancy =
+            |e: &Engine| -> Vec<u32> { e.outgoing_readings().iter().map(|r| r.vehicles).collect() };
+        assert_eq!(occupancy(&all), occupancy(&bare), "step {t}");
+    }
+    // the readings compared were not trivially empty
+    assert!(waited && detected && halted > 10_000, "halting {halted}");
+    let (ta, tb) = (all.finish().unwrap(), bare.finish().unwrap());
+    assert!(ta.arrived > 5_000, "{ta:?}");
+    assert_eq!(
+        (ta.arrived, ta.co2_mg, ta.fuel_mg),
+        (tb.arrived, tb.co2_mg, tb.fuel_mg)
+    );
+}
