@@ -235,6 +235,77 @@ fn stop_line_dist(seen: f64, brake_dist: f64) -> f64 {
     (seen - offset.max2(POSITION_EPS)).max2(0.0)
 }
 
+/// What moving a lane's vehicles leaves in the lane's bookkeeping.
+struct LaneMoved {
+    halting: u32,
+    waiting_s: f64,
+    on_detector: bool,
+    detector_left_s: f64,
+}
+
+/// Dawdles and moves a lane's vehicles by their planned bounds (the draws in queue order),
+/// adds their emissions, and counts halting vehicles; with `WAITING` also their waiting times,
+/// with `DETECTOR` the induction loop at `detector_m`.
+#[inline(always)]
+fn move_vehicles<const WAITING: bool, const DETECTOR: bool>(
+    t: VehicleType,
+    vehicles: &mut [Vehicle],
+    planned: &[f64],
+    rng_dawdle: &mut Pcg64Mcg,
+    detector_m: f64,
+    step_start_s: f64,
+    detector_left_s: f64,
+) -> LaneMoved {
+    let wait_accel = 0.5 * t.accel_mps2;
+    let mut out = LaneMoved {
+        halting: 0,
+        waiting_s: 0.0,
+        on_detector: false,
+        detector_left_s,
+    };
+    for (veh, &v_pos) in vehicles.iter_mut().zip(planned) {
+        let v_next = if v_pos == 0.0 && veh.speed_mps == 0.0 {
+            0.0 // stays standing whatever the dawdle draw (so none is drawn)
+        } else {
+            let r = if t.sigma > 0.0 {
+                rng_dawdle.random::<f64>()
+            } else {
+                0.0
+            };
+            t.finalize(veh.speed_mps, v_pos, r)
+        };
+        let accel = v_next - veh.speed_mps;
+        veh.speed_mps = v_next;
+        if DETECTOR {
+            // an induction loop: occupied while front >= at >= back; the back's crossing time
+            // is interpolated at the step's constant speed
+            let at_m = detector_m;
+            let (back_old, back_new) = (veh.pos_m - t.length_m, veh.pos_m + v_next - t.length_m);
+            if veh.pos_m + v_next >= at_m && back_new <= at_m {
+                out.on_detector = true;
+            } else if back_old <= at_m && back_new > at_m {
+                out.detector_left_s = out
+                    .detector_left_s
+                    .max(step_start_s + (at_m - back_old) / v_next);
+            }
+        }
+        veh.pos_m += v_next;
+        let (co2, fuel) = co2_fuel_mg_per_s(v_next, accel);
+        veh.co2_mg += co2;
+        veh.fuel_mg += fuel;
+        if WAITING {
+            veh.waiting_s = if v_next <= HALTING_SPEED_MPS && accel <= wait_accel {
+                veh.waiting_s + 1.0
+            } else {
+                0.0
+            };
+            out.waiting_s += veh.waiting_s;
+        }
+        out.halting += u32::from(v_next < HALTING_SPEED_MPS);
+    }
+    out
+}
+
 impl Engine {
     /// Builds an engine for `scenario` with the given departures.
     pub fn new(scenario: &Scenario, departures: Departures, config: EngineConfig) -> Engine {
@@ -647,8 +718,7 @@ impl Engine {
         // move: dawdle (draws in lane order), then advance
         let mut halting = 0u32;
         let mut arrived = 0u32;
-        let wait_accel = 0.5 * t.accel_mps2;
-        let mut planned_iter = planned.iter();
+        let mut done = 0;
         let step_start_s = f64::from(self.time_s);
         let (waiting, detectors) = (self.sensors.waiting, self.sensors.detectors);
         for lane in 0..self.lanes.len() {
@@ -657,52 +727,55 @@ impl Engine {
             if l.vehicles.is_empty() {
                 continue; // most lanes are empty most of the time
             }
-            let detector_m = l.detector_m.filter(|_| detectors);
-            let (mut on_detector, mut left_s) = (false, l.detector_left_s);
-            let (mut lane_halting, mut lane_waiting_s) = (0u32, 0.0f64);
-            for (veh, &v_pos) in l.vehicles.as_mut_slice().iter_mut().zip(&mut planned_iter) {
-                let v_next = if v_pos == 0.0 && veh.speed_mps == 0.0 {
-                    0.0 // stays standing whatever the dawdle draw (so none is drawn)
-                } else {
-                    let r = if t.sigma > 0.0 {
-                        self.rng_dawdle.random::<f64>()
-                    } else {
-                        0.0
-                    };
-                    t.finalize(veh.speed_mps, v_pos, r)
-                };
-                let accel = v_next - veh.speed_mps;
-                veh.speed_mps = v_next;
-                if let Some(at_m) = detector_m {
-                    // an induction loop: occupied while front >= at >= back; the back's
-                    // crossing time is interpolated at the step's constant speed
-                    let (back_old, back_new) =
-                        (veh.pos_m - t.length_m, veh.pos_m + v_next - t.length_m);
-                    if veh.pos_m + v_next >= at_m && back_new <= at_m {
-                        on_detector = true;
-                    } else if back_old <= at_m && back_new > at_m {
-                        left_s = left_s.max(step_start_s + (at_m - back_old) / v_next);
-                    }
-                }
-                veh.pos_m += v_next;
-                let (co2, fuel) = co2_fuel_mg_per_s(v_next, accel);
-                veh.co2_mg += co2;
-                veh.fuel_mg += fuel;
-                if waiting {
-                    veh.waiting_s = if v_next <= HALTING_SPEED_MPS && accel <= wait_accel {
-                        veh.waiting_s + 1.0
-                    } else {
-                        0.0
-                    };
-                    lane_waiting_s += veh.waiting_s;
-                }
-                lane_halting += u32::from(v_next < HALTING_SPEED_MPS);
-            }
-            halting += lane_halting;
-            l.on_detector = on_detector;
-            l.detector_left_s = left_s;
-            l.halting = lane_halting;
-            l.waiting_sum_s = lane_waiting_s;
+            let n = l.vehicles.len();
+            let (vehicles, planned) = (l.vehicles.as_mut_slice(), &planned[done..done + n]);
+            done += n;
+            let (rng, left_s) = (&mut self.rng_dawdle, l.detector_left_s);
+            // the readings asked for are fixed for the run: one loop for each combination
+            // keeps their tests out of the loop
+            let moved = match (waiting, l.detector_m.filter(|_| detectors)) {
+                (true, Some(at_m)) => move_vehicles::<true, true>(
+                    t,
+                    vehicles,
+                    planned,
+                    rng,
+                    at_m,
+                    step_start_s,
+                    left_s,
+                ),
+                (true, None) => move_vehicles::<true, false>(
+                    t,
+                    vehicles,
+                    planned,
+                    rng,
+                    0.0,
+                    step_start_s,
+                    left_s,
+                ),
+                (false, Some(at_m)) => move_vehicles::<false, true>(
+                    t,
+                    vehicles,
+                    planned,
+                    rng,
+                    at_m,
+                    step_start_s,
+                    left_s,
+                ),
+                (false, None) => move_vehicles::<false, false>(
+                    t,
+                    vehicles,
+                    planned,
+                    rng,
+                    0.0,
+                    step_start_s,
+                    left_s,
+                ),
+            };
+            halting += moved.halting;
+            l.on_detector = moved.on_detector;
+            l.detector_left_s = moved.detector_left_s;
+            l.halting = moved.halting;
+            l.waiting_sum_s = moved.waiting_s;
             // hand over vehicles whose front passed the lane end (front first, order is kept)
             while self.lanes[lane]
                 .vehicles
