@@ -29,9 +29,10 @@ fn coast_accel(v: f64) -> f64 {
 pub fn co2_fuel_mg_per_s(v: f64, a: f64) -> (f64, f64) {
     let (v2, av) = (v * v, a * v);
     let (v3, av2) = (v2 * v, av * v);
-    let rate = |c: &Coeffs| {
-        (c[0] + c[1] * v + c[2] * a + c[3] * v2 + c[4] * v3 + c[5] * av + c[6] * av2).max2(0.0)
-    };
+    // f3 (the v² term) is zero for this class: adding 0·v² changes no sum, so it is left out
+    debug_assert!(CO2[3] == 0.0 && FUEL[3] == 0.0);
+    let rate =
+        |c: &Coeffs| (c[0] + c[1] * v + c[2] * a + c[4] * v3 + c[5] * av + c[6] * av2).max2(0.0);
     let (co2, fuel) = (rate(&CO2), rate(&FUEL));
     let cut_off = v > 0.5 && a < coast_accel(v);
     // no branches: whether a vehicle stands, coasts or pulls away changes from one

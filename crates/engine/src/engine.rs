@@ -558,13 +558,14 @@ impl Engine {
         v_pos
     }
 
-    /// The safe upper bound on the next speed of the `k`-th vehicle from the front of `lane`.
-    fn plan(&self, here: &LaneState, vehicles: &[Vehicle], k: usize) -> f64 {
+    /// The safe upper bound on the next speed of `me` on the lane `here`, behind `leader` on the
+    /// same lane (`None` for the lane's front vehicle).
+    fn plan(&self, here: &LaneState, me: &Vehicle, leader: Option<&Vehicle>) -> f64 {
         let t = &self.vtype;
-        let me = &vehicles[k];
         let v = me.speed_mps;
-        if k > 0 && v == 0.0 {
-            let leader = &vehicles[k - 1];
+        if let Some(leader) = leader
+            && v == 0.0
+        {
             let gap = leader.pos_m - t.length_m - me.pos_m - t.min_gap_m;
             if leader.speed_mps == 0.0 && gap < EPS + SPEED_SNAP_MPS {
                 // standing closed up behind a standing leader: v_stop(gap) < the snap speed, and
@@ -588,8 +589,7 @@ impl Engine {
         let mut v_pos = max_v.min2(own_limit.max2(v_min_comfort));
 
         let mut seen = here.length_m - me.pos_m;
-        if k > 0 {
-            let leader = &vehicles[k - 1];
+        if let Some(leader) = leader {
             let gap = leader.pos_m - t.length_m - me.pos_m - t.min_gap_m;
             if binds(gap, leader.speed_mps, v_pos) {
                 v_pos = v_pos.min2(t.follow_speed(gap, v, leader.speed_mps));
@@ -608,6 +608,9 @@ impl Engine {
             }
         }
 
+        if here.successors.is_empty() {
+            return v_pos; // a lane that leads nowhere is the last of every route on it
+        }
         let path = &self.paths[me.path as usize];
         if !here.siblings.is_empty() {
             v_pos = self.adapt_to_siblings(me, path, me.idx as usize, seen, v_pos, None);
@@ -711,8 +714,10 @@ impl Engine {
         planned.clear();
         for here in &self.lanes {
             let vehicles = here.vehicles.as_slice();
-            for k in 0..vehicles.len() {
-                planned.push(self.plan(here, vehicles, k));
+            let mut leader = None;
+            for me in vehicles {
+                planned.push(self.plan(here, me, leader));
+                leader = Some(me);
             }
         }
         // move: dawdle (draws in lane order), then advance
