@@ -30,7 +30,7 @@ pub fn co2_fuel_mg_per_s(v: f64, a: f64) -> (f64, f64) {
     let (v2, av) = (v * v, a * v);
     let (v3, av2) = (v2 * v, av * v);
     // f3 (the v² term) is zero for this class: adding 0·v² changes no sum, so it is left out
-    debug_assert!(CO2[3] == 0.0 && FUEL[3] == 0.0);
+    const { assert!(CO2[3] == 0.0 && FUEL[3] == 0.0) };
     let rate =
         |c: &Coeffs| (c[0] + c[1] * v + c[2] * a + c[4] * v3 + c[5] * av + c[6] * av2).max2(0.0);
     let (co2, fuel) = (rate(&CO2), rate(&FUEL));
