@@ -121,6 +121,9 @@ struct Vehicle {
     /// The front position past which the vehicle leaves its lane (the lane's length), or
     /// arrives (on the route's last lane: length − POSITION_EPS).
     leave_at_m: f64,
+    /// The vehicle's speed limit on its current lane (the lane's, times the speed factor,
+    /// within the type's maximum).
+    limit_mps: f64,
     /// When the vehicle entered the junction (its first internal lane), s.
     entered_junction_s: u32,
     waiting_s: f64,
@@ -607,8 +610,7 @@ impl Engine {
                 || gap + brake_gap_lower_with(v_leader, hib)
                     < stop_gap_upper_with(bound, b, hib, t.tau_s)
         };
-        let own_limit = (here.speed_mps * me.speed_factor).min2(t.max_speed_mps);
-        let mut v_pos = max_v.min2(own_limit.max2(v_min_comfort));
+        let mut v_pos = max_v.min2(me.limit_mps.max2(v_min_comfort));
 
         let mut seen = here.length_m - me.pos_m;
         if let Some(leader) = leader {
@@ -696,7 +698,8 @@ impl Engine {
             let Some(p) = self.lanes[lane].backlog.front() else {
                 continue;
             };
-            let mut speed = self.lane_limit(lane, p.speed_factor);
+            let limit_mps = self.lane_limit(lane, p.speed_factor);
+            let mut speed = limit_mps;
             if let Some(leader) = self.lanes[lane].vehicles.back() {
                 let gap = leader.pos_m - t.length_m - depart_pos - t.min_gap_m;
                 if gap < 0.0 {
@@ -716,6 +719,7 @@ impl Engine {
                 pos_m: depart_pos,
                 speed_mps: speed,
                 speed_factor: p.speed_factor,
+                limit_mps,
                 name: p.name,
                 ..Vehicle::default()
             });
@@ -830,6 +834,7 @@ impl Engine {
                 }
                 veh.idx = idx as u32;
                 veh.leave_at_m = leave_at(self.lanes[path.lanes[idx]].length_m, idx == last);
+                veh.limit_mps = self.lane_limit(path.lanes[idx], veh.speed_factor);
                 if veh.pos_m > veh.leave_at_m {
                     // arrived: the front passed the end of the route (SUMO: pos > length − POSITION_EPS)
                     arrived += 1;
