@@ -24,6 +24,9 @@ fn coast_accel(v: f64) -> f64 {
     if v < COAST_LOW_MPS { low } else { high }
 }
 
+/// CO2 and fuel rates (mg/s) of a vehicle standing still: `co2_fuel_mg_per_s(0, 0)`.
+pub const STANDING_MG_PER_S: (f64, f64) = (CO2[0], FUEL[0]);
+
 /// CO2 and fuel rates (mg/s) at speed `v` (m/s) and acceleration `a` (m/s²).
 #[inline]
 pub fn co2_fuel_mg_per_s(v: f64, a: f64) -> (f64, f64) {
@@ -50,6 +53,7 @@ mod tests {
     fn idling_and_cruising() {
         let (co2, fuel) = co2_fuel_mg_per_s(0.0, 0.0);
         assert_eq!((co2, fuel), (1521.0, 493.1));
+        assert_eq!((co2, fuel), STANDING_MG_PER_S);
         let v: f64 = 13.89;
         let (co2, _) = co2_fuel_mg_per_s(v, 0.0);
         assert!((co2 - (1521.0 + 15.59 * v + 0.1199 * v.powi(3))).abs() < 1e-9);

@@ -8,7 +8,7 @@ use rand::{RngExt, SeedableRng};
 use rand_distr::{Distribution, Normal};
 use rand_pcg::Pcg64Mcg;
 
-use crate::emissions::co2_fuel_mg_per_s;
+use crate::emissions::{STANDING_MG_PER_S, co2_fuel_mg_per_s};
 use crate::junction::{Sibling, siblings};
 use crate::krauss::{
     EPS, HALTING_SPEED_MPS, Krauss, MinMax2, POSITION_EPS, SPEED_SNAP_MPS, VehicleType, brake_gap,
@@ -287,15 +287,17 @@ fn move_vehicles<const WAITING: bool, const DETECTOR: bool>(
         detector_left_s,
     };
     for (veh, &v_pos) in vehicles.iter_mut().zip(planned) {
-        let v_next = if v_pos == 0.0 && veh.speed_mps == 0.0 {
-            0.0 // stays standing whatever the dawdle draw (so none is drawn)
+        let (v_next, (co2, fuel)) = if v_pos == 0.0 && veh.speed_mps == 0.0 {
+            // stays standing whatever the dawdle draw (so none is drawn), idling
+            (0.0, STANDING_MG_PER_S)
         } else {
             let r = if t.sigma > 0.0 {
                 rng_dawdle.random::<f64>()
             } else {
                 0.0
             };
-            t.finalize(veh.speed_mps, v_pos, r)
+            let v_next = t.finalize(veh.speed_mps, v_pos, r);
+            (v_next, co2_fuel_mg_per_s(v_next, v_next - veh.speed_mps))
         };
         let accel = v_next - veh.speed_mps;
         veh.speed_mps = v_next;
@@ -313,7 +315,6 @@ fn move_vehicles<const WAITING: bool, const DETECTOR: bool>(
             }
         }
         veh.pos_m += v_next;
-        let (co2, fuel) = co2_fuel_mg_per_s(v_next, accel);
         veh.co2_mg += co2;
         veh.fuel_mg += fuel;
         if WAITING {
