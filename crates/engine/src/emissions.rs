@@ -16,11 +16,14 @@ const COAST_LOW_MPS: f64 = 10.0 / 3.6;
 /// min(0, i·v + 1.066e-5·m − 0.38347107 − 20·i), scaled linearly to 0 below 10 km/h.
 #[inline]
 fn coast_accel(v: f64) -> f64 {
-    let i = (AREA_M2 / MASS_KG) * (-9.053_370_17) - 1.7774e-4;
-    let at = |v: f64| (i * v + 1.066e-5 * MASS_KG - 0.383_471_07 - 20.0 * i).min2(0.0);
+    const I: f64 = (AREA_M2 / MASS_KG) * (-9.053_370_17) - 1.7774e-4;
+    // the constant part, and the slope below 10 km/h, folded once (the threshold moves by an
+    // ulp at most, which no acceleration in a run falls between)
+    const AT_0: f64 = 1.066e-5 * MASS_KG - 0.383_471_07 - 20.0 * I;
+    const LOW_SLOPE: f64 = (I * COAST_LOW_MPS + AT_0) / COAST_LOW_MPS;
     // both branches computed, then selected: this runs for every moving vehicle every second
-    let low = at(COAST_LOW_MPS) * v / COAST_LOW_MPS;
-    let high = at(v);
+    let low = (LOW_SLOPE * v).min2(0.0);
+    let high = (I * v + AT_0).min2(0.0);
     if v < COAST_LOW_MPS { low } else { high }
 }
 
@@ -48,6 +51,22 @@ pub fn co2_fuel_mg_per_s(v: f64, a: f64) -> (f64, f64) {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// The folded constants give the spec's formula.
+    #[test]
+    fn coasting_threshold_follows_the_formula() {
+        let i = (AREA_M2 / MASS_KG) * (-9.053_370_17) - 1.7774e-4;
+        let at = |v: f64| (i * v + 1.066e-5 * MASS_KG - 0.383_471_07 - 20.0 * i).min(0.0);
+        for v in [0.0, 0.6, 1.0, 2.7, 2.8, 5.0, 13.89, 30.0] {
+            let expected = if v < COAST_LOW_MPS {
+                at(COAST_LOW_MPS) * v / COAST_LOW_MPS
+            } else {
+                at(v)
+            };
+            assert!((coast_accel(v) - expected).abs() < 1e-12, "v = {v}");
+        }
+        assert!(coast_accel(13.89) < -0.1 && coast_accel(1.0) < 0.0);
+    }
 
     #[test]
     fn idling_and_cruising() {
