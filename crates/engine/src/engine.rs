@@ -641,6 +641,11 @@ impl Engine {
         if here.successors.is_empty() {
             return v_pos; // a lane that leads nowhere is the last of every route on it
         }
+        // beyond `far` nothing can bind below max_v (see the krauss tests)
+        let far = max_v + brake_gap_upper_with(max_v, b, hib, t.tau_s) + 1.0;
+        if seen >= far && here.siblings.is_empty() {
+            return v_pos; // far from the lane's end (most vehicles on an approach)
+        }
         let path = &self.paths[me.path as usize];
         if !here.siblings.is_empty() {
             v_pos = self.adapt_to_siblings(me, path, me.idx as usize, seen, v_pos, None);
@@ -649,8 +654,6 @@ impl Engine {
         if i + 1 == path.lanes.len() {
             return v_pos; // on the last lane: nothing lies ahead but the route's end
         }
-        // beyond `far` nothing can bind below max_v (see the krauss tests)
-        let far = max_v + brake_gap_upper_with(max_v, b, hib, t.tau_s) + 1.0;
         // distance to the stop line when the signal link ahead was passed open (for the floor below)
         let mut entry_seen = None;
         // nothing beyond `far` can bind (see the krauss tests), so the look-ahead stops there
