@@ -612,9 +612,9 @@ impl Engine {
         // whether a leader at `gap` driving `v_leader` can lower the bound `bound`: a cheap test
         // that skips the square root and divisions of the exact rule when it cannot
         let binds = |gap: f64, v_leader: f64, bound: f64| {
-            gap < 0.0
-                || gap + brake_gap_lower_with(v_leader, hib)
-                    < stop_gap_upper_with(bound, b, hib, t.tau_s)
+            (gap < 0.0)
+                | (gap + brake_gap_lower_with(v_leader, hib)
+                    < stop_gap_upper_with(bound, b, hib, t.tau_s))
         };
         let mut v_pos = max_v.min2(me.limit_mps.max2(v_min_comfort));
 
