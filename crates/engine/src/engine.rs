@@ -11,8 +11,8 @@ use rand_pcg::Pcg64Mcg;
 use crate::emissions::{STANDING_MG_PER_S, co2_fuel_mg_per_s};
 use crate::junction::{Sibling, siblings};
 use crate::krauss::{
-    EPS, HALTING_SPEED_MPS, Krauss, MinMax2, POSITION_EPS, SPEED_SNAP_MPS, VehicleType, brake_gap,
-    brake_gap_lower_with, brake_gap_upper_with, stop_gap_upper_with,
+    Bounds, EPS, HALTING_SPEED_MPS, Krauss, MinMax2, POSITION_EPS, SPEED_SNAP_MPS, VehicleType,
+    brake_gap,
 };
 
 /// Engine settings.
@@ -186,8 +186,8 @@ pub struct Engine {
     vtype: VehicleType,
     /// Safe speed bounds planned this step, in lane-then-queue order (a reused buffer).
     planned: Vec<f64>,
-    /// 0.5 / decel, for the cheap bounds in the plan.
-    half_inv_decel: f64,
+    /// The cheap bounds of the plan, for the vehicle type.
+    bounds: Bounds,
     lanes: Vec<LaneState>,
     paths: Vec<Path>,
     signal: Vec<u8>,
@@ -373,7 +373,7 @@ impl Engine {
         let mut engine = Engine {
             vtype: config.vtype,
             planned: Vec::new(),
-            half_inv_decel: 0.5 / config.vtype.decel_mps2,
+            bounds: Bounds::new(config.vtype.decel_mps2, config.vtype.tau_s),
             lanes,
             paths: Vec::new(),
             signal: vec![b'r'; n_links],
@@ -608,13 +608,11 @@ impl Engine {
         let max_v = t.max_next_speed(v);
         let v_min_comfort = (v - t.decel_mps2).max2(0.0);
         let b = t.decel_mps2;
-        let hib = self.half_inv_decel;
+        let bounds = &self.bounds;
         // whether a leader at `gap` driving `v_leader` can lower the bound `bound`: a cheap test
         // that skips the square root and divisions of the exact rule when it cannot
         let binds = |gap: f64, v_leader: f64, bound: f64| {
-            (gap < 0.0)
-                | (gap + brake_gap_lower_with(v_leader, hib)
-                    < stop_gap_upper_with(bound, b, hib, t.tau_s))
+            (gap < 0.0) | (gap + bounds.brake_gap_lower(v_leader) < bounds.stop_gap(bound))
         };
         let mut v_pos = max_v.min2(me.limit_mps.max2(v_min_comfort));
 
@@ -642,7 +640,7 @@ impl Engine {
             return v_pos; // a lane that leads nowhere is the last of every route on it
         }
         // beyond `far` nothing can bind below max_v (see the krauss tests)
-        let far = max_v + brake_gap_upper_with(max_v, b, hib, t.tau_s) + 1.0;
+        let far = max_v + bounds.brake_gap_upper(max_v) + 1.0;
         if seen >= far && here.siblings.is_empty() {
             return v_pos; // far from the lane's end (most vehicles on an approach)
         }
@@ -669,7 +667,7 @@ impl Engine {
                 };
                 if must_stop {
                     let stop_dist = stop_line_dist(seen, brake_dist);
-                    if stop_dist < stop_gap_upper_with(v_pos, b, hib, 1.0) {
+                    if stop_dist < bounds.stop_gap_1s(v_pos) {
                         v_pos = v_pos.min2(t.stop_speed(stop_dist, v));
                     }
                     break;

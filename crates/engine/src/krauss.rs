@@ -55,45 +55,57 @@ pub fn v_stop(gap: f64, b: f64, headway_s: f64) -> f64 {
     n * b + (g - d) / (n + h)
 }
 
-/// An upper bound on the gap that `v_stop(gap, b, h)` needs to return at least `x`.
-///
-/// `v_stop` maps the gaps [d(n), d(n+1)] linearly onto the speeds [nb, (n+1)b], with
-/// d(n) = n(n−1)b/2 + nbh, the chord of the convex d(x) = x²/2b − x/2 + xh; a chord of a
-/// quadratic exceeds it by at most b/8. So gap ≥ EPS + d(x) + b/8 guarantees v_stop ≥ x.
-#[inline]
-pub fn stop_gap_upper(x: f64, b: f64, h: f64) -> f64 {
-    stop_gap_upper_with(x, b, 0.5 / b, h)
+/// Cheap bounds that let the engine skip a leader or a stop line that cannot bind (before the
+/// square roots and divisions of the exact rules), for one vehicle type: deceleration `b`,
+/// reaction time `tau`. Their constants are folded once; each keeps a slack of 1e-9 m, far
+/// above the rounding of the few operations.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Bounds {
+    half_inv_b: f64,
+    tau_offset: f64,
+    stop_slack: f64,
+    brake_slack: f64,
 }
 
-/// [`stop_gap_upper`] with `half_inv_b` = 0.5 / b precomputed (a division saved in hot loops).
-#[inline]
-pub fn stop_gap_upper_with(x: f64, b: f64, half_inv_b: f64, h: f64) -> f64 {
-    EPS + x * x * half_inv_b + x * (h - 0.5) + b * 0.125 + 1e-9
-}
+impl Bounds {
+    pub fn new(b: f64, tau: f64) -> Bounds {
+        Bounds {
+            half_inv_b: 0.5 / b,
+            tau_offset: tau - 0.5,
+            stop_slack: EPS + b * 0.125 + 1e-9,
+            brake_slack: b * 0.125 + 1e-9,
+        }
+    }
 
-/// An upper bound on `brake_gap(v, b, h)`: the chord exceeds v²/2b − v/2 by at most b/8.
-#[inline]
-pub fn brake_gap_upper(v: f64, b: f64, h: f64) -> f64 {
-    brake_gap_upper_with(v, b, 0.5 / b, h)
-}
+    /// An upper bound on the gap that `v_stop(gap, b, tau)` needs to return at least `x`.
+    ///
+    /// `v_stop` maps the gaps [d(n), d(n+1)] linearly onto the speeds [nb, (n+1)b], with
+    /// d(n) = n(n−1)b/2 + nb·tau, the chord of the convex d(x) = x²/2b − x/2 + x·tau; a chord
+    /// of a quadratic exceeds it by at most b/8. So gap ≥ EPS + d(x) + b/8 guarantees
+    /// v_stop ≥ x.
+    #[inline]
+    pub fn stop_gap(&self, x: f64) -> f64 {
+        x * (x * self.half_inv_b + self.tau_offset) + self.stop_slack
+    }
 
-/// [`brake_gap_upper`] with `half_inv_b` = 0.5 / b precomputed.
-#[inline]
-pub fn brake_gap_upper_with(v: f64, b: f64, half_inv_b: f64, h: f64) -> f64 {
-    v * v * half_inv_b - 0.5 * v + b * 0.125 + v * h + 1e-9
-}
+    /// [`Bounds::stop_gap`] for `v_stop(gap, b, 1)` (a stop line's `stopSpeed`).
+    #[inline]
+    pub fn stop_gap_1s(&self, x: f64) -> f64 {
+        x * (x * self.half_inv_b + 0.5) + self.stop_slack
+    }
 
-/// A lower bound on `brake_gap(v, b, 0)`: the piecewise-linear brake gap is a chord of the
-/// convex v²/2b − v/2 and so lies above it.
-#[inline]
-pub fn brake_gap_lower(v: f64, b: f64) -> f64 {
-    brake_gap_lower_with(v, 0.5 / b)
-}
+    /// An upper bound on `brake_gap(v, b, tau)`: the chord exceeds v²/2b − v/2 by at most b/8.
+    #[inline]
+    pub fn brake_gap_upper(&self, v: f64) -> f64 {
+        v * (v * self.half_inv_b + self.tau_offset) + self.brake_slack
+    }
 
-/// [`brake_gap_lower`] with `half_inv_b` = 0.5 / b precomputed.
-#[inline]
-pub fn brake_gap_lower_with(v: f64, half_inv_b: f64) -> f64 {
-    (v * v * half_inv_b - 0.5 * v).max2(0.0)
+    /// A lower bound on `brake_gap(v, b, 0)`: the piecewise-linear brake gap is a chord of the
+    /// convex v²/2b − v/2 and so lies above it.
+    #[inline]
+    pub fn brake_gap_lower(&self, v: f64) -> f64 {
+        (v * (v * self.half_inv_b - 0.5)).max2(0.0)
+    }
 }
 
 /// Deceleration needed to avoid a collision (`calculateEmergencyDeceleration`).
@@ -257,30 +269,45 @@ mod tests {
     /// The engine skips a leader or a stop line that cannot bind below the bound it has.
     #[test]
     fn skipped_constraints_cannot_bind() {
-        let t = VehicleType::default();
-        let b = t.decel_mps2;
-        for i in 0..=600 {
-            let x = f64::from(i) * 0.05;
-            let g = stop_gap_upper(x, b, t.tau_s);
-            assert!(v_stop(g, b, t.tau_s) >= x, "x={x}");
-            assert!(v_stop(g, b, 1.0) >= x, "x={x}");
-            // and the bound is not wildly loose
-            assert!(v_stop(g, b, t.tau_s) < x + 1.0, "x={x}");
-            assert!(
-                brake_gap(x, b, 0.0) >= brake_gap_lower(x, b) - 1e-12,
-                "x={x}"
-            );
-            for vl in [0.0, 3.0, 9.0, 15.0] {
-                let gap = g - brake_gap_lower(vl, b);
-                if gap < 0.0 {
-                    continue; // the engine never skips a negative gap
-                }
-                for v in [0.0, x, x + 3.0] {
-                    assert!(
-                        t.safe_follow(gap, v, vl, t.apparent_decel_mps2)
-                            >= x.min2(v_stop(g, b, t.tau_s)),
-                        "x={x} vl={vl}"
-                    );
+        for tau in [1.0, 0.5, 1.5] {
+            let t = VehicleType {
+                tau_s: tau,
+                ..VehicleType::default()
+            };
+            let b = t.decel_mps2;
+            let bounds = Bounds::new(b, tau);
+            for i in 0..=600 {
+                let x = f64::from(i) * 0.05;
+                let g = bounds.stop_gap(x);
+                assert!(v_stop(g, b, tau) >= x, "x={x} tau={tau}");
+                assert!(v_stop(bounds.stop_gap_1s(x), b, 1.0) >= x, "x={x}");
+                // and the bounds are not wildly loose (the slack b/8 is worth b/8τ of speed)
+                assert!(
+                    v_stop(g, b, tau) < x + 1.0 / tau.min(1.0),
+                    "x={x} tau={tau}"
+                );
+                assert!(v_stop(bounds.stop_gap_1s(x), b, 1.0) < x + 1.0, "x={x}");
+                assert!(
+                    brake_gap(x, b, 0.0) >= bounds.brake_gap_lower(x) - 1e-12,
+                    "x={x}"
+                );
+                let upper = bounds.brake_gap_upper(x);
+                assert!(
+                    upper >= brake_gap(x, b, tau) && upper < brake_gap(x, b, tau) + b,
+                    "x={x}"
+                );
+                for vl in [0.0, 3.0, 9.0, 15.0] {
+                    let gap = g - bounds.brake_gap_lower(vl);
+                    if gap < 0.0 {
+                        continue; // the engine never skips a negative gap
+                    }
+                    for v in [0.0, x, x + 3.0] {
+                        assert!(
+                            t.safe_follow(gap, v, vl, t.apparent_decel_mps2)
+                                >= x.min2(v_stop(g, b, tau)),
+                            "x={x} vl={vl} tau={tau}"
+                        );
+                    }
                 }
             }
         }
