@@ -1,5 +1,6 @@
 //! The engine: lanes, vehicles, one step = plan all → move all → insert.
 
+use std::cell::Cell;
 use std::collections::{HashMap, VecDeque};
 
 use greentime_scenario::{ArrivalStream, Demand, LaneId, Scenario, mix_seed};
@@ -110,7 +111,7 @@ struct LaneState {
     detector_left_s: f64,
 }
 
-#[derive(Debug, Clone, Copy, Default)]
+#[derive(Debug, Clone, Default)]
 struct Vehicle {
     path: u32,
     /// Position of the current lane in the path.
@@ -130,6 +131,9 @@ struct Vehicle {
     co2_mg: f64,
     fuel_mg: f64,
     name: u32,
+    /// The safe upper bound on the next speed planned this step (a cell, so that the plan
+    /// writes it while it reads the whole network).
+    v_plan: Cell<f64>,
 }
 
 /// The vehicles on a lane, front first, as one contiguous slice: a vector with a moving head,
@@ -160,7 +164,7 @@ impl LaneQueue {
         self.as_slice().last()
     }
     fn pop_front(&mut self) -> Option<Vehicle> {
-        let v = *self.buf.get(self.head)?;
+        let v = self.buf.get(self.head)?.clone();
         self.head += 1;
         if self.head == self.buf.len() {
             self.buf.clear();
@@ -184,8 +188,6 @@ impl LaneQueue {
 /// The native engine.
 pub struct Engine {
     vtype: VehicleType,
-    /// Safe speed bounds planned this step, in lane-then-queue order (a reused buffer).
-    planned: Vec<f64>,
     /// The cheap bounds of the plan, for the vehicle type.
     bounds: Bounds,
     lanes: Vec<LaneState>,
@@ -275,7 +277,6 @@ struct LaneMoved {
 fn move_vehicles<const WAITING: bool, const DETECTOR: bool>(
     t: VehicleType,
     vehicles: &mut [Vehicle],
-    planned: &[f64],
     rng_dawdle: &mut Pcg64Mcg,
     detector_m: f64,
     step_start_s: f64,
@@ -288,7 +289,8 @@ fn move_vehicles<const WAITING: bool, const DETECTOR: bool>(
         on_detector: false,
         detector_left_s,
     };
-    for (veh, &v_pos) in vehicles.iter_mut().zip(planned) {
+    for veh in vehicles {
+        let v_pos = veh.v_plan.get();
         let (v_next, (co2, fuel)) = if v_pos == 0.0 && veh.speed_mps == 0.0 {
             // stays standing whatever the dawdle draw (so none is drawn), idling
             (0.0, STANDING_MG_PER_S)
@@ -372,7 +374,6 @@ impl Engine {
 
         let mut engine = Engine {
             vtype: config.vtype,
-            planned: Vec::new(),
             bounds: Bounds::new(config.vtype.decel_mps2, config.vtype.tau_s),
             lanes,
             paths: Vec::new(),
@@ -748,20 +749,17 @@ impl Engine {
     fn advance(&mut self) -> StepStats {
         let t = self.vtype;
         // plan (Jacobi): every vehicle from the previous step's state
-        let mut planned = std::mem::take(&mut self.planned);
-        planned.clear();
         for here in &self.lanes {
             let vehicles = here.vehicles.as_slice();
             let mut leader = None;
             for me in vehicles {
-                planned.push(self.plan(here, me, leader));
+                me.v_plan.set(self.plan(here, me, leader));
                 leader = Some(me);
             }
         }
         // move: dawdle (draws in lane order), then advance
         let mut halting = 0u32;
         let mut arrived = 0u32;
-        let mut done = 0;
         let step_start_s = f64::from(self.time_s);
         let (waiting, detectors) = (self.sensors.waiting, self.sensors.detectors);
         for lane in 0..self.lanes.len() {
@@ -770,49 +768,23 @@ impl Engine {
             if l.vehicles.is_empty() {
                 continue; // most lanes are empty most of the time
             }
-            let n = l.vehicles.len();
-            let (vehicles, planned) = (l.vehicles.as_mut_slice(), &planned[done..done + n]);
-            done += n;
+            let vehicles = l.vehicles.as_mut_slice();
             let (rng, left_s) = (&mut self.rng_dawdle, l.detector_left_s);
             // the readings asked for are fixed for the run: one loop for each combination
             // keeps their tests out of the loop
             let moved = match (waiting, l.detector_m.filter(|_| detectors)) {
-                (true, Some(at_m)) => move_vehicles::<true, true>(
-                    t,
-                    vehicles,
-                    planned,
-                    rng,
-                    at_m,
-                    step_start_s,
-                    left_s,
-                ),
-                (true, None) => move_vehicles::<true, false>(
-                    t,
-                    vehicles,
-                    planned,
-                    rng,
-                    0.0,
-                    step_start_s,
-                    left_s,
-                ),
-                (false, Some(at_m)) => move_vehicles::<false, true>(
-                    t,
-                    vehicles,
-                    planned,
-                    rng,
-                    at_m,
-                    step_start_s,
-                    left_s,
-                ),
-                (false, None) => move_vehicles::<false, false>(
-                    t,
-                    vehicles,
-                    planned,
-                    rng,
-                    0.0,
-                    step_start_s,
-                    left_s,
-                ),
+                (true, Some(at_m)) => {
+                    move_vehicles::<true, true>(t, vehicles, rng, at_m, step_start_s, left_s)
+                }
+                (true, None) => {
+                    move_vehicles::<true, false>(t, vehicles, rng, 0.0, step_start_s, left_s)
+                }
+                (false, Some(at_m)) => {
+                    move_vehicles::<false, true>(t, vehicles, rng, at_m, step_start_s, left_s)
+                }
+                (false, None) => {
+                    move_vehicles::<false, false>(t, vehicles, rng, 0.0, step_start_s, left_s)
+                }
             };
             halting += moved.halting;
             l.on_detector = moved.on_detector;
@@ -871,7 +843,6 @@ impl Engine {
             list.insert(at, veh);
         }
         self.transfers = transfers;
-        self.planned = planned;
         self.generate(self.time_s);
         let (departed, inserted_halting) = self.insert();
         halting += inserted_halting;
