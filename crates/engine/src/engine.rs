@@ -390,7 +390,22 @@ impl Engine {
             rng_speed: Pcg64Mcg::seed_from_u64(mix_seed(config.seed, 2)),
             rng_dawdle: Pcg64Mcg::seed_from_u64(mix_seed(config.seed, 3)),
             controlled: scenario.controlled_lanes.clone(),
-            readings: vec![LaneReading::default(); scenario.controlled_lanes.len()],
+            readings: vec![
+                LaneReading {
+                    waiting_s: if config.sensors.waiting {
+                        0.0
+                    } else {
+                        f64::NAN
+                    },
+                    since_detection_s: if config.sensors.detectors {
+                        0.0
+                    } else {
+                        f64::NAN
+                    },
+                    ..LaneReading::default()
+                };
+                scenario.controlled_lanes.len()
+            ],
             outgoing: scenario.outgoing_lanes.clone(),
             outgoing_readings: vec![LaneReading::default(); scenario.outgoing_lanes.len()],
             emissions: RunTotals::default(),
@@ -848,19 +863,20 @@ impl Engine {
         halting += inserted_halting;
         for (r, &lane) in self.readings.iter_mut().zip(&self.controlled) {
             let l = &self.lanes[lane];
-            *r = LaneReading {
-                halting: l.halting,
-                waiting_s: if waiting { l.waiting_sum_s } else { f64::NAN },
-                crossed: l.crossed,
-                vehicles: l.vehicles.len() as u32,
-                since_detection_s: if !detectors {
-                    f64::NAN
-                } else if l.on_detector {
+            // (the readings not asked for stay NaN from the start)
+            r.halting = l.halting;
+            r.crossed = l.crossed;
+            r.vehicles = l.vehicles.len() as u32;
+            if waiting {
+                r.waiting_s = l.waiting_sum_s;
+            }
+            if detectors {
+                r.since_detection_s = if l.on_detector {
                     0.0
                 } else {
                     f64::from(self.time_s + 1) - l.detector_left_s
-                },
-            };
+                };
+            }
         }
         for (r, &lane) in self.outgoing_readings.iter_mut().zip(&self.outgoing) {
             r.vehicles = self.lanes[lane].vehicles.len() as u32;
