@@ -909,6 +909,16 @@ impl Engine {
         self.advance()
     }
 
+    /// Whether steps run the code compiled for x86-64-v3 (see [`Engine::advance_fastest`]).
+    pub fn uses_x86_64_v3(&self) -> bool {
+        self.x86_64_v3
+    }
+
+    /// Runs the steps on the code as built, whatever the CPU has (for comparing the two).
+    pub fn use_portable_code(&mut self) {
+        self.x86_64_v3 = false;
+    }
+
     /// Every vehicle in the network with its lane, front position and speed.
     pub fn vehicle_states(&self) -> Vec<VehicleState> {
         let mut out = Vec::new();

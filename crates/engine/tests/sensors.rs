@@ -2,7 +2,7 @@
 //! same day, step for step, and reports those readings as absent instead of as numbers.
 
 use greentime_engine::{Departures, Engine, EngineConfig};
-use greentime_scenario::{Counts, DaySpec, Demand, Scenario};
+use greentime_scenario::{Counts, Day, DaySpec, Demand, Scenario};
 use greentime_simulator::{Sensors, Simulator};
 
 /// Two hours from 07:00, the morning peak of the default week.
@@ -81,5 +81,40 @@ fn readings_left_out_change_nothing_else() {
     assert_eq!(
         (ta.arrived, ta.co2_mg, ta.fuel_mg),
         (tb.arrived, tb.co2_mg, tb.fuel_mg)
+    );
+}
+
+/// The step compiled for x86-64-v3 (chosen at run time when the CPU has it) and the portable
+/// one give the same bits: Rust fuses no multiply and add on its own.
+#[test]
+fn both_builds_of_the_step_agree() {
+    let s = Scenario::default_scenario();
+    let counts = Counts::default_counts(&s);
+    let profile = counts.profile(DaySpec::One(Day::Fri), || 0).unwrap();
+    let d = Demand::new(&s, &profile, 1.15).unwrap();
+    let mut fast = engine(&s, &d, Sensors::ALL);
+    let mut portable = engine(&s, &d, Sensors::ALL);
+    portable.use_portable_code();
+    assert!(!portable.uses_x86_64_v3());
+    if !fast.uses_x86_64_v3() {
+        eprintln!("this CPU lacks x86-64-v3: both engines run the portable code");
+    }
+    for t in 0..HORIZON_S {
+        fast.set_signal(signal_at(&s, t)).unwrap();
+        portable.set_signal(signal_at(&s, t)).unwrap();
+        assert_eq!(fast.step().unwrap(), portable.step().unwrap(), "step {t}");
+        for (a, b) in fast.readings().iter().zip(portable.readings()) {
+            assert_eq!(
+                (a.waiting_s.to_bits(), a.since_detection_s.to_bits()),
+                (b.waiting_s.to_bits(), b.since_detection_s.to_bits()),
+                "step {t}"
+            );
+        }
+    }
+    let (a, b) = (fast.finish().unwrap(), portable.finish().unwrap());
+    assert!(a.arrived > 4_000, "{a:?}");
+    assert_eq!(
+        (a.arrived, a.co2_mg.to_bits(), a.fuel_mg.to_bits()),
+        (b.arrived, b.co2_mg.to_bits(), b.fuel_mg.to_bits())
     );
 }
