@@ -26,6 +26,9 @@ pub struct BenchArgs {
     /// Repetitions of each measurement (the fastest is reported, with the mean).
     #[arg(long, default_value_t = 3)]
     pub repeat: u32,
+    /// Untimed runs before each measurement (caches, allocator, CPU clock), as for every one.
+    #[arg(long, default_value_t = 1)]
+    pub warmup: u32,
     /// Also time the SUMO backend (TraCI) with the actuated controller.
     #[arg(long)]
     pub traci: bool,
@@ -34,8 +37,11 @@ pub struct BenchArgs {
     pub sumo_bin: Option<PathBuf>,
 }
 
-/// Fastest and mean of `n` timings of `f`.
-fn time_it(n: u32, mut f: impl FnMut() -> Result<()>) -> Result<(f64, f64)> {
+/// Fastest and mean of `n` timings of `f`, after `warmup` untimed runs.
+fn time_it(n: u32, warmup: u32, mut f: impl FnMut() -> Result<()>) -> Result<(f64, f64)> {
+    for _ in 0..warmup {
+        f()?;
+    }
     let mut times = Vec::new();
     for _ in 0..n.max(1) {
         let t = Instant::now();
@@ -52,7 +58,7 @@ pub fn bench(args: &BenchArgs) -> Result<()> {
     let plan = &inputs.scenario.signal;
     let green = plan.fixed_green_s;
     let mut departed = 0.0;
-    let native = time_it(args.repeat, || {
+    let native = time_it(args.repeat, args.warmup, || {
         let run = run_on(
             Backend::Native,
             None,
@@ -65,7 +71,7 @@ pub fn bench(args: &BenchArgs) -> Result<()> {
         departed = run.metrics.throughput_veh;
         Ok(())
     })?;
-    let native_act = time_it(args.repeat, || {
+    let native_act = time_it(args.repeat, args.warmup, || {
         run_on(
             Backend::Native,
             None,
@@ -96,12 +102,12 @@ pub fn bench(args: &BenchArgs) -> Result<()> {
         tripinfo: true,
         fcd: false,
     };
-    let standalone = time_it(args.repeat, || {
+    let standalone = time_it(args.repeat, args.warmup, || {
         run(&sumo, &exported, &opts).map(|_| ()).map_err(Into::into)
     })?;
     println!(
-        "same day: {} ×{}, {} s, seed {}, {departed:.0} vehicles; fastest (mean) of {} runs",
-        inputs.day, inputs.scale, inputs.horizon_s, args.seed, args.repeat
+        "same day: {} ×{}, {} s, seed {}, {departed:.0} vehicles; fastest (mean) of {} runs after {} untimed",
+        inputs.day, inputs.scale, inputs.horizon_s, args.seed, args.repeat, args.warmup
     );
     println!(
         "  native engine, fixed-time     {:>9.3} s ({:.3})",
@@ -122,7 +128,7 @@ pub fn bench(args: &BenchArgs) -> Result<()> {
         standalone.0 / native.0
     );
     if args.traci {
-        let backend = time_it(args.repeat, || {
+        let backend = time_it(args.repeat, args.warmup, || {
             run_on(
                 Backend::Sumo,
                 Some(&sumo),
