@@ -30,7 +30,8 @@ pub struct LaneReading {
 
 /// Readings beyond the halting count of each controlled lane (which every simulator gives),
 /// that a simulator may provide only on request: SUMO evaluates each subscribed variable every
-/// step, ~0.8 µs per variable and lane, so the backend subscribes only what is asked for.
+/// step, ~0.8 µs per variable and lane, so the backend subscribes only what is asked for, and the
+/// native engine leaves out the waiting times and detectors (~7% of its day) unless asked.
 #[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
 pub struct Sensors {
     /// [`LaneReading::waiting_s`].
