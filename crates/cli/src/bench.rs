@@ -10,9 +10,7 @@ use greentime_control::{Actuated, FixedTime, run_day};
 use greentime_scenario::{ArrivalStream, VehicleType};
 use greentime_simulator::Sensors;
 use greentime_sumo::standalone::{RunOptions, run};
-use greentime_sumo::{
-    CoreSharing, Routes, SignalProgram, SumoOptions, SumoSim, export_scenario, find_sumo,
-};
+use greentime_sumo::{CoreSharing, Routes, SignalProgram, SumoOptions, export_scenario, find_sumo};
 
 use crate::inputs::ScenarioArgs;
 use crate::simulate::{Backend, run_on};
@@ -150,17 +148,12 @@ pub fn bench(args: &BenchArgs) -> Result<()> {
         );
         // what the two choices behind that figure are worth, one run each
         let variant = |sensors: Sensors, cores: CoreSharing| -> Result<f64> {
-            let demand = inputs.demand(args.seed)?;
             let opts = SumoOptions {
-                sumo_bin: Some(sumo.clone()),
-                seed: args.seed,
-                horizon_s: inputs.horizon_s,
-                sensors,
                 cores,
-                ..SumoOptions::default()
+                ..inputs.sumo_options(Some(&sumo), args.seed, sensors)
             };
             let t = Instant::now();
-            let mut sim = SumoSim::launch(&inputs.scenario, &demand, &opts)?;
+            let mut sim = inputs.sumo(args.seed, &opts)?;
             let mut actuated = Actuated {
                 threshold_veh: 50.0,
             };

@@ -285,7 +285,7 @@ pub fn curve_cmd(args: &CurveArgs) -> Result<()> {
             50.0,
         )?;
         for r in runs {
-            let d = greentime_study::evaluate::mean_of(&r.runs, |m| m.delay_s_per_veh);
+            let d = r.mean_delay_s();
             refs.push((format!("{} ({d:.1} s/veh)", r.controller), d));
         }
     }

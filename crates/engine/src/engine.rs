@@ -22,7 +22,7 @@ pub struct EngineConfig {
     pub vtype: VehicleType,
     /// Seeds the run's independent streams: arrivals, speed factors, dawdling.
     pub seed: u64,
-    /// The readings to keep: waiting times and the upstream detectors cost ~6% of a day's
+    /// The readings to keep: waiting times and the upstream detectors cost ~7% of a day's
     /// time, so a run whose controller reads neither leaves them out (the counts and the
     /// downstream occupancies are kept whatever is asked, as they cost nothing). Every
     /// reading by default.

@@ -9,6 +9,14 @@ use greentime_simulator::{Sensors, Simulator};
 const START_S: u32 = 7 * 3600;
 const HORIZON_S: u32 = 9 * 3600;
 
+/// The default scenario with the demand of `day` × `scale`.
+fn setup(day: DaySpec, scale: f64) -> (Scenario, Demand) {
+    let s = Scenario::default_scenario();
+    let profile = Counts::default_counts(&s).profile(day, || 0).unwrap();
+    let d = Demand::new(&s, &profile, scale).unwrap();
+    (s, d)
+}
+
 fn engine(s: &Scenario, d: &Demand, sensors: Sensors) -> Engine {
     Engine::new(
         s,
@@ -36,10 +44,7 @@ fn signal_at(s: &Scenario, t: u32) -> &str {
 
 #[test]
 fn readings_left_out_change_nothing_else() {
-    let s = Scenario::default_scenario();
-    let counts = Counts::default_counts(&s);
-    let profile = counts.profile(DaySpec::AverageWeekday, || 0).unwrap();
-    let d = Demand::new(&s, &profile, 1.0).unwrap();
+    let (s, d) = setup(DaySpec::AverageWeekday, 1.0);
     let mut all = engine(&s, &d, Sensors::ALL);
     let mut bare = engine(&s, &d, Sensors::default());
     assert_eq!(all.sensors(), Sensors::ALL);
@@ -88,10 +93,7 @@ fn readings_left_out_change_nothing_else() {
 /// one give the same bits: Rust fuses no multiply and add on its own.
 #[test]
 fn both_builds_of_the_step_agree() {
-    let s = Scenario::default_scenario();
-    let counts = Counts::default_counts(&s);
-    let profile = counts.profile(DaySpec::One(Day::Fri), || 0).unwrap();
-    let d = Demand::new(&s, &profile, 1.15).unwrap();
+    let (s, d) = setup(DaySpec::One(Day::Fri), 1.15);
     let mut fast = engine(&s, &d, Sensors::ALL);
     let mut portable = engine(&s, &d, Sensors::ALL);
     portable.use_portable_code();

@@ -49,6 +49,13 @@ pub struct ControllerRuns {
     pub runs: Vec<DayRun>,
 }
 
+impl ControllerRuns {
+    /// The mean delay over the runs, s/veh (what the tables rank controllers by).
+    pub fn mean_delay_s(&self) -> f64 {
+        mean_of(&self.runs, |m| m.delay_s_per_veh)
+    }
+}
+
 /// `simulate`'s JSON keys as means over the runs, plus `<key>_std`.
 pub fn summary(runs: &[DayRun]) -> Map<String, Value> {
     let mut out = Map::new();
@@ -209,11 +216,10 @@ pub fn grid_search(
 
 /// The threshold of `grid` with the lowest mean delay in `runs` (as [`grid_search`] returns).
 pub fn best_threshold(grid: &[f64], runs: &[ControllerRuns]) -> f64 {
-    let delay = |r: &ControllerRuns| mean_of(&r.runs, |m| m.delay_s_per_veh);
     let (t, _) = grid
         .iter()
         .zip(runs)
-        .min_by(|a, b| delay(a.1).total_cmp(&delay(b.1)))
+        .min_by(|a, b| a.1.mean_delay_s().total_cmp(&b.1.mean_delay_s()))
         .expect("a non-empty grid");
     *t
 }

@@ -228,7 +228,7 @@ fn row(
         let (a, b) = mean_std(&runs.runs.iter().map(|r| f(&r.metrics)).collect::<Vec<_>>());
         format!("{a:.2} ± {b:.2}")
     };
-    let delay = mean_of(&runs.runs, |m| m.delay_s_per_veh);
+    let delay = runs.mean_delay_s();
     format!(
         "| {name} | {} | {} | {} | {} | {} | {} | {} | {} |\n",
         m(&|x| x.delay_s_per_veh),
@@ -330,7 +330,7 @@ pub fn reproduce(spec: &ReproduceSpec) -> Result<PathBuf> {
                     spec.sumo_bin.as_ref(),
                     50.0,
                 )?;
-                d += mean_of(&runs[0].runs, |m| m.delay_s_per_veh) / cases.len() as f64;
+                d += runs[0].mean_delay_s() / cases.len() as f64;
             }
             means.push(d);
         }
@@ -385,9 +385,9 @@ pub fn reproduce(spec: &ReproduceSpec) -> Result<PathBuf> {
     let mut every_baseline: Vec<(String, Vec<ControllerRuns>)> = Vec::new();
     exp1.extend(classical(&base)?);
     every_baseline.push(("weekday ×1 (exp. 1)".into(), exp1.clone()));
-    let fixed = mean_of(&exp1[2].runs, |m| m.delay_s_per_veh);
-    let act = mean_of(&exp1[3].runs, |m| m.delay_s_per_veh);
-    let ppo = mean_of(&exp1[0].runs, |m| m.delay_s_per_veh);
+    let fixed = exp1[2].mean_delay_s();
+    let act = exp1[3].mean_delay_s();
+    let ppo = exp1[0].mean_delay_s();
     let _ = write!(
         md,
         "## Experiment 1: average weekday (the study's Table II)\n\n{HEADER}"
@@ -527,11 +527,11 @@ pub fn reproduce(spec: &ReproduceSpec) -> Result<PathBuf> {
                 &base.with_day(DaySpec::AverageWeekday, scale),
                 spec.backend,
             )?;
-            d += mean_of(&runs[0].runs, |m| m.delay_s_per_veh) / 3.0;
+            d += runs[0].mean_delay_s() / 3.0;
             q += mean_of(&runs[0].runs, |m| m.queue_veh) / 3.0;
             c += mean_of(&runs[0].runs, |m| m.co2_g_per_veh) / 3.0;
-            fd += mean_of(&runs[1].runs, |m| m.delay_s_per_veh) / 3.0;
-            ad += mean_of(&runs[2].runs, |m| m.delay_s_per_veh) / 3.0;
+            fd += runs[1].mean_delay_s() / 3.0;
+            ad += runs[2].mean_delay_s() / 3.0;
         }
         base_means = (fd, ad);
         let pub_ = published::EXP4
@@ -726,24 +726,20 @@ fn classical_baselines(
     ])
 }
 
-/// The baseline with the lowest mean delay among `runs` (every row but PPO's), and PPO's
-/// margin over it, as a sentence.
-fn delay(r: &ControllerRuns) -> f64 {
-    mean_of(&r.runs, |m| m.delay_s_per_veh)
-}
-
 /// The classical controller (every row but PPO's) with the lowest mean delay.
 fn best_baseline(runs: &[ControllerRuns]) -> &ControllerRuns {
     runs.iter()
         .filter(|r| !r.controller.starts_with("ppo"))
-        .min_by(|a, b| delay(a).total_cmp(&delay(b)))
+        .min_by(|a, b| a.mean_delay_s().total_cmp(&b.mean_delay_s()))
         .expect("baselines evaluated")
 }
 
+/// The baseline with the lowest mean delay among `runs` (every row but PPO's), and PPO's
+/// margin over it, as a sentence.
 fn margin_over_best(runs: &[ControllerRuns]) -> String {
-    let ppo = delay(&runs[0]);
+    let ppo = runs[0].mean_delay_s();
     let best = best_baseline(runs);
-    let d = delay(best);
+    let d = best.mean_delay_s();
     format!(
         "Best classical baseline: {} at {d:.2} s/veh; PPO ({ppo:.2}) is {} against it ({}).\n\n",
         best.controller,
@@ -781,17 +777,17 @@ fn baselines_section(
             .map(|n| {
                 runs.iter()
                     .find(|r| r.controller == *n)
-                    .map_or(String::new(), |r| format!("{:.2}", delay(r)))
+                    .map_or(String::new(), |r| format!("{:.2}", r.mean_delay_s()))
             })
             .collect();
-        let ppo = delay(&runs[0]);
+        let ppo = runs[0].mean_delay_s();
         let best = best_baseline(runs);
         let _ = writeln!(
             md,
             "| {case} | {} | {} | {} |",
             cells.join(" | "),
             best.controller,
-            pct(ppo, delay(best))
+            pct(ppo, best.mean_delay_s())
         );
     }
     md.push('\n');
@@ -816,7 +812,7 @@ fn case_section(
     runs: &[ControllerRuns],
 ) -> Result<()> {
     let (pf, pa, pp) = case.published;
-    let delay = |i: usize| mean_of(&runs[i].runs, |m| m.delay_s_per_veh);
+    let delay = |i: usize| runs[i].mean_delay_s();
     let (p, f, a) = (delay(0), delay(1), delay(2));
     let _ = write!(md, "### {}\n\n{HEADER}", case.title);
     let published = [Some(pp), Some(pf), Some(pa)];

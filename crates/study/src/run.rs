@@ -114,6 +114,28 @@ impl Inputs {
         ))
     }
 
+    /// How SUMO runs the day with `seed` (from `sumo_bin` or the usual places), subscribing
+    /// the readings `sensors`.
+    pub fn sumo_options(
+        &self,
+        sumo_bin: Option<&Path>,
+        seed: u64,
+        sensors: Sensors,
+    ) -> SumoOptions {
+        SumoOptions {
+            sumo_bin: sumo_bin.map(Path::to_path_buf),
+            seed,
+            horizon_s: self.horizon_s,
+            sensors,
+            ..SumoOptions::default()
+        }
+    }
+
+    /// SUMO, started with `opts`, on the demand of the run with `seed`.
+    pub fn sumo(&self, seed: u64, opts: &SumoOptions) -> Result<SumoSim> {
+        Ok(SumoSim::launch(&self.scenario, &self.demand(seed)?, opts)?)
+    }
+
     /// The native engine for the run with `seed`, keeping the readings `sensors`.
     pub fn engine(&self, seed: u64, sensors: Sensors) -> Result<Engine> {
         let demand = self.demand(seed)?;
@@ -144,16 +166,13 @@ pub fn run_on(
             run_day(&mut engine, plan, controller, inputs.horizon_s)?
         }
         Backend::Sumo => {
-            let demand = inputs.demand(seed)?;
-            let opts = SumoOptions {
-                sumo_bin: sumo_bin.map(Path::to_path_buf),
-                seed,
-                horizon_s: inputs.horizon_s,
-                sensors: controller.sensors(),
-                ..SumoOptions::default()
-            };
-            let mut sumo = SumoSim::launch(&inputs.scenario, &demand, &opts)?;
-            run_day(&mut sumo, plan, controller, inputs.horizon_s)?
+            let opts = inputs.sumo_options(sumo_bin, seed, controller.sensors());
+            run_day(
+                &mut inputs.sumo(seed, &opts)?,
+                plan,
+                controller,
+                inputs.horizon_s,
+            )?
         }
     })
 }

@@ -181,11 +181,11 @@ pub fn measure_on(
     let demand = Demand::new(scenario, &setup.profile(scenario), 1.0)?;
     let table = match backend {
         Backend::Native => {
-            let mut engine = Engine::new(
-                scenario,
-                Departures::Poisson(demand),
-                EngineConfig::default(),
-            );
+            let config = EngineConfig {
+                sensors: SATURATION_SENSORS,
+                ..EngineConfig::default()
+            };
+            let mut engine = Engine::new(scenario, Departures::Poisson(demand), config);
             measure(&mut engine, scenario, &setup)?
         }
         Backend::Sumo => {
