@@ -28,12 +28,9 @@ pub fn export_sumo(args: &ExportArgs) -> Result<()> {
     let inputs = args.inputs.load()?;
     let plan = &inputs.scenario.signal;
     let green = args.green.unwrap_or(plan.fixed_green_s);
-    if !(plan.min_green_s..=plan.max_green_s).contains(&green) {
-        anyhow::bail!(
-            "--green: {green} s lies outside [{}, {}] s",
-            plan.min_green_s,
-            plan.max_green_s
-        );
+    let (lo, hi) = plan.green_bounds_s();
+    if !(lo..=hi).contains(&green) {
+        anyhow::bail!("--green: {green} s lies outside the scenario's green bounds [{lo}, {hi}] s");
     }
     let demand = inputs.demand(args.seed)?;
     let program = SignalProgram::fixed_time(plan, green);

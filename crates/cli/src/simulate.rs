@@ -4,7 +4,9 @@ use std::path::{Path, PathBuf};
 
 use anyhow::{Context, Result};
 use clap::{Args, ValueEnum};
-use greentime_control::{Actuated, Controller, DayRun, FixedTime, GapActuated, MaxPressure};
+use greentime_control::{
+    Actuated, Controller, DayRun, FixedTime, GapActuated, MaxPressure, Program,
+};
 use greentime_simulator::Metrics;
 use indicatif::{ProgressBar, ProgressStyle};
 
@@ -17,6 +19,9 @@ pub use greentime_study::{Backend, Inputs, mean_std, run_on};
 pub enum ControllerKind {
     /// Fixed-time plan (`--green`).
     Fixed,
+    /// The signal program of the scenario (or of the net's `<tlLogic>`): each phase its own
+    /// green, transitions and offset, as SUMO runs a static program.
+    Program,
     /// The study's queue-proportional rule, Eq. 2 (`--threshold`).
     Actuated,
     /// A trained PPO policy (`--policy DIR`), deterministic actions.
@@ -107,7 +112,8 @@ impl ControllerArgs {
         Ok(match self.controller {
             ControllerKind::Fixed => {
                 let green_s = self.green.unwrap_or(f64::from(plan.fixed_green_s));
-                let (lo, hi) = (f64::from(plan.min_green_s), f64::from(plan.max_green_s));
+                let (lo, hi) = plan.green_bounds_s();
+                let (lo, hi) = (f64::from(lo), f64::from(hi));
                 if !(lo..=hi).contains(&green_s) {
                     anyhow::bail!(
                         "--green: {green_s} s lies outside the scenario's green bounds [{lo}, {hi}] s"
@@ -115,6 +121,7 @@ impl ControllerArgs {
                 }
                 Box::new(FixedTime { green_s })
             }
+            ControllerKind::Program => Box::new(Program),
             ControllerKind::Actuated => Box::new(Actuated {
                 threshold_veh: positive("--threshold", self.threshold, "number of vehicles")?,
             }),

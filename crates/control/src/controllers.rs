@@ -1,6 +1,6 @@
 //! Controllers: each picks the duration of the green about to start.
 
-use greentime_scenario::SignalPlan;
+use greentime_scenario::{Phase, SignalPlan};
 use greentime_simulator::{LaneReading, Sensors};
 
 /// What a controller sees at a decision: the start of a green or, for a controller that
@@ -26,6 +26,11 @@ pub struct Decision<'a> {
 }
 
 impl Decision<'_> {
+    /// The phase about to be served (or being served).
+    pub fn phase_plan(&self) -> &Phase {
+        &self.plan.phases[self.phase]
+    }
+
     /// Halting vehicles on the lanes the phase about to start serves.
     pub fn served_halting(&self) -> u32 {
         self.plan.phases[self.phase]
@@ -72,6 +77,20 @@ impl Controller for FixedTime {
     }
 }
 
+/// The signal program as the net (or scenario file) gives it: every phase its program green,
+/// as SUMO runs a static `<tlLogic>`.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct Program;
+
+impl Controller for Program {
+    fn name(&self) -> String {
+        "program".into()
+    }
+    fn green_s(&mut self, d: &Decision<'_>) -> f64 {
+        f64::from(d.phase_plan().program_green_s)
+    }
+}
+
 /// The study's actuated rule (Eq. 2): g = G_min + min(Q/T, 1)·(G_max − G_min), with Q the halting
 /// vehicles on the lanes the phase about to start serves and T a saturation threshold.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -85,7 +104,8 @@ impl Controller for Actuated {
     }
     fn green_s(&mut self, d: &Decision<'_>) -> f64 {
         let q = f64::from(d.served_halting());
-        let (lo, hi) = (f64::from(d.plan.min_green_s), f64::from(d.plan.max_green_s));
+        let p = d.phase_plan();
+        let (lo, hi) = (f64::from(p.min_green_s), f64::from(p.max_green_s));
         lo + (q / self.threshold_veh).min(1.0) * (hi - lo)
     }
 }

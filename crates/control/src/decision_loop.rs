@@ -4,7 +4,7 @@
 
 use std::time::Instant;
 
-use greentime_scenario::SignalPlan;
+use greentime_scenario::{SignalPlan, Stage};
 use greentime_simulator::{
     HourMetrics, LaneReading, Metrics, MetricsRecorder, SimError, Simulator,
 };
@@ -78,6 +78,53 @@ impl<S: Simulator> DecisionLoop<S> {
         }
     }
 
+    /// Joins the signal program where it stands at the simulator's current time (SUMO's
+    /// `offset`, [`SignalPlan::start_at`]): when that is inside a phase, the rest of its program
+    /// green and its transition run first, undecided, and the first decision is the next
+    /// phase's. Nothing happens when the program starts a green now (the study's case).
+    pub fn join_program(&mut self) -> Result<(), SimError> {
+        let start = self.plan.start_at(self.sim.time_s());
+        if start.into_s == 0 {
+            self.phase = start.phase;
+            return Ok(());
+        }
+        let p = self.plan.phases[start.phase].clone();
+        let mut interval = Interval::default();
+        let mut into = start.into_s;
+        if into < p.program_green_s {
+            self.sim.set_signal(&p.green)?;
+            let rest = p.program_green_s - into;
+            let left = self.horizon_s.saturating_sub(self.sim.time_s());
+            self.sim.hold_signal(rest.min(left));
+            for _ in 0..rest {
+                if self.done() {
+                    break;
+                }
+                self.step(&mut interval)?;
+            }
+            into = 0;
+        } else {
+            into -= p.program_green_s;
+        }
+        self.last_green_end[start.phase] = Some(self.sim.time_s());
+        // the transition's stages from where the program stands
+        let mut rest = Vec::new();
+        for stage in &p.transition {
+            if into >= stage.duration_s {
+                into -= stage.duration_s;
+                continue;
+            }
+            rest.push(Stage {
+                state: stage.state.clone(),
+                duration_s: stage.duration_s - into,
+            });
+            into = 0;
+        }
+        self.run_transition(&rest, &mut interval)?;
+        self.phase = (start.phase + 1) % self.plan.phases.len();
+        Ok(())
+    }
+
     /// Whether the horizon has been reached.
     pub fn done(&self) -> bool {
         self.sim.time_s() >= self.horizon_s
@@ -140,17 +187,19 @@ impl<S: Simulator> DecisionLoop<S> {
                 "{who} chose a green of {wanted_s} s at t = {now} s; expected a finite duration"
             )));
         }
-        let plan = &self.plan;
-        let max_green_s = plan.max_green_s;
-        let planned_s = (wanted_s.round() as i64)
-            .clamp(i64::from(plan.min_green_s), i64::from(max_green_s))
-            as u32;
+        let (green, transition, min_green_s, max_green_s) = {
+            let p = &self.plan.phases[self.phase];
+            (
+                p.green.clone(),
+                p.transition.clone(),
+                p.min_green_s,
+                p.max_green_s,
+            )
+        };
+        let planned_s =
+            (wanted_s.round() as i64).clamp(i64::from(min_green_s), i64::from(max_green_s)) as u32;
         let (_, _, crossed_before) = totals(self.sim.readings());
         let mut interval = Interval::default();
-        let (green, yellow, yellow_s) = {
-            let p = &self.plan.phases[self.phase];
-            (p.green.clone(), p.yellow.clone(), self.plan.yellow_s)
-        };
         let left = |sim: &S, horizon: u32| horizon.saturating_sub(sim.time_s());
         self.sim.set_signal(&green)?;
         self.sim
@@ -177,21 +226,34 @@ impl<S: Simulator> DecisionLoop<S> {
             green_s,
         });
         self.last_green_end[self.phase] = Some(self.sim.time_s());
-        self.sim.set_signal(&yellow)?;
-        self.sim
-            .hold_signal(yellow_s.min(left(&self.sim, self.horizon_s)));
-        for _ in 0..yellow_s {
-            if self.done() {
-                break;
-            }
-            self.step(&mut interval)?;
-        }
+        self.run_transition(&transition, &mut interval)?;
         let (h, w, crossed) = totals(self.sim.readings());
         interval.crossed = crossed - crossed_before;
         interval.halting_end = h;
         interval.waiting_end_s = w;
         self.phase = (self.phase + 1) % self.plan.phases.len();
         Ok(interval)
+    }
+
+    /// Shows the states of a transition (yellow, all-red, ...) for their durations, or until
+    /// the horizon.
+    fn run_transition(
+        &mut self,
+        stages: &[Stage],
+        interval: &mut Interval,
+    ) -> Result<(), SimError> {
+        for stage in stages {
+            self.sim.set_signal(&stage.state)?;
+            let left = self.horizon_s.saturating_sub(self.sim.time_s());
+            self.sim.hold_signal(stage.duration_s.min(left));
+            for _ in 0..stage.duration_s {
+                if self.done() {
+                    break;
+                }
+                self.step(interval)?;
+            }
+        }
+        Ok(())
     }
 
     /// The metrics so far, ending the simulation (emissions are read at the end).
@@ -223,6 +285,7 @@ pub fn run_day(
         )));
     }
     let mut day = DecisionLoop::new(sim, plan, horizon_s);
+    day.join_program()?;
     let who = format!("controller `{}`", controller.name());
     while !day.done() {
         let green = controller.green_s(&day.decision());

@@ -12,7 +12,7 @@ use serde::{Deserialize, Serialize};
 
 use crate::controllers::Decision;
 use crate::decision_loop::{DayRun, DecisionLoop, Interval};
-use greentime_scenario::SignalPlan;
+use greentime_scenario::{Phase, SignalPlan};
 
 /// The study's reward ablation presets (experiment 4).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
@@ -164,7 +164,8 @@ impl<S: Simulator> SignalEnv<S> {
                 sim.sensors()
             )));
         }
-        let day = DecisionLoop::new(sim, &self.plan, self.horizon_s);
+        let mut day = DecisionLoop::new(sim, &self.plan, self.horizon_s);
+        day.join_program()?;
         let obs = observe(&day);
         self.day = Some(day);
         Ok(obs)
@@ -176,7 +177,7 @@ impl<S: Simulator> SignalEnv<S> {
             .day
             .as_mut()
             .ok_or_else(|| SimError("step before reset".into()))?;
-        let green = action_to_green(action, &self.plan);
+        let green = action_to_green(action, &self.plan.phases[day.decision().phase]);
         let iv = day.run_green(green, "the policy")?;
         let (reward, dt) = self.reward.reward(&iv, self.lanes);
         if day.done() {
@@ -207,14 +208,14 @@ pub fn observation_dim(lanes: usize, phases: usize) -> usize {
     2 * lanes + phases + 1
 }
 
-/// Maps an action in [−1, 1] (clipped) to a green in [min, max] s.
-pub fn action_to_green(action: f64, plan: &SignalPlan) -> f64 {
+/// Maps an action in [−1, 1] (clipped) to a green in the phase's [min, max] s.
+pub fn action_to_green(action: f64, phase: &Phase) -> f64 {
     let a = if action.is_finite() {
         action.clamp(-1.0, 1.0)
     } else {
         0.0
     };
-    let (lo, hi) = (f64::from(plan.min_green_s), f64::from(plan.max_green_s));
+    let (lo, hi) = (f64::from(phase.min_green_s), f64::from(phase.max_green_s));
     lo + (a + 1.0) / 2.0 * (hi - lo)
 }
 
@@ -287,10 +288,15 @@ mod tests {
     #[test]
     fn action_maps_to_green_bounds() {
         let plan = greentime_scenario::Scenario::default_scenario().signal;
-        assert_eq!(action_to_green(-1.0, &plan), 15.0);
-        assert_eq!(action_to_green(1.0, &plan), 60.0);
-        assert_eq!(action_to_green(0.0, &plan), 37.5);
-        assert_eq!(action_to_green(7.0, &plan), 60.0);
-        assert_eq!(action_to_green(f64::NAN, &plan), 37.5);
+        let p = &plan.phases[0];
+        assert_eq!(action_to_green(-1.0, p), 15.0);
+        assert_eq!(action_to_green(1.0, p), 60.0);
+        assert_eq!(action_to_green(0.0, p), 37.5);
+        assert_eq!(action_to_green(7.0, p), 60.0);
+        assert_eq!(action_to_green(f64::NAN, p), 37.5);
+        let mut short = p.clone();
+        (short.min_green_s, short.max_green_s) = (6, 20);
+        assert_eq!(action_to_green(-1.0, &short), 6.0);
+        assert_eq!(action_to_green(0.0, &short), 13.0);
     }
 }

@@ -26,7 +26,7 @@ impl Controller for GapActuated {
     }
 
     fn green_s(&mut self, d: &Decision<'_>) -> f64 {
-        f64::from(d.plan.min_green_s)
+        f64::from(d.phase_plan().min_green_s)
     }
 
     fn sensors(&self) -> Sensors {

@@ -12,7 +12,7 @@ mod gap;
 mod pressure;
 pub mod webster;
 
-pub use controllers::{Actuated, Controller, Decision, FixedTime};
+pub use controllers::{Actuated, Controller, Decision, FixedTime, Program};
 pub use decision_loop::{DayRun, DecisionLoop, GreenRecord, Interval, run_day};
 pub use gap::GapActuated;
 pub use pressure::MaxPressure;

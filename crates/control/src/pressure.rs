@@ -41,7 +41,8 @@ impl Controller for MaxPressure {
     }
 
     fn green_s(&mut self, d: &Decision<'_>) -> f64 {
-        let (lo, hi) = (f64::from(d.plan.min_green_s), f64::from(d.plan.max_green_s));
+        let p = d.phase_plan();
+        let (lo, hi) = (f64::from(p.min_green_s), f64::from(p.max_green_s));
         lo + (Self::pressure(d) / self.threshold_veh).clamp(0.0, 1.0) * (hi - lo)
     }
 }

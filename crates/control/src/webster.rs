@@ -74,7 +74,12 @@ impl Webster {
     ) -> Webster {
         let flows = lane_flows_per_hour(scenario, profile, scale);
         let plan = &scenario.signal;
-        let lost_time_s = (plan.phases.len() as u32 * plan.yellow_s) as f64;
+        let lost_time_s = f64::from(plan.lost_time_s());
+        let bounds: Vec<(f64, f64)> = plan
+            .phases
+            .iter()
+            .map(|p| (f64::from(p.min_green_s), f64::from(p.max_green_s)))
+            .collect();
         let plans = flows
             .iter()
             .enumerate()
@@ -101,12 +106,7 @@ impl Webster {
                     })
                     .collect();
                 let flow_ratios: Vec<f64> = critical.iter().map(|c| c.flow_ratio).collect();
-                let (cycle_s, optimum_cycle_s, greens_s) = split(
-                    &critical,
-                    lost_time_s,
-                    f64::from(plan.min_green_s),
-                    f64::from(plan.max_green_s),
-                );
+                let (cycle_s, optimum_cycle_s, greens_s) = split(&critical, lost_time_s, &bounds);
                 HourPlan {
                     hour: hour as u32,
                     flow_ratio_sum: flow_ratios.iter().sum(),
@@ -135,7 +135,8 @@ pub struct CriticalLane {
     pub flow_ratio: f64,
 }
 
-/// Webster's cycle and green split for the phases' critical lanes with lost time `lost_s`.
+/// Webster's cycle and green split for the phases' critical lanes with lost time `lost_s` and
+/// each phase's green bounds (min, max), s.
 /// The cycle is Webster's optimum C₀ = (1.5·L + 5) / (1 − Y) with greens (C₀ − L)·yᵢ / Y when
 /// those greens all lie in [min, max]. Otherwise the cycle is clamped to the range whose greens
 /// can (L + n·min to L + n·max), the effective green C − L is shared in proportion to the yᵢ
@@ -145,10 +146,8 @@ pub struct CriticalLane {
 pub fn split(
     critical: &[CriticalLane],
     lost_s: f64,
-    min_green_s: f64,
-    max_green_s: f64,
+    bounds: &[(f64, f64)],
 ) -> (f64, f64, Vec<f64>) {
-    let n = critical.len() as f64;
     let y: Vec<f64> = critical.iter().map(|c| c.flow_ratio).collect();
     let total: f64 = y.iter().sum();
     let optimum = if total < Y_SATURATED {
@@ -160,20 +159,20 @@ pub fn split(
         let greens: Vec<f64> = y.iter().map(|v| (optimum - lost_s) * v / total).collect();
         if greens
             .iter()
-            .all(|g| (min_green_s..=max_green_s).contains(g))
+            .zip(bounds)
+            .all(|(g, (lo, hi))| (lo..=hi).contains(&g))
         {
             return (optimum, optimum, greens);
         }
     }
-    let (c_min, c_max) = (lost_s + n * min_green_s, lost_s + n * max_green_s);
-    let mut best = (
-        f64::INFINITY,
-        c_max,
-        shares(&y, c_max - lost_s, min_green_s, max_green_s),
+    let (c_min, c_max) = (
+        lost_s + bounds.iter().map(|b| b.0).sum::<f64>(),
+        lost_s + bounds.iter().map(|b| b.1).sum::<f64>(),
     );
+    let mut best = (f64::INFINITY, c_max, shares(&y, c_max - lost_s, bounds));
     let mut cycle = c_min;
     while cycle <= c_max + 1e-9 {
-        let greens = shares(&y, cycle - lost_s, min_green_s, max_green_s);
+        let greens = shares(&y, cycle - lost_s, bounds);
         let delay = webster_delay_s(critical, lost_s + greens.iter().sum::<f64>(), &greens);
         if delay < best.0 {
             best = (delay, cycle, greens);
@@ -186,24 +185,33 @@ pub fn split(
     (lost_s + greens.iter().sum::<f64>(), optimum, greens)
 }
 
-/// `effective_s` shared in proportion to `y` (equally where all are 0), each share within
-/// [min, max]: gᵢ = clamp(k·yᵢ, min, max) with the k that makes them sum to `effective_s`
+/// `effective_s` shared in proportion to `y` (equally where all are 0), each share within its
+/// bounds [minᵢ, maxᵢ]: gᵢ = clamp(k·yᵢ, minᵢ, maxᵢ) with the k that makes them sum to `effective_s`
 /// (found by bisection: the sum grows with k), so a share held at a bound gives its excess or
 /// shortfall to the others. Outside [n·min, n·max] every share sits at the nearer bound.
-fn shares(y: &[f64], effective_s: f64, min_s: f64, max_s: f64) -> Vec<f64> {
+fn shares(y: &[f64], effective_s: f64, bounds: &[(f64, f64)]) -> Vec<f64> {
     let n = y.len() as f64;
     let total: f64 = y.iter().sum();
     if total <= 0.0 {
-        return vec![(effective_s / n).clamp(min_s, max_s); y.len()];
+        return bounds
+            .iter()
+            .map(|&(lo, hi)| (effective_s / n).clamp(lo, hi))
+            .collect();
     }
-    let at = |k: f64| -> Vec<f64> { y.iter().map(|&v| (k * v).clamp(min_s, max_s)).collect() };
-    let y_min = y
+    let at = |k: f64| -> Vec<f64> {
+        y.iter()
+            .zip(bounds)
+            .map(|(&v, &(lo, hi))| (k * v).clamp(lo, hi))
+            .collect()
+    };
+    // at k_hi every phase with flow is at its maximum; phases without flow stay at the minimum
+    let k_hi = y
         .iter()
-        .copied()
-        .filter(|&v| v > 0.0)
-        .fold(f64::INFINITY, f64::min);
-    // at k_hi every phase with flow is at the maximum; phases without flow stay at the minimum
-    let (mut lo, mut hi) = (0.0, max_s / y_min);
+        .zip(bounds)
+        .filter(|(v, _)| **v > 0.0)
+        .map(|(v, b)| b.1 / v)
+        .fold(0.0, f64::max);
+    let (mut lo, mut hi) = (0.0, k_hi);
     for _ in 0..200 {
         let mid = 0.5 * (lo + hi);
         if at(mid).iter().sum::<f64>() < effective_s {

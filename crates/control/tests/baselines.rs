@@ -215,7 +215,7 @@ fn the_loop_extends_a_green_second_by_second_until_the_gap_is_out() {
     assert_eq!(sim.holds[13], (27, 1));
     assert_eq!(sim.holds[14], (28, 3), "then the yellow");
     assert_eq!(sim.states[1].0, 28);
-    assert_eq!(sim.states[1].1, s.signal.phases[0].yellow);
+    assert_eq!(sim.states[1].1, s.signal.phases[0].yellow());
 }
 
 #[test]
@@ -238,14 +238,19 @@ fn webster_uses_the_formula_when_the_greens_fit() {
         flow_vps: y * 0.5,
         flow_ratio: y,
     };
-    let (cycle, optimum, greens) = split(&[c(0.2), c(0.2), c(0.2), c(0.2)], 12.0, 15.0, 60.0);
+    let (cycle, optimum, greens) =
+        split(&[c(0.2), c(0.2), c(0.2), c(0.2)], 12.0, &[(15.0, 60.0); 4]);
     assert!((optimum - 115.0).abs() < 1e-9);
     assert!((cycle - 115.0).abs() < 1e-9);
     for g in greens {
         assert!((g - 25.75).abs() < 1e-9);
     }
     // unequal but feasible: y = 0.3, 0.15, 0.2, 0.15 → Y = 0.8, C0 = 115, greens 103·y/0.8
-    let (cycle, _, greens) = split(&[c(0.3), c(0.15), c(0.2), c(0.15)], 12.0, 15.0, 60.0);
+    let (cycle, _, greens) = split(
+        &[c(0.3), c(0.15), c(0.2), c(0.15)],
+        12.0,
+        &[(15.0, 60.0); 4],
+    );
     assert!((cycle - 115.0).abs() < 1e-9);
     for (g, want) in greens.iter().zip([38.625, 19.3125, 25.75, 19.3125]) {
         assert!((g - want).abs() < 1e-9, "{g} vs {want}");
@@ -261,7 +266,7 @@ fn webster_light_traffic_gets_the_shortest_cycle_and_oversaturation_the_longest(
     // Y = 0.4: C0 = 23/0.6 = 38.3 s would give 6.6-s greens; the shortest cycle whose greens
     // fit is 12 + 4·15 = 72 s, and Webster's delay grows with the cycle from there
     let light = [c(0.1), c(0.1), c(0.1), c(0.1)];
-    let (cycle, optimum, greens) = split(&light, 12.0, 15.0, 60.0);
+    let (cycle, optimum, greens) = split(&light, 12.0, &[(15.0, 60.0); 4]);
     assert!((optimum - 23.0 / 0.6).abs() < 1e-9);
     assert_eq!(cycle, 72.0);
     assert_eq!(greens, vec![15.0; 4]);
@@ -269,7 +274,7 @@ fn webster_light_traffic_gets_the_shortest_cycle_and_oversaturation_the_longest(
     let d73 = webster_delay_s(&light, 73.0, &[15.25; 4]);
     assert!(d72 < d73);
     // Y = 1.2: every cycle oversaturates; the plan takes the longest, 12 + 4·60 = 252 s
-    let (cycle, optimum, greens) = split(&[c(0.3); 4], 12.0, 15.0, 60.0);
+    let (cycle, optimum, greens) = split(&[c(0.3); 4], 12.0, &[(15.0, 60.0); 4]);
     assert!(optimum.is_infinite());
     assert_eq!(cycle, 252.0);
     assert_eq!(greens, vec![60.0; 4]);
@@ -283,7 +288,7 @@ fn webster_holds_short_phases_at_the_minimum_and_keeps_the_cycle() {
     };
     // Y = 0.6: C0 = 23/0.4 = 57.5 s would give the light phases 3.8 s
     let crit = [c(0.3), c(0.05), c(0.2), c(0.05)];
-    let (cycle, _, greens) = split(&crit, 12.0, 15.0, 60.0);
+    let (cycle, _, greens) = split(&crit, 12.0, &[(15.0, 60.0); 4]);
     // the two light phases are held at 15 s and the rest shared 0.3 : 0.2
     assert_eq!(greens[1], 15.0);
     assert_eq!(greens[3], 15.0);
@@ -401,7 +406,11 @@ fn webster_shares_give_a_capped_phase_excess_to_the_others() {
     // oversaturated (Y = 1.04): the longest cycle, 12 + 4·60 = 252 s; with the heavy phases
     // capped at 60 s their excess goes to the light ones, so all four get 60 s (no green is
     // held at a bound it no longer needs)
-    let (cycle, _, greens) = split(&[c(0.02), c(0.5), c(0.5), c(0.02)], 12.0, 15.0, 60.0);
+    let (cycle, _, greens) = split(
+        &[c(0.02), c(0.5), c(0.5), c(0.02)],
+        12.0,
+        &[(15.0, 60.0); 4],
+    );
     assert!((cycle - 252.0).abs() < 1e-6, "{cycle} {greens:?}");
     assert!(
         (greens.iter().sum::<f64>() - 240.0).abs() < 1e-6,

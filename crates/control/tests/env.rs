@@ -49,7 +49,7 @@ fn an_episode_runs_to_the_horizon_and_matches_the_controller_loop() {
     assert_eq!(&obs[24..28], &[1.0, 0.0, 0.0, 0.0], "phase 0 first");
     // action 0 → 37.5 s → rounded 38 s, every green
     let action = 2.0 * (30.0 - 15.0) / 45.0 - 1.0; // a 30-s green
-    assert!((action_to_green(action, &s.signal) - 30.0).abs() < 1e-9);
+    assert!((action_to_green(action, &s.signal.phases[0]) - 30.0).abs() < 1e-9);
     let mut steps = 0;
     let mut rewards = Vec::new();
     let last = loop {

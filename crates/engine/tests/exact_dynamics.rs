@@ -26,13 +26,13 @@ fn program(s: &Scenario) -> SignalProgram {
     SignalProgram {
         phases: vec![
             (p[0].green.clone(), 24),
-            (p[0].yellow.clone(), 3),
+            (p[0].yellow().to_string(), 3),
             (p[1].green.clone(), 12),
-            (p[1].yellow.clone(), 3),
+            (p[1].yellow().to_string(), 3),
             (p[2].green.clone(), 20),
-            (p[2].yellow.clone(), 3),
+            (p[2].yellow().to_string(), 3),
             (p[3].green.clone(), 10),
-            (p[3].yellow.clone(), 3),
+            (p[3].yellow().to_string(), 3),
         ],
     }
 }

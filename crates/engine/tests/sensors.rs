@@ -32,13 +32,13 @@ fn engine(s: &Scenario, d: &Demand, sensors: Sensors) -> Engine {
 /// A 30-s green, 3-s yellow cycle through the scenario's phases.
 fn signal_at(s: &Scenario, t: u32) -> &str {
     let phases = &s.signal.phases;
-    let (green, yellow) = (30, s.signal.yellow_s);
+    let (green, yellow) = (30, s.signal.phases[0].transition_s());
     let in_cycle = t % ((green + yellow) * phases.len() as u32);
     let phase = &phases[(in_cycle / (green + yellow)) as usize];
     if in_cycle % (green + yellow) < green {
         &phase.green
     } else {
-        &phase.yellow
+        phase.yellow()
     }
 }
 

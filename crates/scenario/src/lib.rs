@@ -7,8 +7,11 @@
 pub mod arrivals;
 pub mod demand;
 pub mod error;
+pub mod file;
 pub mod net;
+pub mod plan;
 pub mod scenario;
+pub mod tls;
 pub mod vtype;
 
 pub use arrivals::{Arrival, ArrivalStream};
@@ -16,8 +19,11 @@ pub use demand::{
     Counts, Day, DayProfile, DaySpec, Demand, DemandInterval, Flow, IntervalCounts, check_scale,
 };
 pub use error::ScenarioError;
+pub use file::{MovementFile, PhaseFile, ScenarioFile};
 pub use net::{Connection, Lane, LaneId, Net};
-pub use scenario::{DEFAULT_NET_XML, DEFAULT_SCENARIO_TOML, Movement, Phase, Scenario, SignalPlan};
+pub use plan::{Phase, ProgramStart, SignalPlan, Stage};
+pub use scenario::{DEFAULT_NET_XML, DEFAULT_SCENARIO_TOML, Movement, Scenario};
+pub use tls::{TlPhase, TlProgram};
 pub use vtype::VehicleType;
 
 /// FNV-1a, for short content fingerprints in manifests (not for security).

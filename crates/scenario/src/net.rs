@@ -8,6 +8,7 @@ use std::collections::HashMap;
 use std::path::Path;
 
 use crate::error::ScenarioError;
+use crate::tls::{TlProgram, parse_programs};
 
 /// Index of a lane in [`Net::lanes`].
 pub type LaneId = usize;
@@ -51,6 +52,8 @@ pub struct Net {
     pub connections: Vec<Connection>,
     /// Traffic-light ids with the number of links each controls (max link index + 1).
     pub traffic_lights: Vec<(String, usize)>,
+    /// The signal programs (`<tlLogic>`), in file order.
+    pub programs: Vec<TlProgram>,
     lane_index: HashMap<String, LaneId>,
 }
 
@@ -204,10 +207,12 @@ impl Net {
                 dir: c.attribute("dir").unwrap_or("s").to_string(),
             });
         }
+        let programs = parse_programs(&doc, root, origin)?;
         Ok(Net {
             lanes,
             connections,
             traffic_lights: tls,
+            programs,
             lane_index,
         })
     }

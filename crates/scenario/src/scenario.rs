@@ -1,80 +1,14 @@
 //! The scenario file (TOML): which net, which traffic light, the signal plan and the movements.
 
-use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 
-use serde::Deserialize;
-
 use crate::error::ScenarioError;
+use crate::file::{MovementFile, PhaseFile, ScenarioFile};
 use crate::net::{LaneId, Net};
-
-/// The scenario file as written on disk.
-#[derive(Debug, Deserialize)]
-#[serde(deny_unknown_fields)]
-struct ScenarioFile {
-    name: String,
-    /// Path of the `.net.xml`, relative to the scenario file.
-    net: String,
-    traffic_light: String,
-    yellow_s: u32,
-    min_green_s: u32,
-    max_green_s: u32,
-    fixed_green_s: u32,
-    /// Distance of the upstream detectors from the stop line, in seconds of travel at the
-    /// lane's speed limit (SUMO's actuated `detector-gap`, default 2 s).
-    #[serde(default = "default_detector_gap_s")]
-    detector_gap_s: f64,
-    phases: Vec<PhaseFile>,
-    movements: BTreeMap<String, MovementFile>,
-}
+use crate::plan::{Phase, SignalPlan, Stage};
 
 /// How far an upstream detector must lie from either end of its lane, m.
 pub const MIN_DETECTOR_CLEARANCE_M: f64 = 10.0;
-
-fn default_detector_gap_s() -> f64 {
-    2.0
-}
-
-#[derive(Debug, Deserialize)]
-#[serde(deny_unknown_fields)]
-struct PhaseFile {
-    name: String,
-    green: String,
-    /// Defaults to the green state with every `G`/`g` turned into `y`.
-    yellow: Option<String>,
-}
-
-#[derive(Debug, Deserialize)]
-#[serde(deny_unknown_fields)]
-struct MovementFile {
-    from: String,
-    to: String,
-    lanes: Vec<usize>,
-}
-
-/// One green phase of the fixed cycle, followed by its yellow.
-#[derive(Debug, Clone, PartialEq)]
-pub struct Phase {
-    pub name: String,
-    /// SUMO state string during green, one character per link index.
-    pub green: String,
-    /// SUMO state string during the yellow that follows.
-    pub yellow: String,
-    /// Positions in [`Scenario::controlled_lanes`] of the lanes this phase serves (a green link).
-    pub served_lanes: Vec<usize>,
-    /// Positions in [`Scenario::outgoing_lanes`] of the lanes its green links lead to.
-    pub downstream_lanes: Vec<usize>,
-}
-
-/// The signal plan: a fixed phase order, fixed yellow, green bounds.
-#[derive(Debug, Clone, PartialEq)]
-pub struct SignalPlan {
-    pub phases: Vec<Phase>,
-    pub yellow_s: u32,
-    pub min_green_s: u32,
-    pub max_green_s: u32,
-    pub fixed_green_s: u32,
-}
 
 /// A turning movement: vehicles from one edge to another on dedicated lanes.
 #[derive(Debug, Clone, PartialEq)]
@@ -292,12 +226,38 @@ impl Scenario {
         };
         let mut phases = Vec::new();
         for (i, p) in file.phases.iter().enumerate() {
-            check_state(format!("phases[{i}].green"), &p.green)?;
-            let yellow = p
-                .yellow
-                .clone()
-                .unwrap_or_else(|| p.green.replace(['G', 'g'], "y"));
-            check_state(format!("phases[{i}].yellow"), &yellow)?;
+            let field = |key: &str| format!("phases[{i}].{key}");
+            check_state(field("green"), &p.green)?;
+            let transition =
+                transition_of(&file, p).map_err(|(key, m)| field_err(&field(key), m))?;
+            for (k, stage) in transition.iter().enumerate() {
+                check_state(field(&format!("transitions[{k}].state")), &stage.state)?;
+            }
+            let min_green_s = p.min_green_s.unwrap_or(file.min_green_s);
+            let max_green_s = p.max_green_s.unwrap_or(file.max_green_s);
+            if min_green_s == 0 {
+                return Err(field_err(
+                    &field("min_green_s"),
+                    "must be at least 1 s".into(),
+                ));
+            }
+            if min_green_s > max_green_s {
+                return Err(field_err(
+                    &field("min_green_s"),
+                    format!(
+                        "{min_green_s} s exceeds the phase's max_green_s = {max_green_s} s; expected min_green_s <= max_green_s"
+                    ),
+                ));
+            }
+            let program_green_s = p.green_s.unwrap_or(file.fixed_green_s);
+            if !(min_green_s..=max_green_s).contains(&program_green_s) {
+                return Err(field_err(
+                    &field("green_s"),
+                    format!(
+                        "the program green {program_green_s} s lies outside the phase's bounds [{min_green_s}, {max_green_s}] s; widen min_green_s/max_green_s or change green_s"
+                    ),
+                ));
+            }
             let mut served_lanes = Vec::new();
             let mut downstream_lanes = Vec::new();
             for &(ix, from, to) in &links {
@@ -315,14 +275,24 @@ impl Scenario {
             phases.push(Phase {
                 name: p.name.clone(),
                 green: p.green.clone(),
-                yellow,
+                transition,
+                min_green_s,
+                max_green_s,
+                program_green_s,
                 served_lanes,
                 downstream_lanes,
             });
         }
 
+        let derived;
+        let movement_files = if file.movements.is_empty() {
+            derived = derive_movements(&net, &links);
+            &derived
+        } else {
+            &file.movements
+        };
         let mut movements = Vec::new();
-        for (name, m) in &file.movements {
+        for (name, m) in movement_files {
             let field = format!("movements.{name}");
             if !net.has_edge(&m.from) {
                 return Err(field_err(
@@ -387,10 +357,8 @@ impl Scenario {
             traffic_light: file.traffic_light,
             signal: SignalPlan {
                 phases,
-                yellow_s: file.yellow_s,
-                min_green_s: file.min_green_s,
-                max_green_s: file.max_green_s,
                 fixed_green_s: file.fixed_green_s,
+                offset_s: file.offset_s,
             },
             controlled_lanes,
             detector_pos_m,
@@ -420,24 +388,109 @@ impl Scenario {
         let mut h = crate::Fnv::default();
         h.write(self.net_xml.as_bytes());
         h.write(self.traffic_light.as_bytes());
-        for p in &self.signal.phases {
+        let phases = &self.signal.phases;
+        for p in phases {
             h.write(p.green.as_bytes());
-            h.write(p.yellow.as_bytes());
+            h.write(p.yellow().as_bytes());
         }
         for m in &self.movements {
             h.write(m.name.as_bytes());
             h.write(format!("{:?}", m.paths).as_bytes());
         }
+        // the study's plan (one yellow, shared bounds) hashes as it always has, so that the
+        // fingerprints recorded with trained policies stay valid
+        let first = &phases[0];
+        let yellow_s = first.transition.first().map_or(0, |s| s.duration_s);
         h.write(
             format!(
                 "{} {} {} {}",
-                self.signal.yellow_s,
-                self.signal.min_green_s,
-                self.signal.max_green_s,
-                self.signal.fixed_green_s
+                yellow_s, first.min_green_s, first.max_green_s, self.signal.fixed_green_s
             )
             .as_bytes(),
         );
+        let uniform = self.signal.offset_s == 0
+            && phases.iter().all(|p| {
+                p.transition.len() == 1
+                    && p.transition[0].duration_s == yellow_s
+                    && (p.min_green_s, p.max_green_s) == (first.min_green_s, first.max_green_s)
+                    && p.program_green_s == self.signal.fixed_green_s
+            });
+        if !uniform {
+            for p in phases {
+                h.write(
+                    format!(
+                        "{:?} {} {} {}",
+                        p.transition, p.min_green_s, p.max_green_s, p.program_green_s
+                    )
+                    .as_bytes(),
+                );
+            }
+            h.write(self.signal.offset_s.to_string().as_bytes());
+        }
         format!("{:016x}", h.finish())
     }
+}
+
+/// The transition after phase `p`: its `transitions`, or its yellow and all-red; zero-length
+/// stages are left out. Errors name the key.
+fn transition_of(file: &ScenarioFile, p: &PhaseFile) -> Result<Vec<Stage>, (&'static str, String)> {
+    if let Some(list) = &p.transitions {
+        for key in [
+            ("yellow", p.yellow.is_some()),
+            ("yellow_s", p.yellow_s.is_some()),
+            ("all_red_s", p.all_red_s.is_some()),
+        ] {
+            if key.1 {
+                return Err((
+                    key.0,
+                    "is given together with `transitions`; expected one or the other (`transitions` lists every state after the green)".into(),
+                ));
+            }
+        }
+        return Ok(list.iter().filter(|s| s.duration_s > 0).cloned().collect());
+    }
+    let yellow = p
+        .yellow
+        .clone()
+        .unwrap_or_else(|| p.green.replace(['G', 'g'], "y"));
+    let all_red = yellow.replace('y', "r");
+    Ok([
+        Stage {
+            state: yellow,
+            duration_s: p.yellow_s.unwrap_or(file.yellow_s),
+        },
+        Stage {
+            state: all_red,
+            duration_s: p.all_red_s.unwrap_or(file.all_red_s),
+        },
+    ]
+    .into_iter()
+    .filter(|s| s.duration_s > 0)
+    .collect())
+}
+
+/// One movement per (incoming edge, outgoing edge) pair of the traffic light's links, named
+/// `from-to`, on every lane of the incoming edge that has such a link.
+pub(crate) fn derive_movements(
+    net: &Net,
+    links: &[(usize, LaneId, LaneId)],
+) -> std::collections::BTreeMap<String, MovementFile> {
+    let mut out: std::collections::BTreeMap<String, MovementFile> = Default::default();
+    for &(_, from, to) in links {
+        let (f, t) = (&net.lanes[from], &net.lanes[to]);
+        let m = out
+            .entry(format!("{}-{}", f.edge, t.edge))
+            .or_insert_with(|| MovementFile {
+                from: f.edge.clone(),
+                to: t.edge.clone(),
+                lanes: Vec::new(),
+            });
+        if !m.lanes.contains(&f.index) {
+            m.lanes.push(f.index);
+        }
+    }
+    for m in out.values_mut() {
+        m.lanes.sort_unstable();
+    }
+    out
 }

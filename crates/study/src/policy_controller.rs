@@ -19,7 +19,7 @@ impl Controller for PolicyController {
     fn green_s(&mut self, decision: &Decision<'_>) -> f64 {
         let obs = observation(decision);
         match self.policy.act_deterministic(&obs) {
-            Ok(a) => action_to_green(f64::from(a[0]), decision.plan),
+            Ok(a) => action_to_green(f64::from(a[0]), decision.phase_plan()),
             // a loaded policy whose layout was checked cannot fail on a well-sized observation;
             // the loop rejects NaN with a clear error
             Err(_) => f64::NAN,

@@ -33,7 +33,13 @@ impl SaturationSetup {
         SaturationSetup {
             demand_veh_per_h: 900.0,
             horizon_s: 7200,
-            green_s: scenario.signal.max_green_s,
+            green_s: scenario
+                .signal
+                .phases
+                .iter()
+                .map(|p| p.max_green_s)
+                .max()
+                .unwrap_or(60),
             startup_s: 10,
             warmup_cycles: 2,
         }
@@ -134,13 +140,15 @@ pub fn measure(
                     }
                 }
             }
-            sim.set_signal(&phase.yellow)?;
-            sim.hold_signal(plan.yellow_s);
-            for _ in 0..plan.yellow_s {
-                if sim.time_s() >= setup.horizon_s {
-                    break 'run;
+            for stage in &phase.transition {
+                sim.set_signal(&stage.state)?;
+                sim.hold_signal(stage.duration_s);
+                for _ in 0..stage.duration_s {
+                    if sim.time_s() >= setup.horizon_s {
+                        break 'run;
+                    }
+                    sim.step()?;
                 }
-                sim.step()?;
             }
         }
         cycle += 1;

@@ -91,7 +91,7 @@ fn gap_actuated_decides_the_same_on_both_backends() {
     let extended = native
         .0
         .iter()
-        .filter(|&&g| g > s.signal.min_green_s)
+        .filter(|&&g| g > s.signal.phases[0].min_green_s)
         .count();
     assert!(extended > 10, "only {extended} greens were extended");
     assert!(native.0.iter().all(|&g| (15..=60).contains(&g)));

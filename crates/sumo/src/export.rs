@@ -4,7 +4,7 @@
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
 
-use greentime_scenario::{Arrival, Demand, Scenario, SignalPlan, VehicleType};
+use greentime_scenario::{Arrival, Demand, Phase, Scenario, SignalPlan, VehicleType};
 
 use crate::locate::SumoError;
 
@@ -15,12 +15,23 @@ pub struct SignalProgram {
 }
 
 impl SignalProgram {
-    /// The fixed-time plan: every green `green_s`, each followed by the plan's yellow.
+    /// The fixed-time plan: every green `green_s`, each followed by its transition.
     pub fn fixed_time(plan: &SignalPlan, green_s: u32) -> SignalProgram {
+        Self::with_greens(plan, |p| green_s.clamp(p.min_green_s, p.max_green_s))
+    }
+
+    /// The plan's own program: each phase's program green, then its transition.
+    pub fn program(plan: &SignalPlan) -> SignalProgram {
+        Self::with_greens(plan, |p| p.program_green_s)
+    }
+
+    fn with_greens(plan: &SignalPlan, green_s: impl Fn(&Phase) -> u32) -> SignalProgram {
         let mut phases = Vec::new();
         for p in &plan.phases {
-            phases.push((p.green.clone(), green_s));
-            phases.push((p.yellow.clone(), plan.yellow_s));
+            phases.push((p.green.clone(), green_s(p)));
+            for stage in &p.transition {
+                phases.push((stage.state.clone(), stage.duration_s));
+            }
         }
         SignalProgram { phases }
     }
