@@ -4,6 +4,7 @@ mod bench;
 mod export;
 mod inputs;
 mod learn;
+mod scenario_cmd;
 mod simulate;
 mod validate;
 
@@ -39,6 +40,8 @@ enum Command {
     LearningCurve(learn::CurveArgs),
     /// Native engine vs SUMO: every case, several seeds, a table with PASS/FAIL.
     Validate(validate::ValidateArgs),
+    /// Write a scenario file from a SUMO net, or show what a scenario holds.
+    Scenario(scenario_cmd::ScenarioCmd),
     /// Write a self-contained SUMO scenario (net, routes, fixed-time program, .sumocfg).
     ExportSumo(export::ExportArgs),
 }
@@ -56,6 +59,7 @@ fn main() {
         Command::SaturationFlow(a) => simulate::saturation_flow(&a),
         Command::Bench(a) => bench::bench(&a),
         Command::ExportSumo(a) => export::export_sumo(&a),
+        Command::Scenario(a) => scenario_cmd::scenario_cmd(&a),
         Command::Validate(a) => validate::validate(&a),
         Command::Train(a) => learn::train_cmd(&a),
         Command::Reproduce(a) => learn::reproduce_cmd(&a),

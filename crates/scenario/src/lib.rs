@@ -8,9 +8,13 @@ pub mod arrivals;
 pub mod demand;
 pub mod error;
 pub mod file;
+pub mod init;
+pub mod junction;
 pub mod net;
 pub mod plan;
+pub mod routes;
 pub mod scenario;
+pub mod support;
 pub mod tls;
 pub mod vtype;
 
@@ -20,7 +24,7 @@ pub use demand::{
 };
 pub use error::ScenarioError;
 pub use file::{MovementFile, PhaseFile, ScenarioFile};
-pub use net::{Connection, Lane, LaneId, Net};
+pub use net::{Connection, Edge, Lane, LaneId, Net};
 pub use plan::{Phase, ProgramStart, SignalPlan, Stage};
 pub use scenario::{DEFAULT_NET_XML, DEFAULT_SCENARIO_TOML, Movement, Scenario};
 pub use tls::{TlPhase, TlProgram};

@@ -8,6 +8,7 @@ use std::collections::HashMap;
 use std::path::Path;
 
 use crate::error::ScenarioError;
+use crate::junction::{Junction, parse_junctions};
 use crate::tls::{TlProgram, parse_programs};
 
 /// Index of a lane in [`Net::lanes`].
@@ -30,6 +31,35 @@ pub struct Lane {
     pub shape: Vec<(f64, f64)>,
     /// Lane width (SUMO's default 3.2 m when the net does not say).
     pub width_m: f64,
+    /// The vehicle classes the lane allows (`allow`), or `None` for every class but those in
+    /// `disallow`.
+    pub allow: Option<Vec<String>>,
+    /// The vehicle classes the lane refuses (`disallow`).
+    pub disallow: Vec<String>,
+}
+
+impl Lane {
+    /// Whether vehicles of SUMO class `vclass` may use the lane.
+    pub fn allows(&self, vclass: &str) -> bool {
+        let listed = |list: &[String]| list.iter().any(|c| c == vclass || c == "all");
+        match &self.allow {
+            Some(list) => listed(list),
+            None => !listed(&self.disallow),
+        }
+    }
+}
+
+/// A normal edge (not internal): its junctions and lanes.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Edge {
+    /// Edge id.
+    pub id: String,
+    /// The junction the edge leaves.
+    pub from: String,
+    /// The junction the edge enters.
+    pub to: String,
+    /// Its lanes, rightmost first.
+    pub lanes: Vec<LaneId>,
 }
 
 /// A lane-to-lane connection. Connections from a normal lane go through `via` (the first internal
@@ -43,6 +73,17 @@ pub struct Connection {
     pub tl: Option<(String, usize)>,
     /// SUMO turn direction (`s`, `r`, `l`, `t`, ...).
     pub dir: String,
+    /// SUMO link state when no signal controls it (`M` major, `m` minor, `=`, `s`, `w`, `o`,
+    /// `O`, ...).
+    pub state: String,
+}
+
+impl Connection {
+    /// Whether the link has no priority of its own (SUMO's router adds a penalty to such links
+    /// at unsignalised junctions).
+    pub fn is_minor(&self) -> bool {
+        self.state != "M"
+    }
 }
 
 /// A parsed SUMO network.
@@ -54,6 +95,10 @@ pub struct Net {
     pub traffic_lights: Vec<(String, usize)>,
     /// The signal programs (`<tlLogic>`), in file order.
     pub programs: Vec<TlProgram>,
+    /// The junctions (not the internal ones), with their right-of-way tables.
+    pub junctions: Vec<Junction>,
+    /// The normal edges, in file order.
+    pub edges: Vec<Edge>,
     lane_index: HashMap<String, LaneId>,
 }
 
@@ -108,10 +153,19 @@ impl Net {
         };
 
         let mut lanes = Vec::new();
+        let mut edges = Vec::new();
         let mut lane_index = HashMap::new();
         for edge in root.children().filter(|n| n.has_tag_name("edge")) {
             let edge_id = attr(edge, "id")?;
             let internal = edge.attribute("function") == Some("internal");
+            if !internal {
+                edges.push(Edge {
+                    id: edge_id.clone(),
+                    from: edge.attribute("from").unwrap_or("").to_string(),
+                    to: edge.attribute("to").unwrap_or("").to_string(),
+                    lanes: Vec::new(),
+                });
+            }
             for lane in edge.children().filter(|n| n.has_tag_name("lane")) {
                 let id = attr(lane, "id")?;
                 let index = attr(lane, "index")?
@@ -143,6 +197,18 @@ impl Net {
                     Some(_) => num(lane, "width")?,
                     None => 3.2,
                 };
+                let list = |name: &str| -> Vec<String> {
+                    lane.attribute(name)
+                        .unwrap_or("")
+                        .split_whitespace()
+                        .map(str::to_string)
+                        .collect()
+                };
+                let allow = lane.attribute("allow").map(|_| list("allow"));
+                let disallow = list("disallow");
+                if !internal && let Some(e) = edges.last_mut() {
+                    e.lanes.push(lanes.len());
+                }
                 lane_index.insert(id.clone(), lanes.len());
                 lanes.push(Lane {
                     id,
@@ -153,6 +219,8 @@ impl Net {
                     internal,
                     shape,
                     width_m,
+                    allow,
+                    disallow,
                 });
             }
         }
@@ -205,10 +273,20 @@ impl Net {
                 via,
                 tl,
                 dir: c.attribute("dir").unwrap_or("s").to_string(),
+                state: c.attribute("state").unwrap_or("M").to_string(),
             });
         }
         let programs = parse_programs(&doc, root, origin)?;
+        let junctions = parse_junctions(
+            &doc,
+            root,
+            origin,
+            &|id| lane_index.get(id).copied(),
+            &connections,
+        )?;
         Ok(Net {
+            junctions,
+            edges,
             lanes,
             connections,
             traffic_lights: tls,
@@ -220,6 +298,11 @@ impl Net {
     /// Looks a lane up by its SUMO id.
     pub fn lane(&self, id: &str) -> Option<LaneId> {
         self.lane_index.get(id).copied()
+    }
+
+    /// The normal edge of this id.
+    pub fn edge(&self, id: &str) -> Option<&Edge> {
+        self.edges.iter().find(|e| e.id == id)
     }
 
     /// Whether an edge of this id exists.
@@ -244,6 +327,33 @@ impl Net {
         }
         path.push(c.to);
         Some(path)
+    }
+
+    /// For link `ix` of traffic light `tl`: the traffic light's links it conflicts with
+    /// (`foes`) and those it must yield to (`response`), by link index, from the right-of-way
+    /// table of the junction its connection enters. Empty when the net has no table for it.
+    pub fn tl_link_conflicts(&self, tl: &str, ix: usize) -> (Vec<usize>, Vec<usize>) {
+        let tl_index = |conn: usize| match &self.connections[conn].tl {
+            Some((t, i)) if t == tl => Some(*i),
+            _ => None,
+        };
+        for j in &self.junctions {
+            let Some(row) = j.links.iter().position(|&c| tl_index(c) == Some(ix)) else {
+                continue;
+            };
+            let Some(req) = j.requests.get(row) else {
+                continue;
+            };
+            let pick = |bits: &[bool]| -> Vec<usize> {
+                bits.iter()
+                    .enumerate()
+                    .filter(|(_, b)| **b)
+                    .filter_map(|(k, _)| j.links.get(k).and_then(|&c| tl_index(c)))
+                    .collect()
+            };
+            return (pick(&req.foes), pick(&req.response));
+        }
+        (Vec::new(), Vec::new())
     }
 
     /// The traffic-light connection leaving `from` towards `to_edge`, if signalised.

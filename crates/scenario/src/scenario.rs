@@ -83,6 +83,26 @@ impl Scenario {
         })
     }
 
+    /// The scenario `scenario init` would write for traffic light `tls` of the net at
+    /// `net_path`, built in memory (`--net … --tls …`), with the file it corresponds to.
+    pub fn from_net(net_path: &Path, tls: &str) -> Result<(Scenario, ScenarioFile), ScenarioError> {
+        let origin = net_path.display().to_string();
+        let xml = std::fs::read_to_string(net_path).map_err(|e| ScenarioError::Io {
+            path: origin.clone(),
+            message: format!("{e}; expected a SUMO .net.xml file (--net)"),
+        })?;
+        let net = Net::parse(&xml, &origin)?;
+        let file = crate::init::scenario_from_net(&net, &origin, &origin, tls)?;
+        let scenario = Scenario::build(
+            &file,
+            &format!("{origin} (--tls {tls})"),
+            net,
+            xml,
+            origin.clone(),
+        )?;
+        Ok((scenario, file))
+    }
+
     /// Parses and validates a scenario; `load_net` turns the `net` field into (text, origin).
     pub fn from_parts(
         text: &str,
@@ -99,13 +119,24 @@ impl Scenario {
                 message: format!("invalid scenario file: {}", e.message()),
             }
         })?;
+        let (net_xml, net_origin) = load_net(&file.net)?;
+        let net = Net::parse(&net_xml, &net_origin)?;
+        Scenario::build(&file, origin, net, net_xml, net_origin)
+    }
+
+    /// Validates a scenario file against its parsed net; `origin` names the file in errors.
+    pub fn build(
+        file: &ScenarioFile,
+        origin: &str,
+        net: Net,
+        net_xml: String,
+        net_origin: String,
+    ) -> Result<Scenario, ScenarioError> {
         let field_err = |field: &str, message: String| ScenarioError::Scenario {
             path: origin.to_string(),
             field: field.to_string(),
             message,
         };
-        let (net_xml, net_origin) = load_net(&file.net)?;
-        let net = Net::parse(&net_xml, &net_origin)?;
 
         let n_links = net
             .traffic_lights
@@ -210,16 +241,18 @@ impl Scenario {
                 return Err(field_err(
                     &field,
                     format!(
-                        "state \"{state}\" has {} characters but traffic light `{}` controls {n_links} links; expected one of G g y r per link",
+                        "state \"{state}\" has {} characters but traffic light `{}` controls {n_links} links; expected one signal letter (G g y r ...) per link",
                         state.chars().count(),
                         file.traffic_light
                     ),
                 ));
             }
-            if let Some(c) = state.chars().find(|c| !"Ggyr".contains(*c)) {
+            if let Some(c) = state.chars().find(|c| !"GgyrusoO".contains(*c)) {
                 return Err(field_err(
                     &field,
-                    format!("state \"{state}\" holds `{c}`; expected only G, g, y or r"),
+                    format!(
+                        "state \"{state}\" holds `{c}`; expected SUMO's signal letters G, g, y, r (or u, s, o, O)"
+                    ),
                 ));
             }
             Ok(())
@@ -229,7 +262,7 @@ impl Scenario {
             let field = |key: &str| format!("phases[{i}].{key}");
             check_state(field("green"), &p.green)?;
             let transition =
-                transition_of(&file, p).map_err(|(key, m)| field_err(&field(key), m))?;
+                transition_of(file, p).map_err(|(key, m)| field_err(&field(key), m))?;
             for (k, stage) in transition.iter().enumerate() {
                 check_state(field(&format!("transitions[{k}].state")), &stage.state)?;
             }
@@ -350,11 +383,11 @@ impl Scenario {
         }
 
         Ok(Scenario {
-            name: file.name,
+            name: file.name.clone(),
             net,
             net_xml,
             net_origin,
-            traffic_light: file.traffic_light,
+            traffic_light: file.traffic_light.clone(),
             signal: SignalPlan {
                 phases,
                 fixed_green_s: file.fixed_green_s,
