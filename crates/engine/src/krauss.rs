@@ -6,7 +6,9 @@ pub use greentime_scenario::VehicleType;
 /// SUMO's `MIN2`/`MAX2` (`a < b ? a : b`): one instruction each, unlike `f64::min`, which also
 /// handles NaN (no NaN reaches the model).
 pub trait MinMax2 {
+    /// The smaller of the two (`other` when they compare equal or unordered).
     fn min2(self, other: Self) -> Self;
+    /// The larger of the two (`other` when they compare equal or unordered).
     fn max2(self, other: Self) -> Self;
 }
 
@@ -68,6 +70,7 @@ pub struct Bounds {
 }
 
 impl Bounds {
+    /// The bounds for deceleration `b`, m/s², and reaction time `tau`, s.
     pub fn new(b: f64, tau: f64) -> Bounds {
         Bounds {
             half_inv_b: 0.5 / b,
@@ -124,17 +127,24 @@ fn emergency_decel(gap: f64, v: f64, v_leader: f64, b_leader: f64) -> f64 {
 
 /// The Krauss model's speed rules, on a vehicle type's parameters.
 pub trait Krauss {
+    /// `maximumSafeFollowSpeed`: the safe speed behind a leader at `gap` driving `v_leader`.
     fn safe_follow(&self, gap: f64, v: f64, v_leader: f64, b_leader: f64) -> f64;
+    /// Krauss `followSpeed`.
     fn follow_speed(&self, gap: f64, v: f64, v_leader: f64) -> f64;
+    /// Krauss `stopSpeed`: the speed to stop within `gap`.
     fn stop_speed(&self, gap: f64, v: f64) -> f64;
+    /// `maxNextSpeed`: accelerate with `a` up to the type's maximum speed.
     fn max_next_speed(&self, v: f64) -> f64;
+    /// `freeSpeed`: the speed that reaches `target` after `dist` metres braking with `b`.
     fn free_speed(&self, dist: f64, target: f64) -> f64;
+    /// Safe insertion speed behind a leader at `gap` driving `v_leader`.
     fn insertion_follow(&self, gap: f64, v_leader: f64) -> f64;
+    /// `finalizeSpeed` + Krauss dawdling: from the safe upper bound `v_pos` to the next speed.
+    /// `r` is a uniform draw in [0, 1).
     fn finalize(&self, v: f64, v_pos: f64, r: f64) -> f64;
 }
 
 impl Krauss for VehicleType {
-    /// `maximumSafeFollowSpeed`: the safe speed behind a leader at `gap` driving `v_leader`.
     #[inline]
     fn safe_follow(&self, gap: f64, v: f64, v_leader: f64, b_leader: f64) -> f64 {
         let b = self.decel_mps2;
@@ -156,14 +166,12 @@ impl Krauss for VehicleType {
         x
     }
 
-    /// Krauss `followSpeed`.
     #[inline]
     fn follow_speed(&self, gap: f64, v: f64, v_leader: f64) -> f64 {
         self.safe_follow(gap, v, v_leader, self.apparent_decel_mps2)
             .min2(self.max_next_speed(v))
     }
 
-    /// Krauss `stopSpeed`: the speed to stop within `gap`.
     #[inline]
     fn stop_speed(&self, gap: f64, v: f64) -> f64 {
         let b = self.decel_mps2;
@@ -177,13 +185,11 @@ impl Krauss for VehicleType {
         x.min2(self.max_next_speed(v))
     }
 
-    /// `maxNextSpeed`: accelerate with `a` up to the type's maximum speed.
     #[inline]
     fn max_next_speed(&self, v: f64) -> f64 {
         (v + self.accel_mps2).min2(self.max_speed_mps)
     }
 
-    /// `freeSpeed`: the speed that reaches `target` after `dist` metres braking with `b`.
     #[inline]
     fn free_speed(&self, dist: f64, target: f64) -> f64 {
         if dist < target {
@@ -201,7 +207,6 @@ impl Krauss for VehicleType {
         (dist - exact).max2(0.0) / (y_full + 1.0) + y_full * b + target
     }
 
-    /// Safe insertion speed behind a leader at `gap` driving `v_leader`.
     #[inline]
     fn insertion_follow(&self, gap: f64, v_leader: f64) -> f64 {
         let b = self.decel_mps2;
@@ -212,8 +217,6 @@ impl Krauss for VehicleType {
         )
     }
 
-    /// `finalizeSpeed` + Krauss dawdling: from the safe upper bound `v_pos` to the next speed.
-    /// `r` is a uniform draw in [0, 1).
     #[inline]
     fn finalize(&self, v: f64, v_pos: f64, r: f64) -> f64 {
         let v_min = (v - self.decel_mps2)
