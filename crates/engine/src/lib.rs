@@ -7,11 +7,31 @@
 //! HBEFA4 emissions. Vehicles keep their lane (no lane changes), as the scenario prescribes.
 //!
 //! The engine knows nothing of controllers: it implements [`greentime_simulator::Simulator`].
+//!
+//! One module per mechanism, in the order of a step:
+//!
+//! - `engine`: [`Engine`], its construction and the outline of a step;
+//! - `lane`, `vehicle`: the data the step works on;
+//! - `plan`: the look-ahead, each vehicle's safe speed from the previous state;
+//! - `movement`: dawdling, moving, the sensors' bookkeeping and the hand-over to next lanes;
+//! - `insertion`: departures into the lane backlogs, and from them into the network;
+//! - `readings`: what the controllers read after the step;
+//! - `dispatch`: running the step as compiled for the CPU at hand;
+//! - [`krauss`], [`emissions`], [`junction`]: the models and geometry the mechanisms use.
 
+#![warn(missing_docs)]
+
+mod dispatch;
 pub mod emissions;
 mod engine;
+mod insertion;
 pub mod junction;
 pub mod krauss;
+mod lane;
+mod movement;
+mod plan;
+mod readings;
+mod vehicle;
 
 pub use engine::{Departures, Engine, EngineConfig, ExplicitDeparture, VehicleState};
 pub use krauss::VehicleType;

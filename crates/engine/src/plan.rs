@@ -1,0 +1,232 @@
+//! The look-ahead (SUMO's `planMove`): each vehicle's safe upper bound on its next speed, from
+//! the previous step's state of the whole network (Jacobi), so the plan reads and never moves.
+
+use crate::engine::Engine;
+use crate::krauss::{EPS, Krauss, MinMax2, POSITION_EPS, SPEED_SNAP_MPS, brake_gap};
+use crate::lane::LaneState;
+use crate::vehicle::{Path, Vehicle};
+
+/// Where a vehicle `seen` metres before the stop line aims to stop: 1 m before it, less when it
+/// cannot brake that early, never closer than POSITION_EPS (`planMoveInternal`).
+#[inline]
+fn stop_line_dist(seen: f64, brake_dist: f64) -> f64 {
+    let offset = if seen >= brake_dist {
+        (seen - brake_dist).min2(1.0)
+    } else {
+        1.0
+    };
+    (seen - offset.max2(POSITION_EPS)).max2(0.0)
+}
+
+impl Engine {
+    /// Plans every vehicle from the previous step's state (into [`Vehicle::v_plan`]).
+    #[inline(always)]
+    pub(crate) fn plan_all(&self) {
+        for here in &self.lanes {
+            let vehicles = here.vehicles.as_slice();
+            let mut leader = None;
+            for me in vehicles {
+                me.v_plan.set(self.plan(here, me, leader));
+                leader = Some(me);
+            }
+        }
+    }
+
+    /// The safe upper bound on the next speed of `me` on the lane `here`, behind `leader` on the
+    /// same lane (`None` for the lane's front vehicle).
+    #[inline(always)]
+    fn plan(&self, here: &LaneState, me: &Vehicle, leader: Option<&Vehicle>) -> f64 {
+        let t = &self.vtype;
+        let v = me.speed_mps;
+        if let Some(leader) = leader
+            && v == 0.0
+        {
+            let gap = leader.pos_m - t.length_m - me.pos_m - t.min_gap_m;
+            if leader.speed_mps == 0.0 && gap < EPS + SPEED_SNAP_MPS {
+                // standing closed up behind a standing leader: v_stop(gap) < the snap speed, and
+                // every other bound can only be lower, so the vehicle stays put (the most common
+                // vehicle-step of a congested day, hence tested before anything else)
+                return 0.0;
+            }
+        }
+        let max_v = t.max_next_speed(v);
+        let v_min_comfort = (v - t.decel_mps2).max2(0.0);
+        let b = t.decel_mps2;
+        let bounds = &self.bounds;
+        // whether a leader at `gap` driving `v_leader` can lower the bound `bound`: a cheap test
+        // that skips the square root and divisions of the exact rule when it cannot
+        let binds = |gap: f64, v_leader: f64, bound: f64| {
+            (gap < 0.0) | (gap + bounds.brake_gap_lower(v_leader) < bounds.stop_gap(bound))
+        };
+        let mut v_pos = max_v.min2(me.limit_mps.max2(v_min_comfort));
+
+        let mut seen = here.length_m - me.pos_m;
+        if let Some(leader) = leader {
+            let gap = leader.pos_m - t.length_m - me.pos_m - t.min_gap_m;
+            if binds(gap, leader.speed_mps, v_pos) {
+                v_pos = v_pos.min2(t.follow_speed(gap, v, leader.speed_mps));
+            }
+        } else {
+            // vehicles that have left this lane but still overhang it (partial occupation)
+            for &s in &here.successors {
+                if let Some(leader) = self.lanes[s].vehicles.back()
+                    && leader.pos_m < t.length_m
+                {
+                    let gap = seen + leader.pos_m - t.length_m - t.min_gap_m;
+                    if binds(gap, leader.speed_mps, v_pos) {
+                        v_pos = v_pos.min2(t.follow_speed(gap, v, leader.speed_mps));
+                    }
+                }
+            }
+        }
+
+        if here.successors.is_empty() {
+            return v_pos; // a lane that leads nowhere is the last of every route on it
+        }
+        // beyond `far` nothing can bind below max_v (see the krauss tests)
+        let far = max_v + bounds.brake_gap_upper(max_v) + 1.0;
+        if seen >= far && here.siblings.is_empty() {
+            return v_pos; // far from the lane's end (most vehicles on an approach)
+        }
+        let path = &self.paths[me.path as usize];
+        if !here.siblings.is_empty() {
+            v_pos = self.adapt_to_siblings(me, path, me.idx as usize, seen, v_pos, None);
+        }
+        let mut i = me.idx as usize;
+        if i + 1 == path.lanes.len() {
+            return v_pos; // on the last lane: nothing lies ahead but the route's end
+        }
+        // distance to the stop line when the signal link ahead was passed open (for the floor below)
+        let mut entry_seen = None;
+        // nothing beyond `far` can bind (see the krauss tests), so the look-ahead stops there
+        while i + 1 < path.lanes.len() && seen < far {
+            if let Some((at, link)) = path.signal
+                && at == i
+            {
+                let brake_dist = brake_gap(v, b, 0.0);
+                let must_stop = match self.signal[link] {
+                    b'r' => true,
+                    b'y' => seen >= brake_dist,
+                    _ => false,
+                };
+                if must_stop {
+                    let stop_dist = stop_line_dist(seen, brake_dist);
+                    if stop_dist < bounds.stop_gap_1s(v_pos) {
+                        v_pos = v_pos.min2(t.stop_speed(stop_dist, v));
+                    }
+                    break;
+                }
+                entry_seen = Some((seen, brake_dist));
+            }
+            i += 1;
+            let next = path.lanes[i];
+            let limit = self.lane_limit(next, me.speed_factor);
+            if limit < v_pos {
+                // SUMO 1.28 floors this at v − b − NUMERICAL_EPS ("speed limits are not emergencies")
+                v_pos = v_pos.min2(t.free_speed(seen, limit).max2(v_min_comfort - EPS));
+            }
+            let nl = &self.lanes[next];
+            if let Some(leader) = nl.vehicles.back() {
+                let gap = seen + leader.pos_m - t.length_m - t.min_gap_m;
+                if binds(gap, leader.speed_mps, v_pos) {
+                    v_pos = v_pos.min2(t.follow_speed(gap, v, leader.speed_mps));
+                }
+            }
+            seen += nl.length_m;
+            if !nl.siblings.is_empty() {
+                v_pos = self.adapt_to_siblings(me, path, i, seen, v_pos, entry_seen);
+            }
+        }
+        v_pos
+    }
+
+    /// Vehicles on a sibling internal lane that have not yet diverged from the ego's internal lane
+    /// `path.lanes[i]` are leaders (SUMO's same-source link leaders, `MSLink::getLeaderInfo`).
+    /// `seen` is the distance from the ego's front to the end of that lane; `entry_seen` the
+    /// distance to the stop line and the brake distance when the ego is still before it.
+    fn adapt_to_siblings(
+        &self,
+        me: &Vehicle,
+        path: &Path,
+        i: usize,
+        seen: f64,
+        mut v_pos: f64,
+        entry_seen: Option<(f64, f64)>,
+    ) -> f64 {
+        let t = &self.vtype;
+        let v = me.speed_mps;
+        let own = path.lanes[i];
+        let own_len = self.lanes[own].length_m;
+        let on_own = i == me.idx as usize;
+        let bound = v_pos;
+        for sib in &self.lanes[own].siblings {
+            let to_divergence = seen - sib.behind_divergence_m;
+            if to_divergence < 0.0 {
+                continue; // the ego has passed the point where the lanes separate
+            }
+            let s_len = self.lanes[sib.lane].length_m;
+            // foes with their front on the sibling lane, and foes on its successor whose back is
+            // still on it; `back` is measured on the sibling lane
+            let on_sibling = self.lanes[sib.lane]
+                .vehicles
+                .as_slice()
+                .iter()
+                .map(|x| (x, x.pos_m - t.length_m, true));
+            let beyond = self.lanes[sib.lane].successors.iter().flat_map(|&o| {
+                self.lanes[o]
+                    .vehicles
+                    .as_slice()
+                    .iter()
+                    .rev()
+                    .take_while(|x| x.pos_m < t.length_m)
+                    .filter(move |x| {
+                        let p = &self.paths[x.path as usize];
+                        x.idx > 0 && p.lanes[x.idx as usize - 1] == sib.lane
+                    })
+            });
+            let beyond = beyond.map(|x| (x, s_len + x.pos_m - t.length_m, false));
+            for (foe, back, foe_on_junction) in on_sibling.chain(beyond) {
+                let behind_divergence = sib.foe_diverged_at_m - back;
+                if behind_divergence < 0.0 {
+                    continue; // the foe's back has left the shared part
+                }
+                if on_own {
+                    if back + t.length_m < me.pos_m - t.length_m {
+                        continue; // the foe is behind the ego
+                    }
+                    let in_the_way = to_divergence > 0.0 && behind_divergence < t.length_m;
+                    let leads = !foe_on_junction
+                        || match me.entered_junction_s.cmp(&foe.entered_junction_s) {
+                            std::cmp::Ordering::Greater => true,
+                            std::cmp::Ordering::Less => false,
+                            std::cmp::Ordering::Equal if me.speed_mps != foe.speed_mps => {
+                                me.speed_mps < foe.speed_mps
+                            }
+                            std::cmp::Ordering::Equal => me.name < foe.name,
+                        };
+                    if !(leads || in_the_way) {
+                        continue;
+                    }
+                }
+                let gap = to_divergence - t.min_gap_m - behind_divergence;
+                let safe = if gap >= 0.0 {
+                    t.follow_speed(gap, v, foe.speed_mps)
+                } else {
+                    t.stop_speed(seen - own_len - POSITION_EPS, v)
+                };
+                v_pos = v_pos.min2(safe);
+            }
+        }
+        // before the stop line, a leader beyond it never forces harder braking than stopping at
+        // the line would (SUMO raises the speed to the entry link's wait speed)
+        if v_pos < bound
+            && let Some((entry, brake_dist)) = entry_seen
+        {
+            let wait = t
+                .stop_speed(stop_line_dist(entry, brake_dist), v)
+                .min2(bound);
+            v_pos = v_pos.max2(wait);
+        }
+        v_pos
+    }
+}
