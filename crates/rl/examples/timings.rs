@@ -11,8 +11,8 @@
 use std::time::Instant;
 
 use candle_core::{Device, Tensor};
+use greentime_rl::loss::ppo_loss;
 use greentime_rl::optim::{Adam, clip_grad_norm, gradients};
-use greentime_rl::ppo::ppo_loss;
 use greentime_rl::{
     ActorCritic, Env, NetLayout, Policy, Ppo, PpoConfig, TanhImpl, Transition, VecEnv,
 };

@@ -12,10 +12,13 @@
 //!    log-std), inference on plain tensors, and the deployable [`Policy`].
 //! 5. [`ops`]: fast tanh layers as candle custom ops (candle's CPU tanh is scalar).
 //! 6. [`optim`]: Adam (no weight decay) and global-norm clipping.
-//! 7. [`ppo`]: rollouts, GAE with truncation bootstrap and per-step discount `γ^dt`, the clipped
-//!    update, logs, callbacks, timings.
-//! 8. [`checkpoint`]: safetensors weights + JSON manifest, checked on load; Adam moments saved
-//!    for resuming.
+//! 7. [`rollout`]: the rollout buffer, the rollout loop (unclipped Gaussian samples, truncation
+//!    bootstrap) and GAE with per-step discount `γ^dt`.
+//! 8. [`loss`]: SB3's clipped PPO loss, advantage normalisation, explained variance.
+//! 9. [`ppo`]: the trainer, [`Ppo`]: set-up, `learn` (rollout, update, callbacks), the update.
+//! 10. [`callbacks`]: the per-rollout log and timings, and the callbacks that receive them.
+//! 11. [`checkpoint`]: safetensors weights + JSON manifest, checked on load; Adam moments saved
+//!     for resuming.
 //!
 //! Determinism: parameter initialisation, action sampling and minibatch shuffling use seeded
 //! ChaCha8 streams (candle's own RNG cannot be seeded); env resets are seeded per env and
@@ -32,16 +35,23 @@
 
 #![warn(missing_docs)]
 
+pub mod callbacks;
 pub mod checkpoint;
 pub mod config;
 pub mod env;
 mod error;
+pub mod loss;
 pub mod normalize;
 pub mod ops;
 pub mod optim;
 pub mod policy;
 pub mod ppo;
+pub mod rollout;
 
+pub use callbacks::{
+    Both, Callback, CheckpointEvery, Control, NoCallback, RolloutLog, Timing, TrainResult,
+    UpdateStats,
+};
 pub use checkpoint::{Manifest, latest_checkpoint, read_manifest};
 pub use config::PpoConfig;
 pub use env::{Env, EnvStep, EpisodeInfo, Transition, VecEnv, VecStep, episode_seed};
@@ -49,10 +59,8 @@ pub use error::{Result, RlError};
 pub use normalize::{ObsNormalizer, RewardNormalizer, RunningMeanStd};
 pub use ops::TanhImpl;
 pub use policy::{ActorCritic, NetLayout, Policy, PolicyNet};
-pub use ppo::{
-    Both, Callback, CheckpointEvery, Control, NoCallback, Ppo, RolloutBuffer, RolloutLog, Timing,
-    TrainResult, UpdateStats, evaluate,
-};
+pub use ppo::{Ppo, evaluate};
+pub use rollout::RolloutBuffer;
 
 /// Sets `RAYON_NUM_THREADS`, which candle reads to choose its matrix-product threads (and
 /// rayon's global pool, if it is not built yet), unless it is already set.

@@ -4,7 +4,7 @@ mod common;
 
 use candle_core::{Device, Tensor, Var};
 use common::ScriptedEnv;
-use greentime_rl::ppo::{normalize_advantages, ppo_loss};
+use greentime_rl::loss::{normalize_advantages, ppo_loss};
 use greentime_rl::{ActorCritic, NetLayout, Ppo, PpoConfig, RolloutBuffer, TanhImpl, VecEnv};
 use rand::SeedableRng;
 

@@ -50,7 +50,7 @@ fn ppo_learns_the_target_task() {
     let mut seen = 0;
     let mut cb = |_: &Ppo, log: &RolloutLog| {
         seen += 1;
-        assert!(log.policy_loss.is_finite() && log.value_loss.is_finite());
+        assert!(log.update.policy_loss.is_finite() && log.update.value_loss.is_finite());
         assert_eq!(log.extra.len(), 1, "{:?}", log.extra);
         Ok(Control::Continue)
     };
@@ -64,7 +64,7 @@ fn ppo_learns_the_target_task() {
     assert!(before < -2.5, "before {before}");
     assert!(after > 0.1 * before, "before {before}, after {after}");
     let last = result.logs.last().unwrap();
-    assert!(last.explained_variance.is_finite());
+    assert!(last.update.explained_variance.is_finite());
     assert!(result.timing.env_s > 0.0 && result.timing.update_s > 0.0);
     eprintln!(
         "toy task: deterministic return {before:.3} -> {after:.3}; {:?}",
