@@ -406,3 +406,78 @@ pub fn evaluate<E: Env>(
     }
     Ok(out)
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::env::Transition;
+
+    /// Observations that vary with the seed and the step; reward −action².
+    struct Wobble {
+        seed: u64,
+        t: u32,
+    }
+
+    impl Wobble {
+        fn obs(&self) -> Vec<f32> {
+            let x = (self.seed % 97) as f32 * 0.01 + self.t as f32 * 0.1;
+            vec![x.sin(), x.cos(), (0.3 * x).sin()]
+        }
+    }
+
+    impl Env for Wobble {
+        fn obs_dim(&self) -> usize {
+            3
+        }
+        fn reset(&mut self, seed: u64) -> Vec<f32> {
+            (self.seed, self.t) = (seed, 0);
+            self.obs()
+        }
+        fn step(&mut self, action: f32) -> Transition {
+            self.t += 1;
+            let mut tr = Transition::new(self.obs(), -action * action);
+            tr.truncated = self.t == 10;
+            tr
+        }
+    }
+
+    /// The rollout's log-probs (`rollout::gaussian_log_prob_host`, f64) and the update's
+    /// ([`crate::policy::gaussian_log_prob`], f32 tensors) are separate code: before the first
+    /// gradient step they must agree, so the first minibatch's PPO ratio is 1 — up to f32
+    /// rounding, as they round differently (exactly 1 for 20 of the 32 samples here, within
+    /// 5e-7 for the others).
+    #[test]
+    fn first_minibatch_ratio() {
+        let config = PpoConfig {
+            n_envs: 2,
+            n_steps: 64,
+            batch_size: 32,
+            seed: 5,
+            ..PpoConfig::default()
+        };
+        let mut ppo = Ppo::new(config.clone(), 3).unwrap();
+        let envs = (0..2).map(|_| Wobble { seed: 0, t: 0 }).collect();
+        let mut venv = VecEnv::new(envs, 5).unwrap();
+        ppo.collect_rollout(&mut venv).unwrap();
+        // the update's first minibatch: the same permutation, from the same stream state
+        let mut indices: Vec<usize> = (0..ppo.buffer.len()).collect();
+        indices.shuffle(&mut ppo.shuffle_rng.clone());
+        let mb = ppo
+            .buffer
+            .minibatch(&indices[..config.batch_size], config.normalize_advantage)
+            .unwrap();
+        let net = ppo.ac.trainable();
+        let (log_prob, _, _) = net.evaluate_actions(&mb.obs, &mb.actions).unwrap();
+        let ratio: Vec<f32> = log_prob
+            .sub(&mb.old_log_prob)
+            .unwrap()
+            .exp()
+            .unwrap()
+            .to_vec1()
+            .unwrap();
+        assert_eq!(ratio.len(), config.batch_size);
+        for r in ratio {
+            assert!((r - 1.0).abs() <= 1e-6, "ratio {r}");
+        }
+    }
+}
