@@ -1,9 +1,12 @@
 //! Turning command-line options into a scenario, counts and demand.
 
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
+use std::sync::Arc;
 
 use anyhow::Result;
 use clap::Args;
+use greentime_scenario::routes::RouteSet;
+use greentime_scenario::sumocfg::SumoConfig;
 use greentime_scenario::{Counts, DaySpec, Scenario, check_scale};
 pub use greentime_study::Inputs;
 
@@ -11,8 +14,24 @@ pub use greentime_study::Inputs;
 #[derive(Debug, Clone, Args)]
 pub struct ScenarioArgs {
     /// Scenario file (TOML); default: the embedded Second Ring Road intersection.
-    #[arg(long)]
+    #[arg(long, conflicts_with = "net")]
     pub scenario: Option<PathBuf>,
+    /// A SUMO net (.net.xml): the scenario is built from it as `scenario init` would (with
+    /// `--tls`).
+    #[arg(long)]
+    pub net: Option<PathBuf>,
+    /// The traffic light to control, with `--net` or `--sumocfg` (needed when the net has
+    /// more than one).
+    #[arg(long)]
+    pub tls: Option<String>,
+    /// SUMO route files (comma-separated): the demand, read as SUMO reads them, instead of
+    /// counts.
+    #[arg(long, value_delimiter = ',', conflicts_with = "counts")]
+    pub routes: Vec<PathBuf>,
+    /// A SUMO configuration: its net, route files, additional files (signal programs),
+    /// begin and end.
+    #[arg(long, conflicts_with_all = ["net", "counts"])]
+    pub sumocfg: Option<PathBuf>,
     /// Turning-movement counts (CSV); default: the embedded one-week data set.
     #[arg(long)]
     pub counts: Option<PathBuf>,
@@ -22,33 +41,129 @@ pub struct ScenarioArgs {
     /// Demand scale factor multiplying every rate.
     #[arg(long, default_value_t = 1.0, allow_negative_numbers = true)]
     pub scale: f64,
+    /// When the run begins, s of simulation time (route files; default: the .sumocfg's, or 0).
+    #[arg(long)]
+    pub begin: Option<u32>,
+    /// When the run ends, s of simulation time (default: the .sumocfg's, or begin + --horizon).
+    #[arg(long)]
+    pub end: Option<u32>,
     /// Simulated seconds (24 h by default).
     #[arg(long, default_value_t = 86_400)]
     pub horizon: u32,
 }
 
 impl ScenarioArgs {
+    /// The scenario, demand and time span these options name.
     pub fn load(&self) -> Result<Inputs> {
         let day: DaySpec = self.day.parse()?;
         let scale = check_scale(self.scale)?;
-        let scenario = match &self.scenario {
-            Some(p) => Scenario::from_file(p)?,
-            None => Scenario::default_scenario(),
+        let cfg = self
+            .sumocfg
+            .as_deref()
+            .map(SumoConfig::from_file)
+            .transpose()?;
+        let net_path = cfg.as_ref().map(|c| c.net.clone()).or(self.net.clone());
+        let additional: Vec<PathBuf> = cfg
+            .as_ref()
+            .map(|c| c.additional.clone())
+            .unwrap_or_default();
+        let scenario = match (&self.scenario, &net_path) {
+            (Some(p), _) => Scenario::from_file(p)?,
+            (None, Some(net)) => {
+                let tls = match &self.tls {
+                    Some(t) => t.clone(),
+                    None => only_light(net)?,
+                };
+                // signal programs in additional files replace the net's, as in SUMO
+                Scenario::from_net_with(net, &tls, &additional)?.0
+            }
+            (None, None) => Scenario::default_scenario(),
         };
-        let counts = match &self.counts {
-            Some(p) => Counts::from_file(p, &scenario)?,
-            None => Counts::default_counts(&scenario),
+        let is_default = self.scenario.is_none() && net_path.is_none();
+        let route_files: Vec<PathBuf> = match &cfg {
+            Some(c) if self.routes.is_empty() => c.routes.clone(),
+            _ => self.routes.clone(),
         };
-        if self.horizon == 0 {
-            anyhow::bail!("--horizon: 0 s; expected a positive number of seconds (86400 = 24 h)");
+        let begin_s = self.begin.or(cfg.as_ref().map(|c| c.begin_s)).unwrap_or(0);
+        let end_s = match (self.end, cfg.as_ref().and_then(|c| c.end_s)) {
+            (Some(e), _) => e,
+            (None, Some(e)) => e,
+            (None, None) => begin_s.checked_add(self.horizon).ok_or_else(|| {
+                anyhow::anyhow!("--begin {begin_s} + --horizon {} overflows", self.horizon)
+            })?,
+        };
+        if self.horizon == 0 || end_s <= begin_s {
+            anyhow::bail!(
+                "the run [{begin_s}, {end_s}) s is empty; expected --end after --begin (or a positive --horizon: 86400 = 24 h)"
+            );
         }
+        let routes = if route_files.is_empty() {
+            None
+        } else {
+            if begin_s != 0 && self.counts.is_some() {
+                anyhow::bail!("--begin applies to route files, not to counts");
+            }
+            let paths: Vec<&Path> = route_files.iter().map(PathBuf::as_path).collect();
+            let set = RouteSet::from_files(&paths, &scenario.net, begin_s)?;
+            for w in &set.warnings {
+                eprintln!("warning: {w}");
+            }
+            if set.is_empty() {
+                anyhow::bail!(
+                    "{}: no <vehicle>, <trip> or <flow>; expected the demand",
+                    set.origins.join(", ")
+                );
+            }
+            Some(Arc::new(set))
+        };
+        if routes.is_none() && (self.begin.is_some() || cfg.is_some()) {
+            anyhow::bail!(
+                "--begin and --sumocfg need route files (--routes, or route-files in the .sumocfg)"
+            );
+        }
+        let counts = match (&self.counts, &routes) {
+            (Some(p), _) => Counts::from_file(p, &scenario)?,
+            (None, Some(r)) => Counts::none(&scenario, &r.origins.join(",")),
+            (None, None) if is_default => Counts::default_counts(&scenario),
+            (None, None) => Counts::parse(
+                greentime_scenario::demand::DEFAULT_COUNTS_CSV,
+                "<embedded second-ring-road-week.csv>",
+                &scenario,
+            )
+            .map_err(|e| {
+                anyhow::anyhow!(
+                    "scenario `{}` has no demand: give route files (--routes, --sumocfg) or counts (--counts); the embedded counts are for the study's intersection ({e})",
+                    scenario.name
+                )
+            })?,
+        };
         Ok(Inputs {
             scenario,
             counts,
             day,
             scale,
-            horizon_s: self.horizon,
+            horizon_s: end_s,
+            begin_s,
+            routes,
         })
+    }
+}
+
+/// The one traffic light of a net (for `--net` without `--tls`).
+fn only_light(net: &Path) -> Result<String> {
+    let n = greentime_scenario::Net::from_file(net)?;
+    match n.traffic_lights.as_slice() {
+        [(id, _)] => Ok(id.clone()),
+        [] => anyhow::bail!("{}: the net has no traffic light", net.display()),
+        many => anyhow::bail!(
+            "--tls: {} has {} traffic lights ({}); name the one to control",
+            net.display(),
+            many.len(),
+            many.iter()
+                .map(|(id, _)| id.as_str())
+                .collect::<Vec<_>>()
+                .join(", ")
+        ),
     }
 }
 

@@ -141,6 +141,12 @@ pub fn validate(args: &ValidateArgs) -> Result<()> {
             day: case.day.to_string(),
             scale: case.scale,
             horizon,
+            net: None,
+            tls: None,
+            routes: Vec::new(),
+            sumocfg: None,
+            begin: None,
+            end: None,
         }
         .load()
     };

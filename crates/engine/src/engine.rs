@@ -5,12 +5,15 @@
 
 use std::collections::VecDeque;
 
+use greentime_scenario::routes::Realisation;
 use greentime_scenario::{ArrivalStream, Demand, LaneId, Scenario, mix_seed};
 use greentime_simulator::{LaneReading, RunTotals, Sensors, SimError, Simulator, StepStats};
 use rand::SeedableRng;
 use rand_pcg::Pcg64Mcg;
 
+use crate::departure::RouteDepartures;
 use crate::dispatch::has_x86_64_v3;
+use crate::emissions::Emitter;
 use crate::krauss::{Bounds, MinMax2, VehicleType};
 use crate::lane::{LaneState, build_lanes};
 use crate::readings::initial_readings;
@@ -28,6 +31,8 @@ pub struct EngineConfig {
     /// downstream occupancies are kept whatever is asked, as they cost nothing). Every
     /// reading by default.
     pub sensors: Sensors,
+    /// When the run begins, s (the first step's time; route files' departures are absolute).
+    pub begin_s: u32,
 }
 
 impl Default for EngineConfig {
@@ -36,6 +41,7 @@ impl Default for EngineConfig {
             vtype: VehicleType::default(),
             seed: 0,
             sensors: Sensors::ALL,
+            begin_s: 0,
         }
     }
 }
@@ -60,6 +66,33 @@ pub enum Departures {
     Poisson(Demand),
     /// A fixed list of vehicles.
     Explicit(Vec<ExplicitDeparture>),
+    /// The vehicles of route files, with their types and SUMO's departure rules.
+    Routes(Realisation),
+}
+
+/// A vehicle type as the engine uses it: the model's parameters, the plan's cheap bounds and
+/// the emission model.
+#[derive(Debug, Clone)]
+pub(crate) struct TypeData {
+    pub(crate) params: VehicleType,
+    pub(crate) bounds: Bounds,
+    pub(crate) emitter: Emitter,
+    /// CO2 and fuel rates standing still, mg/s.
+    pub(crate) standing_mg_per_s: (f64, f64),
+    /// SUMO vehicle class (for lane permissions).
+    pub(crate) vclass: String,
+}
+
+impl TypeData {
+    pub(crate) fn new(params: VehicleType, emitter: Emitter, vclass: &str) -> TypeData {
+        TypeData {
+            params,
+            bounds: Bounds::new(params.decel_mps2, params.tau_s),
+            emitter,
+            standing_mg_per_s: emitter.rates_mg_per_s(0.0, 0.0),
+            vclass: vclass.to_string(),
+        }
+    }
 }
 
 /// Position and speed of one vehicle, as SUMO's `--fcd-output` reports them.
@@ -77,7 +110,17 @@ pub struct VehicleState {
 
 /// The native engine.
 pub struct Engine {
+    /// The vehicle type of a run with one (every vehicle's, when not `mixed`).
     pub(crate) vtype: VehicleType,
+    /// The run's vehicle types (one, the engine's `vtype`, unless `mixed`).
+    pub(crate) types: Vec<TypeData>,
+    /// Whether vehicles have types of their own (route files): the step then reads each
+    /// vehicle's type; otherwise every vehicle is a passenger car of type `vtype`.
+    pub(crate) mixed: bool,
+    /// The route files' vehicles not yet in the network.
+    pub(crate) routes: Option<RouteDepartures>,
+    /// The net's lanes, for their vehicle-class permissions (route files only).
+    pub(crate) permissions: Vec<greentime_scenario::Lane>,
     /// The cheap bounds of the plan, for the vehicle type.
     pub(crate) bounds: Bounds,
     pub(crate) lanes: Vec<LaneState>,
@@ -124,11 +167,19 @@ impl Engine {
             .map_or(0, |(_, n)| *n);
         let mut engine = Engine {
             vtype: config.vtype,
+            types: vec![TypeData::new(
+                config.vtype,
+                Emitter::passenger(),
+                "passenger",
+            )],
+            mixed: false,
+            routes: None,
+            permissions: Vec::new(),
             bounds: Bounds::new(config.vtype.decel_mps2, config.vtype.tau_s),
             lanes: build_lanes(scenario),
             paths: Vec::new(),
             signal: vec![b'r'; n_links],
-            time_s: 0,
+            time_s: config.begin_s,
             flow_path: Vec::new(),
             arrivals: None,
             arriving: Vec::new(),
@@ -163,7 +214,11 @@ impl Engine {
         self.plan_all();
         let moved = self.move_all();
         self.generate(self.time_s);
-        let (departed, inserted_halting) = self.insert();
+        let (departed, inserted_halting) = if self.routes.is_some() {
+            self.insert_routes()
+        } else {
+            self.insert()
+        };
         self.publish_readings();
         self.time_s += 1;
         StepStats {
@@ -177,6 +232,18 @@ impl Engine {
     #[inline]
     pub(crate) fn lane_limit(&self, lane: LaneId, speed_factor: f64) -> f64 {
         (self.lanes[lane].speed_mps * speed_factor).min2(self.vtype.max_speed_mps)
+    }
+
+    /// The speed limit of `veh` on `lane`: the lane's times its speed factor, within its
+    /// type's top speed.
+    #[inline]
+    pub(crate) fn vehicle_limit(&self, lane: LaneId, veh: &Vehicle) -> f64 {
+        let max = if self.mixed {
+            self.types[veh.vt as usize].params.max_speed_mps
+        } else {
+            self.vtype.max_speed_mps
+        };
+        (self.lanes[lane].speed_mps * veh.speed_factor).min2(max)
     }
 
     /// Every vehicle in the network with its lane, front position and speed.
@@ -201,7 +268,8 @@ impl Engine {
 
     /// Vehicles waiting in the insertion backlogs now.
     pub fn backlog_count(&self) -> usize {
-        self.lanes.iter().map(|l| l.backlog.len()).sum()
+        self.lanes.iter().map(|l| l.backlog.len()).sum::<usize>()
+            + self.routes.as_ref().map_or(0, |r| r.waiting_count())
     }
 }
 

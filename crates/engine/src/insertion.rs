@@ -46,6 +46,7 @@ impl Engine {
                     ));
                 }
             }
+            Departures::Routes(real) => self.add_route_departures(scenario, real),
         }
         self.entry_lanes = self.paths.iter().map(|p| p.lanes[0]).collect();
         self.entry_lanes.sort_unstable();

@@ -21,6 +21,7 @@
 
 #![warn(missing_docs)]
 
+mod departure;
 mod dispatch;
 pub mod emissions;
 mod engine;

@@ -7,7 +7,7 @@ use rand::RngExt;
 use rand_pcg::Pcg64Mcg;
 
 use crate::emissions::{STANDING_MG_PER_S, co2_fuel_mg_per_s};
-use crate::engine::Engine;
+use crate::engine::{Engine, TypeData};
 use crate::krauss::{HALTING_SPEED_MPS, Krauss, VehicleType};
 use crate::vehicle::{Vehicle, leave_at};
 
@@ -21,17 +21,18 @@ struct LaneMoved {
 
 /// Dawdles and moves a lane's vehicles by their planned bounds (the draws in queue order),
 /// adds their emissions, and counts halting vehicles; with `WAITING` also their waiting times,
-/// with `DETECTOR` the induction loop at `detector_m`.
+/// with `DETECTOR` the induction loop at `detector_m`. Without `MIXED` every vehicle is of type
+/// `t`, a passenger car; with it, each of its own type in `types`.
 #[inline(always)]
-fn move_vehicles<const WAITING: bool, const DETECTOR: bool>(
+fn move_vehicles<const WAITING: bool, const DETECTOR: bool, const MIXED: bool>(
     t: VehicleType,
+    types: &[TypeData],
     vehicles: &mut [Vehicle],
     rng_dawdle: &mut Pcg64Mcg,
     detector_m: f64,
     step_start_s: f64,
     detector_left_s: f64,
 ) -> LaneMoved {
-    let wait_accel = 0.5 * t.accel_mps2;
     let mut out = LaneMoved {
         halting: 0,
         waiting_s: 0.0,
@@ -39,10 +40,14 @@ fn move_vehicles<const WAITING: bool, const DETECTOR: bool>(
         detector_left_s,
     };
     for veh in vehicles {
+        // (the types are looked up only with a type per vehicle)
+        let ty = MIXED.then(|| &types[veh.vt as usize]);
+        let t = ty.map_or(t, |ty| ty.params);
+        let wait_accel = 0.5 * t.accel_mps2;
         let v_pos = veh.v_plan.get();
         let (v_next, (co2, fuel)) = if v_pos == 0.0 && veh.speed_mps == 0.0 {
             // stays standing whatever the dawdle draw (so none is drawn), idling
-            (0.0, STANDING_MG_PER_S)
+            (0.0, ty.map_or(STANDING_MG_PER_S, |ty| ty.standing_mg_per_s))
         } else {
             let r = if t.sigma > 0.0 {
                 rng_dawdle.random::<f64>()
@@ -50,7 +55,12 @@ fn move_vehicles<const WAITING: bool, const DETECTOR: bool>(
                 0.0
             };
             let v_next = t.finalize(veh.speed_mps, v_pos, r);
-            (v_next, co2_fuel_mg_per_s(v_next, v_next - veh.speed_mps))
+            let accel = v_next - veh.speed_mps;
+            let rates = match ty {
+                Some(ty) => ty.emitter.rates_mg_per_s(v_next, accel),
+                None => co2_fuel_mg_per_s(v_next, accel),
+            };
+            (v_next, rates)
         };
         let accel = v_next - veh.speed_mps;
         veh.speed_mps = v_next;
@@ -111,19 +121,80 @@ impl Engine {
             let (rng, left_s) = (&mut self.rng_dawdle, l.detector_left_s);
             // the readings asked for are fixed for the run: one loop for each combination
             // keeps their tests out of the loop
-            let moved = match (waiting, l.detector_m.filter(|_| detectors)) {
-                (true, Some(at_m)) => {
-                    move_vehicles::<true, true>(t, vehicles, rng, at_m, step_start_s, left_s)
-                }
-                (true, None) => {
-                    move_vehicles::<true, false>(t, vehicles, rng, 0.0, step_start_s, left_s)
-                }
-                (false, Some(at_m)) => {
-                    move_vehicles::<false, true>(t, vehicles, rng, at_m, step_start_s, left_s)
-                }
-                (false, None) => {
-                    move_vehicles::<false, false>(t, vehicles, rng, 0.0, step_start_s, left_s)
-                }
+            let types = &self.types;
+            let moved = match (waiting, l.detector_m.filter(|_| detectors), self.mixed) {
+                (true, Some(at_m), false) => move_vehicles::<true, true, false>(
+                    t,
+                    types,
+                    vehicles,
+                    rng,
+                    at_m,
+                    step_start_s,
+                    left_s,
+                ),
+                (true, None, false) => move_vehicles::<true, false, false>(
+                    t,
+                    types,
+                    vehicles,
+                    rng,
+                    0.0,
+                    step_start_s,
+                    left_s,
+                ),
+                (false, Some(at_m), false) => move_vehicles::<false, true, false>(
+                    t,
+                    types,
+                    vehicles,
+                    rng,
+                    at_m,
+                    step_start_s,
+                    left_s,
+                ),
+                (false, None, false) => move_vehicles::<false, false, false>(
+                    t,
+                    types,
+                    vehicles,
+                    rng,
+                    0.0,
+                    step_start_s,
+                    left_s,
+                ),
+                (true, Some(at_m), true) => move_vehicles::<true, true, true>(
+                    t,
+                    types,
+                    vehicles,
+                    rng,
+                    at_m,
+                    step_start_s,
+                    left_s,
+                ),
+                (true, None, true) => move_vehicles::<true, false, true>(
+                    t,
+                    types,
+                    vehicles,
+                    rng,
+                    0.0,
+                    step_start_s,
+                    left_s,
+                ),
+                (false, Some(at_m), true) => move_vehicles::<false, true, true>(
+                    t,
+                    types,
+                    vehicles,
+                    rng,
+                    at_m,
+                    step_start_s,
+                    left_s,
+                ),
+                (false, None, true) => move_vehicles::<false, false, true>(
+                    t,
+                    types,
+                    vehicles,
+                    rng,
+                    0.0,
+                    step_start_s,
+                    left_s,
+                ),
             };
             halting += moved.halting;
             l.on_detector = moved.on_detector;
@@ -167,9 +238,9 @@ impl Engine {
             if veh.idx == 0 && idx > 0 {
                 veh.entered_junction_s = self.time_s;
             }
-            veh.idx = idx as u32;
+            veh.idx = idx as u16;
             veh.leave_at_m = leave_at(self.lanes[path.lanes[idx]].length_m, idx == last);
-            veh.limit_mps = self.lane_limit(path.lanes[idx], veh.speed_factor);
+            veh.limit_mps = self.vehicle_limit(path.lanes[idx], &veh);
             if veh.pos_m > veh.leave_at_m {
                 // arrived: the front passed the end of the route (SUMO: pos > length − POSITION_EPS)
                 arrived += 1;

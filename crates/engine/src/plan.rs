@@ -2,7 +2,9 @@
 //! the previous step's state of the whole network (Jacobi), so the plan reads and never moves.
 
 use crate::engine::Engine;
-use crate::krauss::{EPS, Krauss, MinMax2, POSITION_EPS, SPEED_SNAP_MPS, brake_gap};
+use crate::krauss::{
+    Bounds, EPS, Krauss, MinMax2, POSITION_EPS, SPEED_SNAP_MPS, VehicleType, brake_gap,
+};
 use crate::lane::LaneState;
 use crate::vehicle::{Path, Vehicle};
 
@@ -22,26 +24,91 @@ impl Engine {
     /// Plans every vehicle from the previous step's state (into [`Vehicle::v_plan`]).
     #[inline(always)]
     pub(crate) fn plan_all(&self) {
+        if self.mixed {
+            self.plan_lanes::<true>();
+        } else {
+            self.plan_lanes::<false>();
+        }
+    }
+
+    /// [`Engine::plan_all`] with one vehicle type (`MIXED` false: the engine's own) or a type
+    /// per vehicle.
+    #[inline(always)]
+    fn plan_lanes<const MIXED: bool>(&self) {
         for here in &self.lanes {
             let vehicles = here.vehicles.as_slice();
             let mut leader = None;
             for me in vehicles {
-                me.v_plan.set(self.plan(here, me, leader));
+                me.v_plan.set(self.plan::<MIXED>(here, me, leader));
                 leader = Some(me);
             }
+        }
+    }
+
+    /// The vehicle type of `veh`.
+    #[inline(always)]
+    pub(crate) fn type_of<const MIXED: bool>(&self, veh: &Vehicle) -> &VehicleType {
+        if MIXED {
+            &self.types[veh.vt as usize].params
+        } else {
+            &self.vtype
+        }
+    }
+
+    /// The plan's cheap bounds for the type of `veh`.
+    #[inline(always)]
+    fn bounds_of<const MIXED: bool>(&self, veh: &Vehicle) -> &Bounds {
+        if MIXED {
+            &self.types[veh.vt as usize].bounds
+        } else {
+            &self.bounds
+        }
+    }
+
+    /// The length of `veh` (`t` is the ego's type, the only one without `MIXED`).
+    #[inline(always)]
+    fn length_of<const MIXED: bool>(&self, veh: &Vehicle, t: &VehicleType) -> f64 {
+        if MIXED {
+            self.types[veh.vt as usize].params.length_m
+        } else {
+            t.length_m
+        }
+    }
+
+    /// Krauss `followSpeed` of an ego of type `t` behind `leader` at `gap`: the leader's
+    /// apparent deceleration is its type's.
+    #[inline(always)]
+    fn follow<const MIXED: bool>(
+        &self,
+        t: &VehicleType,
+        gap: f64,
+        v: f64,
+        leader: &Vehicle,
+    ) -> f64 {
+        if MIXED {
+            let b_leader = self.types[leader.vt as usize].params.apparent_decel_mps2;
+            t.safe_follow(gap, v, leader.speed_mps, b_leader)
+                .min2(t.max_next_speed(v))
+        } else {
+            t.follow_speed(gap, v, leader.speed_mps)
         }
     }
 
     /// The safe upper bound on the next speed of `me` on the lane `here`, behind `leader` on the
     /// same lane (`None` for the lane's front vehicle).
     #[inline(always)]
-    fn plan(&self, here: &LaneState, me: &Vehicle, leader: Option<&Vehicle>) -> f64 {
-        let t = &self.vtype;
+    fn plan<const MIXED: bool>(
+        &self,
+        here: &LaneState,
+        me: &Vehicle,
+        leader: Option<&Vehicle>,
+    ) -> f64 {
+        let t = self.type_of::<MIXED>(me);
         let v = me.speed_mps;
         if let Some(leader) = leader
             && v == 0.0
         {
-            let gap = leader.pos_m - t.length_m - me.pos_m - t.min_gap_m;
+            let gap = leader.pos_m - self.length_of::<MIXED>(leader, t) - me.pos_m - t.min_gap_m;
             if leader.speed_mps == 0.0 && gap < EPS + SPEED_SNAP_MPS {
                 // standing closed up behind a standing leader: v_stop(gap) < the snap speed, and
                 // every other bound can only be lower, so the vehicle stays put (the most common
@@ -52,29 +119,32 @@ impl Engine {
         let max_v = t.max_next_speed(v);
         let v_min_comfort = (v - t.decel_mps2).max2(0.0);
         let b = t.decel_mps2;
-        let bounds = &self.bounds;
+        let bounds = self.bounds_of::<MIXED>(me);
         // whether a leader at `gap` driving `v_leader` can lower the bound `bound`: a cheap test
-        // that skips the square root and divisions of the exact rule when it cannot
+        // that skips the square root and divisions of the exact rule when it cannot (its lower
+        // bound on the leader's brake gap holds for the ego's own deceleration only, so with a
+        // type per vehicle every leader is taken exactly)
         let binds = |gap: f64, v_leader: f64, bound: f64| {
-            (gap < 0.0) | (gap + bounds.brake_gap_lower(v_leader) < bounds.stop_gap(bound))
+            MIXED | (gap < 0.0) | (gap + bounds.brake_gap_lower(v_leader) < bounds.stop_gap(bound))
         };
         let mut v_pos = max_v.min2(me.limit_mps.max2(v_min_comfort));
 
         let mut seen = here.length_m - me.pos_m;
         if let Some(leader) = leader {
-            let gap = leader.pos_m - t.length_m - me.pos_m - t.min_gap_m;
+            let gap = leader.pos_m - self.length_of::<MIXED>(leader, t) - me.pos_m - t.min_gap_m;
             if binds(gap, leader.speed_mps, v_pos) {
-                v_pos = v_pos.min2(t.follow_speed(gap, v, leader.speed_mps));
+                v_pos = v_pos.min2(self.follow::<MIXED>(t, gap, v, leader));
             }
         } else {
             // vehicles that have left this lane but still overhang it (partial occupation)
             for &s in &here.successors {
-                if let Some(leader) = self.lanes[s].vehicles.back()
-                    && leader.pos_m < t.length_m
-                {
-                    let gap = seen + leader.pos_m - t.length_m - t.min_gap_m;
-                    if binds(gap, leader.speed_mps, v_pos) {
-                        v_pos = v_pos.min2(t.follow_speed(gap, v, leader.speed_mps));
+                if let Some(leader) = self.lanes[s].vehicles.back() {
+                    let leader_len = self.length_of::<MIXED>(leader, t);
+                    if leader.pos_m < leader_len {
+                        let gap = seen + leader.pos_m - leader_len - t.min_gap_m;
+                        if binds(gap, leader.speed_mps, v_pos) {
+                            v_pos = v_pos.min2(self.follow::<MIXED>(t, gap, v, leader));
+                        }
                     }
                 }
             }
@@ -90,7 +160,7 @@ impl Engine {
         }
         let path = &self.paths[me.path as usize];
         if !here.siblings.is_empty() {
-            v_pos = self.adapt_to_siblings(me, path, me.idx as usize, seen, v_pos, None);
+            v_pos = self.adapt_to_siblings::<MIXED>(me, path, me.idx as usize, seen, v_pos, None);
         }
         let mut i = me.idx as usize;
         if i + 1 == path.lanes.len() {
@@ -120,21 +190,21 @@ impl Engine {
             }
             i += 1;
             let next = path.lanes[i];
-            let limit = self.lane_limit(next, me.speed_factor);
+            let limit = (self.lanes[next].speed_mps * me.speed_factor).min2(t.max_speed_mps);
             if limit < v_pos {
                 // SUMO 1.28 floors this at v − b − NUMERICAL_EPS ("speed limits are not emergencies")
                 v_pos = v_pos.min2(t.free_speed(seen, limit).max2(v_min_comfort - EPS));
             }
             let nl = &self.lanes[next];
             if let Some(leader) = nl.vehicles.back() {
-                let gap = seen + leader.pos_m - t.length_m - t.min_gap_m;
+                let gap = seen + leader.pos_m - self.length_of::<MIXED>(leader, t) - t.min_gap_m;
                 if binds(gap, leader.speed_mps, v_pos) {
-                    v_pos = v_pos.min2(t.follow_speed(gap, v, leader.speed_mps));
+                    v_pos = v_pos.min2(self.follow::<MIXED>(t, gap, v, leader));
                 }
             }
             seen += nl.length_m;
             if !nl.siblings.is_empty() {
-                v_pos = self.adapt_to_siblings(me, path, i, seen, v_pos, entry_seen);
+                v_pos = self.adapt_to_siblings::<MIXED>(me, path, i, seen, v_pos, entry_seen);
             }
         }
         v_pos
@@ -144,7 +214,7 @@ impl Engine {
     /// `path.lanes[i]` are leaders (SUMO's same-source link leaders, `MSLink::getLeaderInfo`).
     /// `seen` is the distance from the ego's front to the end of that lane; `entry_seen` the
     /// distance to the stop line and the brake distance when the ego is still before it.
-    fn adapt_to_siblings(
+    fn adapt_to_siblings<const MIXED: bool>(
         &self,
         me: &Vehicle,
         path: &Path,
@@ -153,7 +223,7 @@ impl Engine {
         mut v_pos: f64,
         entry_seen: Option<(f64, f64)>,
     ) -> f64 {
-        let t = &self.vtype;
+        let t = self.type_of::<MIXED>(me);
         let v = me.speed_mps;
         let own = path.lanes[i];
         let own_len = self.lanes[own].length_m;
@@ -171,30 +241,32 @@ impl Engine {
                 .vehicles
                 .as_slice()
                 .iter()
-                .map(|x| (x, x.pos_m - t.length_m, true));
+                .map(|x| (x, x.pos_m - self.length_of::<MIXED>(x, t), true));
             let beyond = self.lanes[sib.lane].successors.iter().flat_map(|&o| {
                 self.lanes[o]
                     .vehicles
                     .as_slice()
                     .iter()
                     .rev()
-                    .take_while(|x| x.pos_m < t.length_m)
+                    .take_while(|x| x.pos_m < self.length_of::<MIXED>(x, t))
                     .filter(move |x| {
                         let p = &self.paths[x.path as usize];
                         x.idx > 0 && p.lanes[x.idx as usize - 1] == sib.lane
                     })
             });
-            let beyond = beyond.map(|x| (x, s_len + x.pos_m - t.length_m, false));
+            let beyond =
+                beyond.map(|x| (x, s_len + x.pos_m - self.length_of::<MIXED>(x, t), false));
             for (foe, back, foe_on_junction) in on_sibling.chain(beyond) {
                 let behind_divergence = sib.foe_diverged_at_m - back;
                 if behind_divergence < 0.0 {
                     continue; // the foe's back has left the shared part
                 }
+                let foe_len = self.length_of::<MIXED>(foe, t);
                 if on_own {
-                    if back + t.length_m < me.pos_m - t.length_m {
+                    if back + foe_len < me.pos_m - t.length_m {
                         continue; // the foe is behind the ego
                     }
-                    let in_the_way = to_divergence > 0.0 && behind_divergence < t.length_m;
+                    let in_the_way = to_divergence > 0.0 && behind_divergence < foe_len;
                     let leads = !foe_on_junction
                         || match me.entered_junction_s.cmp(&foe.entered_junction_s) {
                             std::cmp::Ordering::Greater => true,
@@ -210,7 +282,7 @@ impl Engine {
                 }
                 let gap = to_divergence - t.min_gap_m - behind_divergence;
                 let safe = if gap >= 0.0 {
-                    t.follow_speed(gap, v, foe.speed_mps)
+                    self.follow::<MIXED>(t, gap, v, foe)
                 } else {
                     t.stop_speed(seen - own_len - POSITION_EPS, v)
                 };

@@ -25,8 +25,10 @@ pub(crate) struct Pending {
 #[derive(Debug, Clone, Default)]
 pub(crate) struct Vehicle {
     pub(crate) path: u32,
+    /// Index of the vehicle's type in [`crate::engine::Engine`]'s types (0 with one type).
+    pub(crate) vt: u16,
     /// Position of the current lane in the path.
-    pub(crate) idx: u32,
+    pub(crate) idx: u16,
     pub(crate) pos_m: f64,
     pub(crate) speed_mps: f64,
     pub(crate) speed_factor: f64,

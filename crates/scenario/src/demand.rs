@@ -139,6 +139,16 @@ impl Counts {
         .expect("the embedded counts are valid")
     }
 
+    /// No counts (the demand comes from elsewhere, named by `origin`).
+    pub fn none(scenario: &Scenario, origin: &str) -> Counts {
+        Counts {
+            origin: origin.to_string(),
+            movements: scenario.movements.iter().map(|m| m.name.clone()).collect(),
+            days: BTreeMap::new(),
+            fingerprint: String::new(),
+        }
+    }
+
     /// Reads a counts CSV file.
     pub fn from_file(path: &std::path::Path, scenario: &Scenario) -> Result<Counts, ScenarioError> {
         let text = std::fs::read_to_string(path).map_err(|e| ScenarioError::Io {

@@ -14,6 +14,7 @@ pub mod net;
 pub mod plan;
 pub mod routes;
 pub mod scenario;
+pub mod sumocfg;
 pub mod support;
 pub mod tls;
 pub mod vtype;
@@ -28,7 +29,7 @@ pub use net::{Connection, Edge, Lane, LaneId, Net};
 pub use plan::{Phase, ProgramStart, SignalPlan, Stage};
 pub use scenario::{DEFAULT_NET_XML, DEFAULT_SCENARIO_TOML, Movement, Scenario};
 pub use tls::{TlPhase, TlProgram};
-pub use vtype::VehicleType;
+pub use vtype::{ClassDefaults, EmissionClass, VClass, VehicleType};
 
 /// FNV-1a, for short content fingerprints in manifests (not for security).
 #[derive(Debug, Clone, Copy)]

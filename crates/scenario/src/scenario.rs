@@ -86,12 +86,25 @@ impl Scenario {
     /// The scenario `scenario init` would write for traffic light `tls` of the net at
     /// `net_path`, built in memory (`--net … --tls …`), with the file it corresponds to.
     pub fn from_net(net_path: &Path, tls: &str) -> Result<(Scenario, ScenarioFile), ScenarioError> {
+        Scenario::from_net_with(net_path, tls, &[])
+    }
+
+    /// As [`Scenario::from_net`], with the signal programs of SUMO additional files loaded
+    /// after the net's (the last program of the traffic light is the one SUMO runs).
+    pub fn from_net_with(
+        net_path: &Path,
+        tls: &str,
+        additional: &[PathBuf],
+    ) -> Result<(Scenario, ScenarioFile), ScenarioError> {
         let origin = net_path.display().to_string();
         let xml = std::fs::read_to_string(net_path).map_err(|e| ScenarioError::Io {
             path: origin.clone(),
             message: format!("{e}; expected a SUMO .net.xml file (--net)"),
         })?;
-        let net = Net::parse(&xml, &origin)?;
+        let mut net = Net::parse(&xml, &origin)?;
+        for add in additional {
+            net.programs.extend(crate::tls::programs_from_file(add)?);
+        }
         let file = crate::init::scenario_from_net(&net, &origin, &origin, tls)?;
         let scenario = Scenario::build(
             &file,

@@ -113,3 +113,149 @@ pub fn signal_refusals(s: &Scenario) -> Vec<Refusal> {
     }
     out
 }
+
+/// The refusals of a run's vehicles (and the route files' other elements): routes beyond the
+/// light's own edges, departure lanes from which the route needs a lane change, vehicle types
+/// with models or parameters the native engine does not have, departure rules it does not
+/// model. Each kind is reported once per route, lane rule and type.
+pub fn demand_refusals(
+    s: &Scenario,
+    set: &crate::routes::RouteSet,
+    real: &crate::routes::Realisation,
+) -> Vec<Refusal> {
+    use crate::routes::depart::{DepartLane, DepartPos};
+    let mut out: Vec<Refusal> = set.unsupported.clone();
+    let net = &s.net;
+    let tl = &s.traffic_light;
+    // edges into the light and out of it
+    let mut incoming: Vec<&str> = Vec::new();
+    let mut outgoing: Vec<&str> = Vec::new();
+    for c in &net.connections {
+        if c.tl.as_ref().is_some_and(|(t, _)| t == tl) {
+            incoming.push(&net.lanes[c.from].edge);
+            outgoing.push(&net.lanes[c.to].edge);
+        }
+    }
+    for (k, t) in real.types.iter().enumerate() {
+        if !real.departures.iter().any(|d| d.vtype == k) {
+            continue;
+        }
+        for a in &t.unsupported {
+            out.push(Refusal {
+                feature: format!("vehicle type attribute {a}"),
+                element: format!("vType `{}` ({})", t.id, t.origin),
+                fix: format!(
+                    "{USE_SUMO}; the native engine has SUMO's Krauss model with 1-s action steps, LC2013's defaults and the HBEFA4 classes of SUMO's vehicle-class defaults"
+                ),
+            });
+        }
+    }
+    let mut seen = std::collections::HashSet::new();
+    for d in &real.departures {
+        let key = (
+            d.edges.clone(),
+            format!("{}", d.lane),
+            d.vtype,
+            format!("{}", d.pos),
+        );
+        if !seen.insert(key) {
+            continue;
+        }
+        let route = d.edges.join(" ");
+        let e0 = &d.edges[0];
+        let through = d.edges.len() == 2 && incoming.contains(&e0.as_str());
+        let local = d.edges.len() == 1
+            && (incoming.contains(&e0.as_str()) || outgoing.contains(&e0.as_str()));
+        if !(through || local) {
+            out.push(Refusal {
+                feature: "routes over edges the native engine does not simulate".into(),
+                element: format!(
+                    "vehicle `{}` drives `{route}`; the native engine simulates one edge into traffic light `{tl}` and one out of it",
+                    d.id
+                ),
+                fix: format!("{USE_SUMO} (approach networks come with issue 8)"),
+            });
+            continue;
+        }
+        if matches!(d.pos, DepartPos::Free) {
+            out.push(Refusal {
+                feature: "departPos=\"free\"".into(),
+                element: format!("vehicle `{}`", d.id),
+                fix: format!("{USE_SUMO}, or give departPos a number, base or last"),
+            });
+        }
+        if !through {
+            continue;
+        }
+        let Some(edge) = net.edge(e0) else { continue };
+        let vclass = &real.types[d.vtype].vclass;
+        let leads = |l: usize| net.lane_path(l, &d.edges[1]).is_some();
+        let allowed: Vec<usize> = edge
+            .lanes
+            .iter()
+            .copied()
+            .filter(|&l| net.lanes[l].allows(vclass))
+            .collect();
+        let bad: Vec<usize> = match d.lane {
+            DepartLane::Index(i) => edge
+                .lanes
+                .get(i)
+                .copied()
+                .filter(|&l| !leads(l))
+                .into_iter()
+                .collect(),
+            DepartLane::First => allowed
+                .first()
+                .copied()
+                .filter(|&l| !leads(l))
+                .into_iter()
+                .collect(),
+            DepartLane::Free | DepartLane::Random => {
+                allowed.iter().copied().filter(|&l| !leads(l)).collect()
+            }
+            DepartLane::Allowed | DepartLane::Best | DepartLane::BestProb => {
+                if allowed.iter().any(|&l| leads(l)) {
+                    Vec::new()
+                } else {
+                    allowed.clone()
+                }
+            }
+        };
+        // SUMO changes lanes for speed gain and to keep right wherever several lanes lead on;
+        // the native engine keeps each vehicle on its lane, so it refuses such a route unless
+        // the type switches those changes off (as the study's does)
+        let leading = allowed.iter().filter(|&&l| leads(l)).count();
+        let free_to_change = |key: &str| {
+            real.types[d.vtype]
+                .attributes
+                .iter()
+                .find(|(k, _)| k == key)
+                .is_none_or(|(_, v)| v.trim().parse::<f64>().ok() != Some(0.0))
+        };
+        if leading > 1 && (free_to_change("lcSpeedGain") || free_to_change("lcKeepRight")) {
+            out.push(Refusal {
+                feature: "lane changes for speed gain and to keep right (SUMO's LC2013)".into(),
+                element: format!(
+                    "vehicle `{}` of type `{}` on `{route}`: {leading} lanes of `{e0}` lead to `{}`, and SUMO changes between them",
+                    d.id, real.types[d.vtype].id, d.edges[1]
+                ),
+                fix: format!(
+                    "{USE_SUMO} (lane changing comes with issue 8), or keep vehicles on their lane in SUMO too: lcSpeedGain=\"0\" lcKeepRight=\"0\" in the vType, as the study's route files do"
+                ),
+            });
+        }
+        if let Some(&l) = bad.first() {
+            out.push(Refusal {
+                feature: "lane changes a route needs".into(),
+                element: format!(
+                    "vehicle `{}` (departLane=\"{}\") may start on lane `{}`, which does not lead to `{}`",
+                    d.id, d.lane, net.lanes[l].id, d.edges[1]
+                ),
+                fix: format!(
+                    "{USE_SUMO} (lane changing comes with issue 8), or depart on a lane that leads to the next edge (departLane=\"best\")"
+                ),
+            });
+        }
+    }
+    out
+}

@@ -45,6 +45,21 @@ impl TlProgram {
     }
 }
 
+/// The `<tlLogic>` elements of a SUMO additional file.
+pub fn programs_from_file(path: &std::path::Path) -> Result<Vec<TlProgram>, ScenarioError> {
+    let origin = path.display().to_string();
+    let text = std::fs::read_to_string(path).map_err(|e| ScenarioError::Io {
+        path: origin.clone(),
+        message: format!("{e}; expected a SUMO additional file"),
+    })?;
+    let doc = roxmltree::Document::parse(&text).map_err(|e| ScenarioError::Net {
+        path: origin.clone(),
+        line: Some(e.pos().row as usize),
+        message: format!("not well-formed XML ({e}); expected a SUMO additional file"),
+    })?;
+    parse_programs(&doc, doc.root_element(), &origin)
+}
+
 /// Reads every `<tlLogic>` child of `root` (a `<net>` or `<additional>` element).
 pub(crate) fn parse_programs(
     doc: &roxmltree::Document<'_>,

@@ -7,6 +7,10 @@ use std::str::FromStr;
 use anyhow::Result;
 use greentime_control::{Controller, DayRun, Webster, run_day};
 use greentime_engine::{Departures, Engine, EngineConfig};
+use std::sync::Arc;
+
+use greentime_scenario::routes::{Realisation, RouteSet};
+use greentime_scenario::support::{demand_refusals, refusal_message, signal_refusals};
 use greentime_scenario::{Counts, DayProfile, DaySpec, Demand, Scenario};
 use greentime_simulator::Sensors;
 use greentime_sumo::{SumoOptions, SumoSim};
@@ -43,14 +47,24 @@ impl FromStr for Backend {
     }
 }
 
-/// A loaded scenario with its counts, the day, the demand scale and the horizon.
+/// A loaded scenario with its demand (counts for a day at a scale, or route files), and the
+/// run's time span.
 #[derive(Debug, Clone)]
 pub struct Inputs {
+    /// The intersection and its signal plan.
     pub scenario: Scenario,
+    /// Turning-movement counts (unused when `routes` gives the demand).
     pub counts: Counts,
+    /// Which day of the counts.
     pub day: DaySpec,
+    /// Demand scale factor on the counts.
     pub scale: f64,
+    /// When the run ends, s (simulation time: the run covers [`begin_s`, `horizon_s`)).
     pub horizon_s: u32,
+    /// When the run begins, s (0 for counts).
+    pub begin_s: u32,
+    /// Route files, when they give the demand instead of the counts.
+    pub routes: Option<Arc<RouteSet>>,
 }
 
 impl Inputs {
@@ -64,11 +78,49 @@ impl Inputs {
             day,
             scale,
             horizon_s,
+            begin_s: 0,
+            routes: None,
+        }
+    }
+
+    /// The route-file vehicles of the run with `seed`.
+    pub fn realisation(&self, seed: u64) -> Result<Option<Realisation>> {
+        self.routes
+            .as_ref()
+            .map(|r| Ok(r.realise(&self.scenario.net, seed, self.begin_s, self.horizon_s)?))
+            .transpose()
+    }
+
+    /// Why the native engine cannot run these inputs as SUMO would (nothing for the study).
+    pub fn native_refusals(&self, seed: u64) -> Result<Vec<greentime_scenario::support::Refusal>> {
+        let mut out = signal_refusals(&self.scenario);
+        if let (Some(set), Some(real)) = (&self.routes, self.realisation(seed)?) {
+            out.extend(demand_refusals(&self.scenario, set, &real));
+        }
+        Ok(out)
+    }
+
+    /// A short description of the demand for tables and messages.
+    pub fn demand_label(&self) -> String {
+        match &self.routes {
+            Some(r) => format!(
+                "{} [{}, {}) s",
+                r.origins.join(","),
+                self.begin_s,
+                self.horizon_s
+            ),
+            None => format!("{} ×{}", self.day, self.scale),
         }
     }
 
     /// The demand of one run; `seed` picks the day of a `weekdays` mix.
     pub fn demand(&self, seed: u64) -> Result<Demand> {
+        if let Some(r) = &self.routes {
+            anyhow::bail!(
+                "this needs turning-movement counts, but the demand comes from route files ({}); run it on a counts CSV (--counts) or without --routes",
+                r.origins.join(", ")
+            );
+        }
         let profile = self.counts.profile(self.day, || (seed % 5) as usize)?;
         Ok(Demand::new(&self.scenario, &profile, self.scale)?)
     }
@@ -127,24 +179,42 @@ impl Inputs {
             seed,
             horizon_s: self.horizon_s,
             sensors,
+            // a debugging aid: keep SUMO's inputs and outputs (routes, tripinfo, stderr)
+            keep_dir: std::env::var_os("GREENTIME_KEEP_SUMO_DIR").map(Into::into),
             ..SumoOptions::default()
         }
     }
 
     /// SUMO, started with `opts`, on the demand of the run with `seed`.
     pub fn sumo(&self, seed: u64, opts: &SumoOptions) -> Result<SumoSim> {
+        if let Some(real) = self.realisation(seed)? {
+            let opts = SumoOptions {
+                begin_s: self.begin_s,
+                ..opts.clone()
+            };
+            return Ok(SumoSim::launch_vehicles(&self.scenario, &real, &opts)?);
+        }
         Ok(SumoSim::launch(&self.scenario, &self.demand(seed)?, opts)?)
     }
 
-    /// The native engine for the run with `seed`, keeping the readings `sensors`.
+    /// The native engine for the run with `seed`, keeping the readings `sensors`; refused,
+    /// with the reasons, when it would not run them as SUMO does.
     pub fn engine(&self, seed: u64, sensors: Sensors) -> Result<Engine> {
-        let demand = self.demand(seed)?;
+        let refusals = self.native_refusals(seed)?;
+        if !refusals.is_empty() {
+            anyhow::bail!("{}", refusal_message(&refusals));
+        }
+        let departures = match self.realisation(seed)? {
+            Some(real) => Departures::Routes(real),
+            None => Departures::Poisson(self.demand(seed)?),
+        };
         Ok(Engine::new(
             &self.scenario,
-            Departures::Poisson(demand),
+            departures,
             EngineConfig {
                 seed,
                 sensors,
+                begin_s: self.begin_s,
                 ..EngineConfig::default()
             },
         ))

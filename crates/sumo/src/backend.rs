@@ -7,6 +7,7 @@ use std::path::{Path, PathBuf};
 use std::process::{Child, Command, Stdio};
 use std::time::Duration;
 
+use greentime_scenario::routes::Realisation;
 use greentime_scenario::{ArrivalStream, Demand, Scenario, VehicleType};
 use greentime_simulator::{LaneReading, RunTotals, Sensors, SimError, Simulator, StepStats};
 use greentime_traci::constants::{
@@ -72,6 +73,8 @@ pub struct SumoOptions {
     pub sensors: Sensors,
     /// Where SUMO runs relative to the driving thread (default: on its core).
     pub cores: CoreSharing,
+    /// When the run begins, s (SUMO's `--begin`).
+    pub begin_s: u32,
 }
 
 enum WorkDir {
@@ -132,6 +135,29 @@ impl SumoSim {
         demand: &Demand,
         opts: &SumoOptions,
     ) -> Result<SumoSim, SimError> {
+        Self::launch_with(scenario, Some(demand), None, opts)
+    }
+
+    /// As [`SumoSim::launch`], with one run's vehicles of route files.
+    pub fn launch_vehicles(
+        scenario: &Scenario,
+        real: &Realisation,
+        opts: &SumoOptions,
+    ) -> Result<SumoSim, SimError> {
+        if opts.sensors.counts {
+            return Err(SimError(
+                "the stop-line counts (Sensors::counts) come from the study's flow ids on the SUMO backend; with route files they are not available there (run the native engine, or a controller without counts)".into(),
+            ));
+        }
+        Self::launch_with(scenario, None, Some(real), opts)
+    }
+
+    fn launch_with(
+        scenario: &Scenario,
+        demand: Option<&Demand>,
+        real: Option<&Realisation>,
+        opts: &SumoOptions,
+    ) -> Result<SumoSim, SimError> {
         let bin = find_sumo(opts.sumo_bin.as_deref()).map_err(err)?;
         let version = sumo_version(&bin).map_err(err)?;
         if !version.contains(SUMO_VERSION) {
@@ -148,12 +174,17 @@ impl SumoSim {
             ),
         };
         let arrivals;
-        let routes = match opts.arrivals {
-            SumoArrivals::Flows => Routes::Demand(demand),
-            SumoArrivals::Shared => {
-                arrivals = ArrivalStream::new(demand.clone(), opts.seed).collect(opts.horizon_s);
-                Routes::Arrivals(demand, &arrivals)
-            }
+        let routes = match (demand, real) {
+            (_, Some(real)) => Routes::Realisation(real),
+            (Some(demand), None) => match opts.arrivals {
+                SumoArrivals::Flows => Routes::Demand(demand),
+                SumoArrivals::Shared => {
+                    arrivals =
+                        ArrivalStream::new(demand.clone(), opts.seed).collect(opts.horizon_s);
+                    Routes::Arrivals(demand, &arrivals)
+                }
+            },
+            (None, None) => return Err(SimError("no demand for SUMO".into())),
         };
         let exported = export_scenario(
             dir.path(),
@@ -184,6 +215,7 @@ impl SumoSim {
                     "--seed",
                     &opts.seed.to_string(),
                 ])
+                .args(["--begin", &opts.begin_s.to_string()])
                 .args([
                     "--step-length",
                     "1",
@@ -214,7 +246,7 @@ impl SumoSim {
                     let core = (opts.cores == CoreSharing::OneCore)
                         .then(|| SharedCore::pin(child.id()))
                         .flatten();
-                    return Self::start(child, core, conn, dir, scenario, demand, opts.sensors);
+                    return Self::start(child, core, conn, dir, scenario, demand, opts);
                 }
                 Err(e) => {
                     let _ = child.kill();
@@ -235,15 +267,18 @@ impl SumoSim {
         mut conn: Connection,
         dir: WorkDir,
         scenario: &Scenario,
-        demand: &Demand,
-        sensors: Sensors,
+        demand: Option<&Demand>,
+        opts: &SumoOptions,
     ) -> Result<SumoSim, SimError> {
+        let sensors = opts.sensors;
         let controlled: Vec<String> = scenario
             .controlled_lane_ids()
             .into_iter()
             .map(str::to_string)
             .collect();
-        let flow_lane = flow_lanes(scenario, demand, &controlled);
+        let flow_lane = demand
+            .map(|d| flow_lanes(scenario, d, &controlled))
+            .unwrap_or_default();
         let outgoing: Vec<String> = if sensors.outgoing {
             scenario
                 .outgoing_lane_ids()
@@ -288,7 +323,7 @@ impl SumoSim {
             held: 0,
             in_flight: VecDeque::new(),
             steps_in_flight: 0,
-            time_s: 0,
+            time_s: opts.begin_s,
         };
         let result = (|| -> Result<(), SimError> {
             let (api, software) = conn.get_version().map_err(err)?;

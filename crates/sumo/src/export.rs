@@ -4,6 +4,7 @@
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
 
+use greentime_scenario::routes::{DEFAULT_VTYPE, Realisation};
 use greentime_scenario::{Arrival, Demand, Phase, Scenario, SignalPlan, VehicleType};
 
 use crate::locate::SumoError;
@@ -74,6 +75,88 @@ pub enum Routes<'a> {
     /// A realisation of the demand's arrival process (the one the native engine draws for the
     /// same seed): one `<vehicle>` per arrival.
     Arrivals(&'a Demand, &'a [Arrival]),
+    /// One run's vehicles of route files (their types as written, their routes and
+    /// departure attributes; random flows and distributions already drawn).
+    Realisation(&'a Realisation),
+}
+
+/// Text escaped for an XML attribute value.
+pub fn xml_escape(s: &str) -> String {
+    let mut out = String::with_capacity(s.len());
+    for c in s.chars() {
+        match c {
+            '&' => out.push_str("&amp;"),
+            '<' => out.push_str("&lt;"),
+            '>' => out.push_str("&gt;"),
+            '"' => out.push_str("&quot;"),
+            '\'' => out.push_str("&apos;"),
+            c => out.push(c),
+        }
+    }
+    out
+}
+
+/// The route file of a realisation: each type used, as written (less `probability`), and one
+/// `<vehicle>` per departure with its route and departure attributes. Departures are written at
+/// the step they are due, in the realisation's order: SUMO inserts vehicles due in one step in
+/// file order, and flows' vehicles in the order of the flows, whatever their times within the
+/// step (and it drops a vehicle listed after a later one).
+pub fn realisation_xml(real: &Realisation) -> String {
+    let mut s = String::from(
+        "<?xml version=\"1.0\" encoding=\"UTF-8\"?>\n<!-- written by greentime: one run of route files -->\n<routes>\n",
+    );
+    let mut used = vec![false; real.types.len()];
+    for d in &real.departures {
+        used[d.vtype] = true;
+    }
+    // SUMO's default type is written only where the files redefine it
+    let written = |t: &&greentime_scenario::routes::vtypes::RouteType| {
+        t.id != DEFAULT_VTYPE || !t.attributes.is_empty()
+    };
+    for (t, _) in real
+        .types
+        .iter()
+        .zip(&used)
+        .filter(|(t, u)| **u && written(t))
+    {
+        s += "    <vType";
+        for (k, v) in t.attributes.iter().filter(|(k, _)| k != "probability") {
+            let _ = write!(s, " {k}=\"{}\"", xml_escape(v));
+        }
+        if t.params_xml.is_empty() {
+            s += "/>\n";
+        } else {
+            s += ">\n";
+            for (k, v) in &t.params_xml {
+                let _ = writeln!(
+                    s,
+                    "        <param key=\"{}\" value=\"{}\"/>",
+                    xml_escape(k),
+                    xml_escape(v)
+                );
+            }
+            s += "    </vType>\n";
+        }
+    }
+    for d in &real.departures {
+        let _ = write!(
+            s,
+            "    <vehicle id=\"{}\" type=\"{}\" depart=\"{}\" departLane=\"{}\" departPos=\"{}\" departSpeed=\"{}\"",
+            xml_escape(&d.id),
+            xml_escape(&real.types[d.vtype].id),
+            d.depart_step_s(),
+            d.lane,
+            d.pos,
+            d.speed
+        );
+        if let Some(f) = d.speed_factor {
+            let _ = write!(s, " speedFactor=\"{f}\"");
+        }
+        let edges: Vec<String> = d.edges.iter().map(|e| xml_escape(e)).collect();
+        let _ = writeln!(s, "><route edges=\"{}\"/></vehicle>", edges.join(" "));
+    }
+    s += "</routes>\n";
+    s
 }
 
 /// Paths of an exported scenario.
@@ -115,6 +198,9 @@ pub fn vtype_xml(id: &str, t: &VehicleType) -> String {
 
 /// The route file's text.
 pub fn routes_xml(scenario: &Scenario, routes: Routes<'_>, t: &VehicleType) -> String {
+    if let Routes::Realisation(real) = routes {
+        return realisation_xml(real);
+    }
     let mut s = String::from(
         "<?xml version=\"1.0\" encoding=\"UTF-8\"?>\n<!-- written by greentime -->\n<routes>\n",
     );
@@ -154,6 +240,7 @@ pub fn routes_xml(scenario: &Scenario, routes: Routes<'_>, t: &VehicleType) -> S
                 );
             }
         }
+        Routes::Realisation(_) => unreachable!("written above"),
         Routes::Vehicles(list) => {
             let mut sorted: Vec<&RouteVehicle> = list.iter().collect();
             sorted.sort_by_key(|v| v.depart_s);

@@ -27,6 +27,10 @@ pub struct RouteType {
     pub unsupported: Vec<String>,
     /// Where the type is defined (file and line), for messages.
     pub origin: String,
+    /// The element's attributes as written (for handing the type to SUMO unchanged).
+    pub attributes: Vec<(String, String)>,
+    /// Its `<param key value>` children as written.
+    pub params_xml: Vec<(String, String)>,
 }
 
 /// Attributes that only draw, label or size things the native engine does not simulate.
@@ -264,5 +268,19 @@ pub fn parse_vtype(
         probability,
         unsupported,
         origin,
+        attributes: node
+            .attributes()
+            .map(|a| (a.name().to_string(), a.value().to_string()))
+            .collect(),
+        params_xml: node
+            .children()
+            .filter(|c| c.has_tag_name("param"))
+            .map(|c| {
+                (
+                    c.attribute("key").unwrap_or("").to_string(),
+                    c.attribute("value").unwrap_or("").to_string(),
+                )
+            })
+            .collect(),
     })
 }
