@@ -231,8 +231,13 @@ pub fn describe(s: &Scenario) -> String {
     } else {
         let _ = writeln!(
             t,
-            "\nnative engine: refuses this scenario ({} reasons):",
-            refusals.len()
+            "\nnative engine: refuses this scenario ({} {}):",
+            refusals.len(),
+            if refusals.len() == 1 {
+                "reason"
+            } else {
+                "reasons"
+            }
         );
         for r in &refusals {
             let _ = writeln!(t, "  - {r}");

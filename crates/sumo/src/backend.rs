@@ -2,9 +2,10 @@
 //! engine. The route file comes from the same demand; the signal is set per decision; per-lane
 //! readings arrive by subscription in one round trip per step; CO2 and fuel come from tripinfo.
 
-use std::collections::{HashMap, VecDeque};
+use std::collections::{HashMap, HashSet, VecDeque};
 use std::path::{Path, PathBuf};
 use std::process::{Child, Command, Stdio};
+use std::sync::Arc;
 use std::time::Duration;
 
 use greentime_scenario::routes::Realisation;
@@ -114,6 +115,9 @@ pub struct SumoSim {
     outgoing_index: HashMap<String, usize>,
     /// Controlled-lane index of the vehicles of each route-file flow (the id up to the last '.').
     flow_lane: HashMap<String, usize>,
+    /// The ids of the net's lanes, edges, traffic lights and the detectors: sent whatever
+    /// their length, since SUMO knows them (see `greentime_traci::MAX_ID_LEN`).
+    known: Arc<HashSet<String>>,
     signal: String,
     pending_signal: Option<String>,
     /// Steps the current signal state is known to hold for (see `Simulator::hold_signal`).
@@ -288,7 +292,21 @@ impl SumoSim {
         } else {
             Vec::new()
         };
+        let net = &scenario.net;
+        let known: HashSet<String> = net
+            .lanes
+            .iter()
+            .flat_map(|l| {
+                [
+                    l.id.clone(),
+                    format!("{DETECTOR_PREFIX}{}", l.id),
+                    l.edge.clone(),
+                ]
+            })
+            .chain(net.traffic_lights.iter().map(|(id, _)| id.clone()))
+            .collect();
         let mut sim = SumoSim {
+            known: Arc::new(known),
             child,
             core,
             conn: None,
@@ -343,7 +361,7 @@ impl SumoSim {
                 )));
             }
             let (begin, end) = (INVALID_DOUBLE_VALUE, INVALID_DOUBLE_VALUE);
-            let mut batch = Batch::new();
+            let mut batch = Batch::with_known_ids(sim.known.clone());
             batch.subscribe(
                 CMD_SUBSCRIBE_SIM_VARIABLE,
                 "",
@@ -533,7 +551,7 @@ impl Simulator for SumoSim {
         };
         let result = (|| -> Result<StepStats, SimError> {
             if let Some(state) = self.pending_signal.take() {
-                let mut set = Batch::new();
+                let mut set = Batch::with_known_ids(self.known.clone());
                 set.set(
                     CMD_SET_TL_VARIABLE,
                     TL_RED_YELLOW_GREEN_STATE,
@@ -546,7 +564,7 @@ impl Simulator for SumoSim {
             // a round trip in the middle of a green (see `Connection::send`)
             let wanted = self.held.clamp(1, PIPELINE_DEPTH);
             while self.steps_in_flight < wanted {
-                let mut step = Batch::new();
+                let mut step = Batch::with_known_ids(self.known.clone());
                 step.step(0.0);
                 self.in_flight.push_back(conn.send(&step).map_err(err)?);
                 self.steps_in_flight += 1;

@@ -1,13 +1,19 @@
 //! Several commands in one message, and the client-side guards applied to every command.
 
+use std::collections::HashSet;
+use std::sync::Arc;
+
 use crate::codec::{Reader, Status, Value, Writer};
 use crate::constants::*;
 use crate::error::{Result, TraciError};
 use crate::subscription::SubscriptionResult;
 
-/// Longest id (bytes) the client sends. SUMO aborts when an error description exceeds 248
-/// bytes (it writes the status length as a u8, trap 1); its descriptions quote ids, so ids and
-/// string parameters are kept well below that.
+/// Longest id (bytes) the client sends unless the batch knows it exists. SUMO aborts when an
+/// error description exceeds 248 bytes (it writes the status length as a u8, trap 1); its
+/// descriptions quote ids, and an id SUMO does not know is the usual cause of an error, so an
+/// unknown id is kept well below that. Longer ids (netconvert and OSM nets have them) go out
+/// when the batch was built with the ids known to exist in SUMO's network
+/// ([`Batch::with_known_ids`]): SUMO answers those without an error.
 pub const MAX_ID_LEN: usize = 64;
 
 /// Characters accepted in a red/yellow/green state string.
@@ -81,12 +87,30 @@ pub struct Batch {
     expects: Vec<Expect>,
     step: Option<f64>,
     refused: Option<String>,
+    known: Option<Arc<HashSet<String>>>,
 }
 
 impl Batch {
     /// An empty batch.
     pub fn new() -> Self {
         Self::default()
+    }
+
+    /// An empty batch that sends ids of any length found in `known` (the ids of the objects
+    /// SUMO loaded: lanes, edges, traffic lights, detectors).
+    pub fn with_known_ids(known: Arc<HashSet<String>>) -> Self {
+        Batch {
+            known: Some(known),
+            ..Self::default()
+        }
+    }
+
+    /// The id guard: short ids, or ids SUMO is known to have.
+    fn check_id(&self, id: &str) -> Result<(), String> {
+        if self.known.as_ref().is_some_and(|k| k.contains(id)) {
+            return Ok(());
+        }
+        check_id(id)
     }
 
     /// Number of commands, the step included.
@@ -117,7 +141,10 @@ impl Batch {
                 "0x{domain_get_cmd:02X} is not a get command (0xA0..=0xAF)"
             ));
         }
-        if let Err(why) = check_id(id).and_then(|_| params.iter().try_for_each(check_value)) {
+        if let Err(why) = self
+            .check_id(id)
+            .and_then(|_| params.iter().try_for_each(check_value))
+        {
             return self.refuse(why);
         }
         self.commands.command(domain_get_cmd, |w| {
@@ -156,7 +183,7 @@ impl Batch {
         } else {
             check_value(value)
         };
-        if let Err(why) = check_id(id).and(checked) {
+        if let Err(why) = self.check_id(id).and(checked) {
             return self.refuse(why);
         }
         self.commands.command(domain_set_cmd, |w| {
@@ -215,7 +242,7 @@ impl Batch {
                 vars.len()
             ));
         };
-        if let Err(why) = check_id(id) {
+        if let Err(why) = self.check_id(id) {
             return self.refuse(why);
         }
         self.commands.command(cmd, |w| {
@@ -453,6 +480,17 @@ mod tests {
         let ok = "x".repeat(MAX_ID_LEN);
         assert!(Batch::new().get(0xA3, 0x14, &ok, &[]).refusal().is_none());
         assert!(Batch::new().get(0xA3, 0x14, &long, &[]).refusal().is_some());
+        // an id of any length goes out when SUMO is known to have it
+        let known = Arc::new(HashSet::from([long.clone()]));
+        let mut b = Batch::with_known_ids(known.clone());
+        assert!(b.get(0xA3, 0x14, &long, &[]).refusal().is_none());
+        let other = "y".repeat(MAX_ID_LEN + 1);
+        assert!(
+            Batch::with_known_ids(known)
+                .get(0xA3, 0x14, &other, &[])
+                .refusal()
+                .is_some()
+        );
         assert!(
             Batch::new()
                 .get(
