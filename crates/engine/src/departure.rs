@@ -111,6 +111,11 @@ impl Engine {
             self.bounds = self.types[t as usize].bounds;
         }
         self.mixed = !single;
+        self.max_length_m = self
+            .types
+            .iter()
+            .map(|t| t.params.length_m)
+            .fold(0.0, f64::max);
         let mut route_ids: HashMap<Vec<String>, u32> = HashMap::new();
         let mut path_ids: HashMap<Vec<LaneId>, u32> = HashMap::new();
         self.permissions = net.lanes.clone();

@@ -119,6 +119,8 @@ pub struct Engine {
     pub(crate) mixed: bool,
     /// The route files' vehicles not yet in the network.
     pub(crate) routes: Option<RouteDepartures>,
+    /// The longest vehicle of a run with a type per vehicle, m.
+    pub(crate) max_length_m: f64,
     /// The net's lanes, for their vehicle-class permissions (route files only).
     pub(crate) permissions: Vec<greentime_scenario::Lane>,
     /// The cheap bounds of the plan, for the vehicle type.
@@ -175,6 +177,7 @@ impl Engine {
             mixed: false,
             routes: None,
             permissions: Vec::new(),
+            max_length_m: config.vtype.length_m,
             bounds: Bounds::new(config.vtype.decel_mps2, config.vtype.tau_s),
             lanes: build_lanes(scenario),
             paths: Vec::new(),

@@ -153,8 +153,13 @@ impl Engine {
         if here.successors.is_empty() {
             return v_pos; // a lane that leads nowhere is the last of every route on it
         }
-        // beyond `far` nothing can bind below max_v (see the krauss tests)
-        let far = max_v + bounds.brake_gap_upper(max_v) + 1.0;
+        // beyond `far` nothing can bind below max_v (see the krauss tests); a leader's back
+        // can reach back across lane ends by its length, so with longer vehicles than the
+        // study's cars the look-ahead reaches that much farther
+        let far = max_v
+            + bounds.brake_gap_upper(max_v)
+            + 1.0
+            + if MIXED { self.max_length_m } else { 0.0 };
         if seen >= far && here.siblings.is_empty() {
             return v_pos; // far from the lane's end (most vehicles on an approach)
         }

@@ -11,5 +11,9 @@ pub mod locate;
 pub mod standalone;
 
 pub use backend::{CoreSharing, SUMO_VERSION, SumoArrivals, SumoOptions, SumoSim};
-pub use export::{ExportedScenario, RouteVehicle, Routes, SignalProgram, export_scenario};
+pub use export::{
+    ExportedScenario, RouteVehicle, Routes, SignalProgram, export_scenario, realisation_xml,
+    xml_escape,
+};
 pub use locate::{SumoError, find_sumo};
+pub use standalone::{read_fcd, read_tripinfo_emissions};

@@ -1,0 +1,223 @@
+//! A route file's vehicles on the native engine and on `sumo` (its own program: unequal
+//! yellows, all-reds, an offset, a begin time that lands inside the cycle), with dawdling and
+//! speed spread off: mixed types (car, truck, bus, van from a type distribution), the
+//! departure rules (departLane best_prob/best/free/first/random/number, departPos
+//! base/number/last/random, departSpeed avg/max/desired/speedLimit/last/number (random speeds are each simulator's own draw)), trips
+//! and flows of every kind. Every vehicle-step of SUMO's `--fcd-output` must match to 1e-6, and
+//! the run's CO2 and fuel SUMO's tripinfo.
+
+use std::collections::HashMap;
+use std::path::{Path, PathBuf};
+use std::process::Command;
+
+use greentime_engine::{Departures, Engine, EngineConfig};
+use greentime_scenario::Scenario;
+use greentime_scenario::routes::RouteSet;
+use greentime_simulator::Simulator;
+use greentime_sumo::{
+    SignalProgram, find_sumo, read_fcd, read_tripinfo_emissions, realisation_xml,
+};
+
+const BEGIN_S: u32 = 100;
+const END_S: u32 = 700;
+
+fn fixture(f: &str) -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("../../tests/fixtures/routes-t")
+        .join(f)
+}
+
+#[test]
+fn route_file_vehicles_match_sumo_fcd_exactly() {
+    let sumo = find_sumo(None).unwrap_or_else(|e| panic!("this test needs SUMO: {e}"));
+    let (s, _) = Scenario::from_net(&fixture("net.net.xml"), "C").unwrap();
+    let set = RouteSet::from_files(&[&fixture("demand.rou.xml")], &s.net, BEGIN_S).unwrap();
+    assert!(set.warnings.is_empty(), "{:?}", set.warnings);
+    let real = set.realise(&s.net, 0, BEGIN_S, END_S).unwrap();
+    let refusals = greentime_scenario::support::demand_refusals(&s, &set, &real);
+    assert!(refusals.is_empty(), "{refusals:?}");
+
+    // SUMO with the net's own program
+    let dir = tempfile::tempdir().unwrap();
+    let routes = dir.path().join("routes.rou.xml");
+    std::fs::write(&routes, realisation_xml(&real)).unwrap();
+    let (fcd_path, ti_path) = (dir.path().join("fcd.xml"), dir.path().join("ti.xml"));
+    let out = Command::new(&sumo)
+        .arg("-n")
+        .arg(fixture("net.net.xml"))
+        .arg("-r")
+        .arg(&routes)
+        .args(["--begin", &BEGIN_S.to_string(), "--end", &END_S.to_string()])
+        .arg("--fcd-output")
+        .arg(&fcd_path)
+        .args(["--precision", "10"])
+        .arg("--tripinfo-output")
+        .arg(&ti_path)
+        .args([
+            "--device.emissions.probability",
+            "1",
+            "--no-step-log",
+            "true",
+        ])
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let sumo_rows: HashMap<(u32, String), (String, f64, f64)> = read_fcd(&fcd_path)
+        .unwrap()
+        .into_iter()
+        .map(|r| {
+            (
+                (r.time_s.round() as u32, r.id),
+                (r.lane, r.pos_m, r.speed_mps),
+            )
+        })
+        .collect();
+
+    // native, with the program's state of each second (SUMO's cycle starts at the offset)
+    let program = SignalProgram::program(&s.signal);
+    let cycle = i64::from(program.cycle_s());
+    let state_at =
+        |t: u32| program.state_at((i64::from(t) - s.signal.offset_s).rem_euclid(cycle) as u32);
+    let mut engine = Engine::new(
+        &s,
+        Departures::Routes(real.clone()),
+        EngineConfig {
+            begin_s: BEGIN_S,
+            ..EngineConfig::default()
+        },
+    );
+    let mut native_rows = HashMap::new();
+    for t in BEGIN_S..END_S {
+        engine.set_signal(state_at(t)).unwrap();
+        engine.step().unwrap();
+        for v in engine.vehicle_states() {
+            native_rows.insert(
+                (t, v.name),
+                (s.net.lanes[v.lane].id.clone(), v.pos_m, v.speed_mps),
+            );
+        }
+    }
+    let totals = engine.finish().unwrap();
+    if let Ok(ids) = std::env::var("GREENTIME_DEBUG_VEH") {
+        for id in ids.split(',') {
+            let d = real.departures.iter().find(|d| d.id == id);
+            eprintln!(
+                "{id}: {:?}",
+                d.map(|d| (&real.types[d.vtype].id, d.depart_ms, d.lane, d.pos, d.speed))
+            );
+            for t in BEGIN_S..END_S {
+                let k = (t, id.to_string());
+                if sumo_rows.contains_key(&k) || native_rows.contains_key(&k) {
+                    eprintln!(
+                        "{t} sumo {:?} native {:?} {}",
+                        sumo_rows.get(&k),
+                        native_rows.get(&k),
+                        state_at(t)
+                    );
+                }
+            }
+        }
+    }
+
+    // the situations the test claims: types, lanes, a vehicle that waits to enter, queues
+    let types: std::collections::BTreeSet<&str> = real
+        .departures
+        .iter()
+        .map(|d| real.types[d.vtype].id.as_str())
+        .collect();
+    assert_eq!(
+        types.into_iter().collect::<Vec<_>>(),
+        ["bus", "car", "truck", "van"]
+    );
+    let lanes_used: std::collections::BTreeSet<&str> = sumo_rows
+        .iter()
+        .filter(|((_, id), _)| id.starts_with("we."))
+        .map(|(_, (lane, _, _))| lane.as_str())
+        .filter(|l| l.starts_with("W2C"))
+        .collect();
+    assert_eq!(
+        lanes_used.len(),
+        2,
+        "best_prob spreads the through traffic over both lanes"
+    );
+    let halted = sumo_rows
+        .values()
+        .filter(|(l, _, v)| *v < 0.1 && !l.starts_with(':'))
+        .count();
+    assert!(halted > 300, "queues at red: {halted} halted vehicle-steps");
+    let first_seen = |id: &str| {
+        sumo_rows
+            .keys()
+            .filter(|(_, i)| i == id)
+            .map(|(t, _)| *t)
+            .min()
+    };
+    let delayed = real
+        .departures
+        .iter()
+        .filter(|d| first_seen(&d.id).is_some_and(|t| t > d.depart_step_s()))
+        .count();
+    assert!(delayed >= 3, "vehicles that wait to enter: {delayed}");
+    // begin 100 lands 93 s after the offset: 28 s into the 65-s cycle, in the first phase's
+    // yellow
+    let start = s.signal.start_at(BEGIN_S);
+    assert_eq!((start.phase, start.into_s), (0, 28));
+
+    let mut mismatches = Vec::new();
+    let mut worst = 0.0f64;
+    for (key, (lane, pos, speed)) in &sumo_rows {
+        match native_rows.get(key) {
+            None => mismatches.push(format!(
+                "t={} {}: in SUMO on {lane} at {pos}, not natively",
+                key.0, key.1
+            )),
+            Some((nl, np, ns)) if nl != lane => {
+                mismatches.push(format!("t={} {}: lane {nl} vs SUMO {lane}", key.0, key.1))
+            }
+            Some((_, np, ns)) => {
+                let d = (np - pos).abs().max((ns - speed).abs());
+                worst = worst.max(d);
+                if d > 1e-6 {
+                    mismatches.push(format!(
+                        "t={} {} on {lane}: pos {np} vs {pos}, speed {ns} vs {speed}",
+                        key.0, key.1
+                    ));
+                }
+            }
+        }
+    }
+    for key in native_rows.keys() {
+        if key.0 < END_S - 1 && !sumo_rows.contains_key(key) {
+            mismatches.push(format!("t={} {}: native only", key.0, key.1));
+        }
+    }
+    mismatches.sort();
+    assert!(
+        mismatches.is_empty(),
+        "{} of {} vehicle-steps differ; first: {:#?}",
+        mismatches.len(),
+        sumo_rows.len(),
+        &mismatches[..mismatches.len().min(12)]
+    );
+    // emissions of the arrived vehicles, every class's coefficients
+    let (arrived, co2_mg, fuel_mg) = read_tripinfo_emissions(&ti_path).unwrap();
+    assert_eq!(totals.arrived, arrived);
+    assert!(
+        (totals.co2_mg / co2_mg - 1.0).abs() < 1e-6,
+        "CO2 {} vs SUMO {co2_mg}",
+        totals.co2_mg
+    );
+    assert!(
+        (totals.fuel_mg / fuel_mg - 1.0).abs() < 1e-6,
+        "fuel {} vs SUMO {fuel_mg}",
+        totals.fuel_mg
+    );
+    eprintln!(
+        "{} vehicle-steps agree, largest difference {worst:.2e}",
+        sumo_rows.len()
+    );
+}
