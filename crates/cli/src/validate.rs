@@ -42,6 +42,28 @@ pub struct ValidateArgs {
     /// Also validate the classical baselines (webster, max-pressure, gap-actuated) on every case.
     #[arg(long)]
     pub baselines: bool,
+    /// A user's SUMO net (with `--routes`, `--tls`): validate on these files instead of the
+    /// study's cases.
+    #[arg(long)]
+    pub net: Option<PathBuf>,
+    /// The traffic light of `--net` / `--sumocfg`.
+    #[arg(long)]
+    pub tls: Option<String>,
+    /// Route files (comma-separated) of a user's scenario.
+    #[arg(long, value_delimiter = ',')]
+    pub routes: Vec<PathBuf>,
+    /// A user's SUMO configuration (net, route files, begin, end).
+    #[arg(long, conflicts_with = "net")]
+    pub sumocfg: Option<PathBuf>,
+    /// Begin of the run on a user's files, s.
+    #[arg(long)]
+    pub begin: Option<u32>,
+    /// End of the run on a user's files, s.
+    #[arg(long)]
+    pub end: Option<u32>,
+    /// The controllers to validate on a user's files (default: the net's own program).
+    #[arg(long, value_delimiter = ',')]
+    pub controllers: Vec<ControllerKind>,
 }
 
 /// Metric, relative tolerance.
@@ -67,7 +89,7 @@ fn metric(m: &Metrics, name: &str) -> f64 {
 #[derive(Debug, Clone)]
 struct Case {
     controller: ControllerKind,
-    day: &'static str,
+    day: String,
     scale: f64,
 }
 
@@ -83,7 +105,14 @@ pub fn validate(args: &ValidateArgs) -> Result<()> {
         .horizon
         .unwrap_or(if args.quick { 6 * 3600 } else { 86_400 });
     let mut cases = Vec::new();
-    let controllers: &[ControllerKind] = if args.baselines {
+    let user_files = args.net.is_some() || args.sumocfg.is_some() || !args.routes.is_empty();
+    let controllers: &[ControllerKind] = if user_files {
+        if args.controllers.is_empty() {
+            &[ControllerKind::Program]
+        } else {
+            &args.controllers
+        }
+    } else if args.baselines {
         &[
             ControllerKind::Fixed,
             ControllerKind::Actuated,
@@ -95,6 +124,15 @@ pub fn validate(args: &ValidateArgs) -> Result<()> {
         &[ControllerKind::Fixed, ControllerKind::Actuated]
     };
     for &controller in controllers {
+        if user_files {
+            // (the day and scale of counts are not used with route files)
+            cases.push(Case {
+                controller,
+                day: "weekday".into(),
+                scale: 1.0,
+            });
+            continue;
+        }
         let days: &[(&str, f64)] = if args.quick {
             &[("weekday", 1.0)]
         } else {
@@ -109,7 +147,7 @@ pub fn validate(args: &ValidateArgs) -> Result<()> {
         for &(day, scale) in days {
             cases.push(Case {
                 controller,
-                day,
+                day: day.into(),
                 scale,
             });
         }
@@ -141,12 +179,12 @@ pub fn validate(args: &ValidateArgs) -> Result<()> {
             day: case.day.to_string(),
             scale: case.scale,
             horizon,
-            net: None,
-            tls: None,
-            routes: Vec::new(),
-            sumocfg: None,
-            begin: None,
-            end: None,
+            net: args.net.clone(),
+            tls: args.tls.clone(),
+            routes: args.routes.clone(),
+            sumocfg: args.sumocfg.clone(),
+            begin: args.begin,
+            end: args.end,
         }
         .load()
     };
@@ -200,10 +238,15 @@ pub fn validate(args: &ValidateArgs) -> Result<()> {
     ])?;
     let _ = writeln!(
         md,
-        "# Native engine vs SUMO {}\n\nSeeds {:?}, horizon {} s; both simulators get the same arrival times per seed (common random numbers); tolerances: 3% delay, queue, CO2, fuel; 0.3% throughput.\n",
+        "# Native engine vs SUMO {}\n\nSeeds {:?}, horizon {} s; {}; tolerances: 3% delay, queue, CO2, fuel; 0.3% throughput.\n",
         greentime_sumo::SUMO_VERSION,
         seeds,
-        horizon
+        horizon,
+        if user_files {
+            "both simulators get the same vehicles per seed (greentime draws the route files' random flows and distributions from the seed and hands SUMO the result)"
+        } else {
+            "both simulators get the same arrival times per seed (common random numbers)"
+        }
     );
     let _ = writeln!(
         md,
@@ -224,7 +267,13 @@ pub fn validate(args: &ValidateArgs) -> Result<()> {
             let rel = if sm != 0.0 { (nm - sm) / sm } else { 0.0 };
             let pass = rel.abs() <= tol;
             failures += usize::from(!pass);
-            let day = format!("{} ×{}", case.day, case.scale);
+            let day = if user_files {
+                inputs_for(case)
+                    .map(|i| i.demand_label())
+                    .unwrap_or_default()
+            } else {
+                format!("{} ×{}", case.day, case.scale)
+            };
             let verdict = if pass { "PASS" } else { "FAIL" };
             let _ = writeln!(
                 md,
