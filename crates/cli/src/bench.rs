@@ -6,13 +6,13 @@ use std::time::Instant;
 
 use anyhow::Result;
 use clap::Args;
-use greentime_control::{Actuated, FixedTime, run_day};
+use greentime_control::{Actuated, FixedTime, Program, run_day};
 use greentime_scenario::{ArrivalStream, VehicleType};
 use greentime_simulator::Sensors;
 use greentime_sumo::standalone::{RunOptions, run};
 use greentime_sumo::{CoreSharing, Routes, SignalProgram, SumoOptions, export_scenario, find_sumo};
 
-use crate::inputs::ScenarioArgs;
+use crate::inputs::{Inputs, ScenarioArgs};
 use crate::simulate::{Backend, run_on};
 
 #[derive(Debug, Clone, Args)]
@@ -53,6 +53,9 @@ fn time_it(n: u32, warmup: u32, mut f: impl FnMut() -> Result<()>) -> Result<(f6
 pub fn bench(args: &BenchArgs) -> Result<()> {
     let inputs = args.inputs.load()?;
     let sumo = find_sumo(args.sumo_bin.as_deref())?;
+    if inputs.routes.is_some() {
+        return bench_routes(args, &inputs, &sumo);
+    }
     let plan = &inputs.scenario.signal;
     let green = plan.fixed_green_s;
     let mut departed = 0.0;
@@ -171,5 +174,90 @@ pub fn bench(args: &BenchArgs) -> Result<()> {
             free / standalone.0
         );
     }
+    Ok(())
+}
+
+/// A user's route files: the native engine with the signal program against `sumo` standalone
+/// running the net's own program on the same vehicles, with the same outputs.
+fn bench_routes(args: &BenchArgs, inputs: &Inputs, sumo: &std::path::Path) -> Result<()> {
+    let mut departed = 0.0;
+    let native = time_it(args.repeat, args.warmup, || {
+        let run = run_on(Backend::Native, None, inputs, &mut Program, args.seed)?;
+        departed = run.metrics.throughput_veh;
+        Ok(())
+    })?;
+    let real = inputs
+        .realisation(args.seed)?
+        .expect("route inputs have a realisation");
+    let dir = tempfile::tempdir()?;
+    let net = dir.path().join("net.net.xml");
+    std::fs::write(&net, &inputs.scenario.net_xml)?;
+    let routes = dir.path().join("routes.rou.xml");
+    std::fs::write(&routes, greentime_sumo::realisation_xml(&real))?;
+    let program = dir.path().join("program.add.xml");
+    std::fs::write(
+        &program,
+        greentime_sumo::export::signal_xml(
+            &inputs.scenario,
+            &SignalProgram::program(&inputs.scenario.signal),
+        ),
+    )?;
+    let tripinfo = dir.path().join("tripinfo.xml");
+    let standalone = time_it(args.repeat, args.warmup, || {
+        let out = std::process::Command::new(sumo)
+            .arg("-n")
+            .arg(&net)
+            .arg("-r")
+            .arg(&routes)
+            .arg("-a")
+            .arg(&program)
+            .args([
+                "--begin",
+                &inputs.begin_s.to_string(),
+                "--end",
+                &inputs.horizon_s.to_string(),
+            ])
+            .args([
+                "--seed",
+                &args.seed.to_string(),
+                "--no-step-log",
+                "true",
+                "--no-warnings",
+                "true",
+            ])
+            .args(["--duration-log.disable", "true"])
+            .arg("--tripinfo-output")
+            .arg(&tripinfo)
+            .args(["--device.emissions.probability", "1"])
+            .output()?;
+        if !out.status.success() {
+            anyhow::bail!(
+                "sumo failed: {}",
+                String::from_utf8_lossy(&out.stderr).trim()
+            );
+        }
+        Ok(())
+    })?;
+    println!(
+        "same vehicles: {}, seed {}, {departed:.0} vehicles; fastest (mean) of {} runs after {} untimed",
+        inputs.demand_label(),
+        args.seed,
+        args.repeat,
+        args.warmup
+    );
+    println!(
+        "  native engine, program        {:>9.4} s ({:.4})",
+        native.0, native.1
+    );
+    println!(
+        "  sumo standalone, program      {:>9.4} s ({:.4})  {} with tripinfo + emissions",
+        standalone.0,
+        standalone.1,
+        sumo.display()
+    );
+    println!(
+        "  speed-up native vs sumo       {:>9.1}×",
+        standalone.0 / native.0
+    );
     Ok(())
 }

@@ -24,6 +24,7 @@ fn scenario() -> Scenario {
 fn program(s: &Scenario) -> SignalProgram {
     let p = &s.signal.phases;
     SignalProgram {
+        offset_s: 0,
         phases: vec![
             (p[0].green.clone(), 24),
             (p[0].yellow().to_string(), 3),

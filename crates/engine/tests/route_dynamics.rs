@@ -79,9 +79,7 @@ fn route_file_vehicles_match_sumo_fcd_exactly() {
 
     // native, with the program's state of each second (SUMO's cycle starts at the offset)
     let program = SignalProgram::program(&s.signal);
-    let cycle = i64::from(program.cycle_s());
-    let state_at =
-        |t: u32| program.state_at((i64::from(t) - s.signal.offset_s).rem_euclid(cycle) as u32);
+    let state_at = |t: u32| program.state_at(t);
     let mut engine = Engine::new(
         &s,
         Departures::Routes(real.clone()),

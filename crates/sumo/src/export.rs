@@ -12,7 +12,10 @@ use crate::locate::SumoError;
 /// A static signal program: (state, duration) pairs run in a loop from t = 0.
 #[derive(Debug, Clone, PartialEq)]
 pub struct SignalProgram {
+    /// The states and their durations, s.
     pub phases: Vec<(String, u32)>,
+    /// SUMO's `offset`: the cycle starts at this time (and every cycle before and after).
+    pub offset_s: i64,
 }
 
 impl SignalProgram {
@@ -21,9 +24,13 @@ impl SignalProgram {
         Self::with_greens(plan, |p| green_s.clamp(p.min_green_s, p.max_green_s))
     }
 
-    /// The plan's own program: each phase's program green, then its transition.
+    /// The plan's own program: each phase's program green, then its transition, from its
+    /// offset.
     pub fn program(plan: &SignalPlan) -> SignalProgram {
-        Self::with_greens(plan, |p| p.program_green_s)
+        SignalProgram {
+            offset_s: plan.offset_s,
+            ..Self::with_greens(plan, |p| p.program_green_s)
+        }
     }
 
     fn with_greens(plan: &SignalPlan, green_s: impl Fn(&Phase) -> u32) -> SignalProgram {
@@ -34,7 +41,10 @@ impl SignalProgram {
                 phases.push((stage.state.clone(), stage.duration_s));
             }
         }
-        SignalProgram { phases }
+        SignalProgram {
+            phases,
+            offset_s: 0,
+        }
     }
 
     /// Cycle length, s.
@@ -42,9 +52,10 @@ impl SignalProgram {
         self.phases.iter().map(|(_, d)| d).sum()
     }
 
-    /// The state in force during the step at `time_s`.
+    /// The state in force during the step at `time_s` (the cycle starts at the offset).
     pub fn state_at(&self, time_s: u32) -> &str {
-        let mut t = time_s % self.cycle_s().max(1);
+        let cycle = i64::from(self.cycle_s().max(1));
+        let mut t = (i64::from(time_s) - self.offset_s).rem_euclid(cycle) as u32;
         for (state, d) in &self.phases {
             if t < *d {
                 return state;
@@ -260,8 +271,8 @@ pub fn routes_xml(scenario: &Scenario, routes: Routes<'_>, t: &VehicleType) -> S
 /// The additional file with a static program for the scenario's traffic light.
 pub fn signal_xml(scenario: &Scenario, program: &SignalProgram) -> String {
     let mut s = format!(
-        "<?xml version=\"1.0\" encoding=\"UTF-8\"?>\n<additional>\n    <tlLogic id=\"{}\" type=\"static\" programID=\"greentime\" offset=\"0\">\n",
-        scenario.traffic_light
+        "<?xml version=\"1.0\" encoding=\"UTF-8\"?>\n<additional>\n    <tlLogic id=\"{}\" type=\"static\" programID=\"greentime\" offset=\"{}\">\n",
+        scenario.traffic_light, program.offset_s
     );
     for (state, d) in &program.phases {
         let _ = writeln!(s, "        <phase duration=\"{d}\" state=\"{state}\"/>");
