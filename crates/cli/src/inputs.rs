@@ -50,6 +50,10 @@ pub struct ScenarioArgs {
     /// Simulated seconds (24 h by default).
     #[arg(long, default_value_t = 86_400)]
     pub horizon: u32,
+    /// Share of the counts' vehicles that are trucks (SUMO's truck class), 0 to 1 (the study:
+    /// 0). With route files, their own vTypes say.
+    #[arg(long, default_value_t = 0.0, conflicts_with_all = ["routes", "sumocfg"])]
+    pub heavy_share: f64,
 }
 
 impl ScenarioArgs {
@@ -145,6 +149,15 @@ impl ScenarioArgs {
             horizon_s: end_s,
             begin_s,
             routes,
+            heavy_share: {
+                if !(0.0..=1.0).contains(&self.heavy_share) {
+                    anyhow::bail!(
+                        "--heavy-share: {} is not a share; expected a number from 0 to 1 (0.15 = 15% trucks)",
+                        self.heavy_share
+                    );
+                }
+                self.heavy_share
+            },
         })
     }
 }

@@ -185,6 +185,7 @@ pub fn validate(args: &ValidateArgs) -> Result<()> {
             sumocfg: args.sumocfg.clone(),
             begin: args.begin,
             end: args.end,
+            heavy_share: 0.0,
         }
         .load()
     };

@@ -11,7 +11,9 @@ use std::sync::Arc;
 
 use greentime_scenario::routes::{Realisation, RouteSet};
 use greentime_scenario::support::{demand_refusals, refusal_message, signal_refusals};
-use greentime_scenario::{Counts, DayProfile, DaySpec, Demand, Scenario};
+use greentime_scenario::{
+    ArrivalStream, Counts, DayProfile, DaySpec, Demand, Scenario, VehicleType,
+};
 use greentime_simulator::Sensors;
 use greentime_sumo::{SumoOptions, SumoSim};
 
@@ -65,6 +67,9 @@ pub struct Inputs {
     pub begin_s: u32,
     /// Route files, when they give the demand instead of the counts.
     pub routes: Option<Arc<RouteSet>>,
+    /// Share of the counts' vehicles that are trucks (SUMO's `truck` class), in [0, 1]; the
+    /// study has none.
+    pub heavy_share: f64,
 }
 
 impl Inputs {
@@ -80,15 +85,74 @@ impl Inputs {
             horizon_s,
             begin_s: 0,
             routes: None,
+            heavy_share: 0.0,
         }
     }
 
-    /// The route-file vehicles of the run with `seed`.
+    /// The vehicles of the run with `seed` one by one, with their types: those of the route
+    /// files, or the counts' arrivals when some are trucks (`None` for the study's cars only,
+    /// which run on the engines' Poisson arrivals).
     pub fn realisation(&self, seed: u64) -> Result<Option<Realisation>> {
-        self.routes
-            .as_ref()
-            .map(|r| Ok(r.realise(&self.scenario.net, seed, self.begin_s, self.horizon_s)?))
-            .transpose()
+        match &self.routes {
+            Some(r) => Ok(Some(r.realise(
+                &self.scenario.net,
+                seed,
+                self.begin_s,
+                self.horizon_s,
+            )?)),
+            None if self.heavy_share > 0.0 => Ok(Some(self.mixed_arrivals(seed)?)),
+            None => Ok(None),
+        }
+    }
+
+    /// The counts' arrivals of the run with `seed` (the same arrival times as the study's),
+    /// each a truck with probability `heavy_share`, drawn from the seed.
+    fn mixed_arrivals(&self, seed: u64) -> Result<Realisation> {
+        use greentime_scenario::routes::depart::{DepartLane, DepartPos, DepartSpeed};
+        use greentime_scenario::routes::vtypes::vtype_from_xml;
+        use rand::{RngExt, SeedableRng};
+        let demand = self.demand(seed)?;
+        let arrivals = ArrivalStream::new(demand.clone(), seed).collect(self.horizon_s);
+        let car = vtype_from_xml(
+            greentime_sumo::export::vtype_xml("car", &VehicleType::default()).trim(),
+            "the study's car",
+        )
+        .map_err(anyhow::Error::msg)?;
+        let truck = vtype_from_xml(
+            r#"<vType id="truck" vClass="truck" lcSpeedGain="0" lcKeepRight="0" lcCooperative="0"/>"#,
+            "greentime's truck",
+        )
+        .map_err(anyhow::Error::msg)?;
+        let mut rng = rand_pcg::Pcg64Mcg::seed_from_u64(greentime_scenario::mix_seed(seed, 6));
+        let routes: Vec<Arc<Vec<String>>> = self
+            .scenario
+            .movements
+            .iter()
+            .map(|m| Arc::new(vec![m.from_edge.clone(), m.to_edge.clone()]))
+            .collect();
+        let departures = arrivals
+            .iter()
+            .enumerate()
+            .map(|(n, a)| {
+                let flow = &demand.flows[a.flow];
+                let m = &self.scenario.movements[flow.movement];
+                let truck = rng.random::<f64>() < self.heavy_share;
+                greentime_scenario::routes::Departure {
+                    id: format!("{}_{}.{n}", m.name, flow.depart_lane),
+                    depart_ms: u64::from(a.time_s) * 1000,
+                    vtype: usize::from(truck),
+                    edges: routes[flow.movement].clone(),
+                    lane: DepartLane::Index(flow.depart_lane),
+                    pos: DepartPos::Base,
+                    speed: DepartSpeed::Max,
+                    speed_factor: None,
+                }
+            })
+            .collect();
+        Ok(Realisation {
+            types: vec![car, truck],
+            departures,
+        })
     }
 
     /// Why the native engine cannot run these inputs as SUMO would (nothing for the study).

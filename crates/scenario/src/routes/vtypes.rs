@@ -100,6 +100,14 @@ fn parse_speed_factor(s: &str) -> Option<Distribution> {
     Some((m, None, None, None))
 }
 
+/// A `<vType .../>` element's text read as [`parse_vtype`] reads it (for types greentime
+/// writes itself).
+pub fn vtype_from_xml(xml: &str, origin: &str) -> Result<RouteType, String> {
+    let doc = roxmltree::Document::parse(xml).map_err(|e| format!("{origin}: {e}"))?;
+    parse_vtype(doc.root_element(), origin.to_string())
+        .map_err(|(a, m)| format!("{origin}: `{a}`: {m}"))
+}
+
 /// Reads a `<vType>`; errors are (attribute, message).
 pub fn parse_vtype(
     node: roxmltree::Node<'_, '_>,
