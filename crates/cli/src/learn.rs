@@ -198,10 +198,9 @@ pub fn evaluate_cmd(args: &EvaluateArgs) -> Result<()> {
         "mean_green_s",
     ];
     let mut table = format!(
-        "{} on {} ×{}, seeds {:?}, {} backend\n{:<10}",
+        "{} on {}, seeds {:?}, {} backend\n{:<10}",
         args.policy.display(),
-        inputs.day,
-        inputs.scale,
+        inputs.demand_label(),
         args.seeds,
         b.backend,
         "controller"

@@ -192,10 +192,9 @@ pub fn simulate(args: &SimulateArgs) -> Result<()> {
         Format::Json => println!("{}", serde_json::to_string(&run.metrics)?),
         Format::Text => print_metrics(
             &format!(
-                "{} on {} ×{} seed {} ({} backend)",
+                "{} on {} seed {} ({} backend)",
                 controller.name(),
-                inputs.day,
-                inputs.scale,
+                inputs.demand_label(),
                 args.seed,
                 b.backend
             ),
