@@ -30,7 +30,7 @@ pub struct ScenarioArgs {
     pub routes: Vec<PathBuf>,
     /// A SUMO configuration: its net, route files, additional files (signal programs),
     /// begin and end.
-    #[arg(long, conflicts_with_all = ["net", "counts"])]
+    #[arg(long, conflicts_with_all = ["net", "counts", "scenario"])]
     pub sumocfg: Option<PathBuf>,
     /// Turning-movement counts (CSV); default: the embedded one-week data set.
     #[arg(long)]
@@ -66,6 +66,15 @@ impl ScenarioArgs {
             .as_deref()
             .map(SumoConfig::from_file)
             .transpose()?;
+        if let Some(c) = &cfg
+            && !c.not_applied.is_empty()
+        {
+            eprintln!(
+                "warning: {}: greentime runs SUMO's defaults, not these options: {} (--seed sets the seed)",
+                c.origin.display(),
+                c.not_applied.join(", ")
+            );
+        }
         let net_path = cfg.as_ref().map(|c| c.net.clone()).or(self.net.clone());
         let additional: Vec<PathBuf> = cfg
             .as_ref()
@@ -96,7 +105,7 @@ impl ScenarioArgs {
                 anyhow::anyhow!("--begin {begin_s} + --horizon {} overflows", self.horizon)
             })?,
         };
-        if self.horizon == 0 || end_s <= begin_s {
+        if end_s <= begin_s {
             anyhow::bail!(
                 "the run [{begin_s}, {end_s}) s is empty; expected --end after --begin (or a positive --horizon: 86400 = 24 h)"
             );
@@ -104,10 +113,18 @@ impl ScenarioArgs {
         let routes = if route_files.is_empty() {
             None
         } else {
-            if begin_s != 0 && self.counts.is_some() {
-                anyhow::bail!("--begin applies to route files, not to counts");
+            if self.scale != 1.0 {
+                anyhow::bail!(
+                    "--scale {} applies to counts; route files give their own demand (scale their flows, or run SUMO with its --scale)",
+                    self.scale
+                );
             }
-            let paths: Vec<&Path> = route_files.iter().map(PathBuf::as_path).collect();
+            // SUMO reads the additional files first: their types and routes serve the route files
+            let paths: Vec<&Path> = additional
+                .iter()
+                .chain(&route_files)
+                .map(PathBuf::as_path)
+                .collect();
             let set = RouteSet::from_files(&paths, &scenario.net, begin_s)?;
             for w in &set.warnings {
                 eprintln!("warning: {w}");

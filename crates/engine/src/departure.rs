@@ -404,9 +404,12 @@ impl Engine {
             }
         };
         let pos = match p.pos {
-            DepartPos::Base | DepartPos::Free | DepartPos::Random => {
-                (t.length_m + POSITION_EPS).min2(len)
-            }
+            // (free, random_free and stop are refused before the run)
+            DepartPos::Base
+            | DepartPos::Free
+            | DepartPos::Random
+            | DepartPos::RandomFree
+            | DepartPos::Stop => (t.length_m + POSITION_EPS).min2(len),
             DepartPos::At(x) => {
                 let x = if x < 0.0 { x + len } else { x };
                 if (0.0..=len).contains(&x) { x } else { len }

@@ -51,7 +51,7 @@ pub struct ScenarioFile {
 pub struct PhaseFile {
     /// A name for tables and messages.
     pub name: String,
-    /// The green state, one of `G g y r` per link index.
+    /// The green state, one SUMO signal letter (`G g y r u s o O`) per link index.
     pub green: String,
     /// The yellow state; default: the green with every `G`/`g` turned into `y`.
     #[serde(default, skip_serializing_if = "Option::is_none")]

@@ -143,12 +143,12 @@ pub fn scenario_from_net(
         })
         .collect();
     links.sort();
-    // the longest detector gap (at most the usual 2 s, in tenths) that fits every controlled lane
-    let mut gap_s = defaults::DETECTOR_GAP_S;
+    // one detector gap (in tenths of a second, the usual 2 s where it fits) that puts every
+    // controlled lane's loop at least the clearance from both of the lane's ends
+    let (mut lo, mut hi) = (0.0f64, f64::INFINITY);
     for &(_, from, _) in &links {
         let lane = &net.lanes[from];
-        let fits = (lane.length_m - MIN_DETECTOR_CLEARANCE_M) / lane.speed_mps;
-        if fits * lane.speed_mps < MIN_DETECTOR_CLEARANCE_M {
+        if lane.length_m < 2.0 * MIN_DETECTOR_CLEARANCE_M {
             return Err(err(format!(
                 "lane `{}` is {:.1} m long; greentime places an upstream detector at least {MIN_DETECTOR_CLEARANCE_M} m from both ends of each controlled lane, so it needs {:.0} m; lengthen the approach in the net",
                 lane.id,
@@ -156,8 +156,17 @@ pub fn scenario_from_net(
                 2.0 * MIN_DETECTOR_CLEARANCE_M
             )));
         }
-        gap_s = gap_s.min((fits * 10.0).floor() / 10.0);
+        lo = lo.max((MIN_DETECTOR_CLEARANCE_M / lane.speed_mps * 10.0).ceil() / 10.0);
+        hi = hi.min(
+            ((lane.length_m - MIN_DETECTOR_CLEARANCE_M) / lane.speed_mps * 10.0).floor() / 10.0,
+        );
     }
+    if lo > hi {
+        return Err(err(format!(
+            "no one detector gap (seconds of travel before the stop line) puts every controlled lane's detector {MIN_DETECTOR_CLEARANCE_M} m from both of its ends: the lanes need between {lo} s and {hi} s; write detector_gap_s into the scenario file by hand after making the approaches longer"
+        )));
+    }
+    let gap_s = defaults::DETECTOR_GAP_S.clamp(lo, hi);
     let (lo, hi) = (
         phases
             .iter()

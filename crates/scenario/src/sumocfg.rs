@@ -21,6 +21,37 @@ pub struct SumoConfig {
     pub begin_s: u32,
     /// `end`, s (`None` when absent: SUMO runs until the last vehicle leaves).
     pub end_s: Option<u32>,
+    /// Options that change SUMO's traffic and that greentime does not apply (it runs SUMO's
+    /// defaults), as `name=value`.
+    pub not_applied: Vec<String>,
+}
+
+/// Whether a configuration option changes the traffic SUMO simulates (and so cannot be left
+/// out without saying so).
+fn changes_traffic(name: &str) -> bool {
+    name.starts_with("default.")
+        || name.starts_with("lanechange.")
+        || matches!(
+            name,
+            "scale"
+                | "seed"
+                | "random"
+                | "time-to-teleport"
+                | "lateral-resolution"
+                | "max-depart-delay"
+                | "eager-insert"
+                | "step-method.ballistic"
+                | "extrapolate-departpos"
+                | "collision.action"
+                | "ignore-route-errors"
+                | "route-steps"
+                | "emergency-insert"
+                | "insertion-checks"
+                | "random-depart-offset"
+                | "device.rerouting.probability"
+                | "weights.random-factor"
+                | "junction-taz"
+        )
 }
 
 impl SumoConfig {
@@ -107,6 +138,14 @@ impl SumoConfig {
             additional: files(&["additional-files"]),
             begin_s: time(&["begin"])?.unwrap_or(0),
             end_s: time(&["end"])?,
+            not_applied: doc
+                .descendants()
+                .filter(|n| n.is_element() && changes_traffic(n.tag_name().name()))
+                .filter_map(|n| {
+                    n.attribute("value")
+                        .map(|v| format!("{}={v}", n.tag_name().name()))
+                })
+                .collect(),
         })
     }
 }

@@ -36,10 +36,7 @@ pub fn refusal_message(refusals: &[Refusal]) -> String {
         m += &format!("\n  also {r}");
     }
     if refusals.len() > 5 {
-        m += &format!(
-            "\n  and {} more (`greentime scenario show` lists them all)",
-            refusals.len() - 5
-        );
+        m += &format!("\n  and {} more of these kinds", refusals.len() - 5);
     }
     m
 }
@@ -145,7 +142,7 @@ pub fn demand_refusals(
                 feature: format!("vehicle type attribute {a}"),
                 element: format!("vType `{}` ({})", t.id, t.origin),
                 fix: format!(
-                    "{USE_SUMO}; the native engine has SUMO's Krauss model with 1-s action steps, LC2013's defaults and the HBEFA4 classes of SUMO's vehicle-class defaults"
+                    "{USE_SUMO}; the native engine has SUMO's Krauss model with 1-s action steps, LC2013's defaults and the HBEFA4 classes SUMO gives cars, taxis, vans, trucks, trailers, buses and coaches"
                 ),
             });
         }

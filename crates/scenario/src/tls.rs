@@ -1,5 +1,5 @@
 //! Signal programs as a SUMO network stores them: `<tlLogic>` elements, each a cycle of phases
-//! (a state string and a duration), read as they are; [`crate::program`] turns one into the
+//! (a state string and a duration), read as they are; [`crate::init`] turns one into the
 //! green phases and transitions greentime's controllers work with.
 
 use crate::error::ScenarioError;

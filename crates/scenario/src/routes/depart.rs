@@ -35,6 +35,10 @@ pub enum DepartPos {
     Base,
     /// As far downstream as the last vehicle allows.
     Last,
+    /// Up to ten random positions, then `free` (SUMO's `random_free`).
+    RandomFree,
+    /// At the end of the vehicle's first stop (SUMO's `stop`).
+    Stop,
 }
 
 /// `departSpeed`.
@@ -72,10 +76,12 @@ impl DepartLane {
 }
 
 impl DepartPos {
-    /// Parses a `departPos` value (`random_free` is read as `random`).
+    /// Parses a `departPos` value.
     pub fn parse(s: &str) -> Option<DepartPos> {
         Some(match s.trim() {
             "random" => DepartPos::Random,
+            "random_free" => DepartPos::RandomFree,
+            "stop" => DepartPos::Stop,
             "free" => DepartPos::Free,
             "base" | "default" => DepartPos::Base,
             "last" => DepartPos::Last,
@@ -125,6 +131,8 @@ impl fmt::Display for DepartPos {
             DepartPos::Free => f.write_str("free"),
             DepartPos::Base => f.write_str("base"),
             DepartPos::Last => f.write_str("last"),
+            DepartPos::RandomFree => f.write_str("random_free"),
+            DepartPos::Stop => f.write_str("stop"),
         }
     }
 }

@@ -454,11 +454,14 @@ impl Reader<'_> {
                 }
                 "vehicle" | "trip" => {
                     let depart = n.attribute("depart").unwrap_or("");
-                    let Ok(depart_s) = depart.trim().parse::<f64>() else {
-                        if matches!(
-                            depart,
-                            "now" | "triggered" | "containerTriggered" | "begin" | "split"
-                        ) {
+                    // `begin`: the run's begin (SUMO inserts such a vehicle then)
+                    let parsed = if depart.trim() == "begin" {
+                        Ok(begin_ms as f64 / 1000.0)
+                    } else {
+                        depart.trim().parse::<f64>()
+                    };
+                    let Ok(depart_s) = parsed else {
+                        if matches!(depart, "now" | "triggered" | "containerTriggered" | "split") {
                             self.set.warnings.push(format!(
                                 "{at}: vehicle `{id}` departs \"{depart}\": SUMO never inserts such a vehicle from a route file; left out"
                             ));
@@ -489,7 +492,7 @@ impl Reader<'_> {
                     self.set.items.push(Item::Vehicle { common, depart_ms });
                 }
                 "flow" => {
-                    let timing = self.timing(n, interval, &err)?;
+                    let timing = self.timing(n, interval, begin_ms, &err)?;
                     if timing.begin_ms < *last_depart_ms {
                         self.set.warnings.push(format!(
                             "{at}: flow `{id}` begins before the element above it; SUMO ignores it (route files must be sorted by departure), and so does greentime"
@@ -519,7 +522,30 @@ impl Reader<'_> {
                         fix: crate::support::USE_SUMO.into(),
                     });
                 }
-                "param" | "busStop" | "parkingArea" | "chargingStation" | "containerStop" => {}
+                // infrastructure vehicles only refer to, and (in additional files) the signal
+                // programs greentime reads elsewhere and the detectors and outputs that do not
+                // change the traffic
+                "param"
+                | "busStop"
+                | "parkingArea"
+                | "chargingStation"
+                | "containerStop"
+                | "tlLogic"
+                | "WAUT"
+                | "wautSwitch"
+                | "wautJunction"
+                | "inductionLoop"
+                | "e1Detector"
+                | "instantInductionLoop"
+                | "e2Detector"
+                | "laneAreaDetector"
+                | "e3Detector"
+                | "entryExitDetector"
+                | "edgeData"
+                | "laneData"
+                | "location"
+                | "poly"
+                | "poi" => {}
                 other => {
                     self.set.unsupported.push(Refusal {
                         feature: format!("the route-file element <{other}>"),
@@ -654,11 +680,9 @@ impl Reader<'_> {
             Some((a, v)) => DepartSpeed::parse(v)
                 .ok_or_else(|| err(format!("`{id}`: {a}=\"{v}\" is not a SUMO departSpeed")))?,
         };
-        if n.attribute("departPos") == Some("random_free")
-            || n.attribute("departPos") == Some("stop")
-        {
+        if matches!(pos, DepartPos::RandomFree | DepartPos::Stop) {
             self.set.unsupported.push(Refusal {
-                feature: format!("departPos=\"{}\"", n.attribute("departPos").unwrap_or("")),
+                feature: format!("departPos=\"{pos}\""),
                 element: format!("`{id}` at {at}"),
                 fix: crate::support::USE_SUMO.into(),
             });
@@ -710,6 +734,7 @@ impl Reader<'_> {
         &self,
         n: roxmltree::Node<'_, '_>,
         interval: Option<(u64, u64)>,
+        run_begin_ms: u64,
         err: &dyn Fn(String) -> ScenarioError,
     ) -> Result<FlowTiming, ScenarioError> {
         let id = n.attribute("id").unwrap_or("");
@@ -726,10 +751,11 @@ impl Reader<'_> {
                 })
                 .transpose()
         };
+        // SUMO: a flow without `begin` begins with the run
         let begin_ms = secs("begin")?
             .map(to_ms)
             .or(interval.map(|i| i.0))
-            .unwrap_or(0);
+            .unwrap_or(run_begin_ms);
         let end_ms = secs("end")?
             .map(to_ms)
             .or(interval.map(|i| i.1).filter(|e| *e != u64::MAX));

@@ -156,10 +156,6 @@ pub fn parse_vtype(
     t.apparent_decel_mps2 = num("apparentDecel")?.unwrap_or(t.decel_mps2);
     set(&mut t.sigma, num("sigma")?);
     set(&mut t.tau_s, num("tau")?);
-    if let Some(v) = num("desiredMaxSpeed")? {
-        // desiredMaxSpeed limits the free speed like a lower top speed
-        t.max_speed_mps = t.max_speed_mps.min(v);
-    }
     if t.sigma > 1.0 {
         return Err(("sigma".into(), format!("{} lies outside [0, 1]", t.sigma)));
     }
@@ -242,7 +238,6 @@ pub fn parse_vtype(
             "apparentDecel",
             "sigma",
             "tau",
-            "desiredMaxSpeed",
             "speedFactor",
             "speedDev",
             "emissionClass",
