@@ -4,8 +4,8 @@
 
 use std::collections::{HashMap, VecDeque};
 use std::path::{Path, PathBuf};
-use std::process::{Child, Command, Stdio};
-use std::time::Duration;
+use std::process::Stdio;
+use std::time::{Duration, Instant};
 
 use greentime_scenario::{ArrivalStream, Demand, Scenario, VehicleType};
 use greentime_simulator::{LaneReading, RunTotals, Sensors, SimError, Simulator, StepStats};
@@ -23,6 +23,7 @@ use greentime_traci::{Batch, Connection, InFlight, Value, connect_with_retry, fr
 use crate::core_share::SharedCore;
 use crate::export::{DETECTOR_PREFIX, Routes, export_scenario};
 use crate::locate::{find_sumo, sumo_version};
+use crate::reaper::{SumoChild, TempFolder, sumo_command};
 use crate::standalone::read_tripinfo_emissions;
 
 /// Most step requests in flight at once.
@@ -72,10 +73,16 @@ pub struct SumoOptions {
     pub sensors: Sensors,
     /// Where SUMO runs relative to the driving thread (default: on its core).
     pub cores: CoreSharing,
+    /// How long SUMO may take from its start to accepting the TraCI connection, all attempts
+    /// together (default [`DEFAULT_START_TIMEOUT`]).
+    pub start_timeout: Option<Duration>,
 }
 
+/// How long SUMO may take to load its inputs and accept the TraCI connection.
+pub const DEFAULT_START_TIMEOUT: Duration = Duration::from_secs(30);
+
 enum WorkDir {
-    Temp(tempfile::TempDir),
+    Temp(TempFolder),
     Kept(PathBuf),
 }
 
@@ -90,7 +97,7 @@ impl WorkDir {
 
 /// A running SUMO instance.
 pub struct SumoSim {
-    child: Child,
+    child: SumoChild,
     /// Set while SUMO and the driving thread share a CPU.
     core: Option<SharedCore>,
     conn: Option<Connection>,
@@ -143,7 +150,7 @@ impl SumoSim {
         let dir = match &opts.keep_dir {
             Some(p) => WorkDir::Kept(p.clone()),
             None => WorkDir::Temp(
-                tempfile::tempdir()
+                TempFolder::new()
                     .map_err(|e| SimError(format!("cannot create a temporary directory: {e}")))?,
             ),
         };
@@ -165,14 +172,21 @@ impl SumoSim {
         )
         .map_err(err)?;
         let stderr_path = dir.path().join("sumo.stderr");
+        let timeout = opts.start_timeout.unwrap_or(DEFAULT_START_TIMEOUT);
+        let started = Instant::now();
         let mut last_error = None;
-        // the port may be taken between picking and SUMO binding it: retry on a new port
+        // the port may be taken between picking and SUMO binding it: SUMO exits, and is
+        // started again on a new port, within the one start-up deadline
         for _attempt in 0..3 {
+            let left = timeout.saturating_sub(started.elapsed());
+            if left.is_zero() {
+                break;
+            }
             let port = free_port().map_err(err)?;
             let stderr = std::fs::File::create(&stderr_path)
                 .map_err(|e| SimError(format!("{}: {e}", stderr_path.display())))?;
-            let mut child = Command::new(&bin)
-                .arg("-n")
+            let mut cmd = sumo_command(&bin);
+            cmd.arg("-n")
                 .arg(&exported.net)
                 .arg("-r")
                 .arg(&exported.routes)
@@ -206,10 +220,10 @@ impl SumoSim {
                 )
                 .stdin(Stdio::null())
                 .stdout(Stdio::null())
-                .stderr(stderr)
-                .spawn()
+                .stderr(stderr);
+            let mut child = SumoChild::spawn(&mut cmd)
                 .map_err(|e| SimError(format!("cannot start {}: {e}", bin.display())))?;
-            match connect_with_retry(port, &mut child, Duration::from_secs(30)) {
+            match connect_with_retry(port, child.child_mut(), left) {
                 Ok(conn) => {
                     let core = (opts.cores == CoreSharing::OneCore)
                         .then(|| SharedCore::pin(child.id()))
@@ -219,18 +233,33 @@ impl SumoSim {
                 Err(e) => {
                     let _ = child.kill();
                     let _ = child.wait();
-                    last_error = Some(format!("{e}; sumo said: {}", read_tail(&stderr_path)));
+                    let said = read_tail(&stderr_path);
+                    let said = if said.is_empty() {
+                        String::new()
+                    } else {
+                        format!("; sumo said: {said}")
+                    };
+                    if matches!(e, greentime_traci::TraciError::Timeout(_)) {
+                        return Err(SimError(format!(
+                            "{} did not accept a TraCI connection within {:.1} s of its start (the start-up limit is {} s: it is still loading its inputs, or hung), so it was stopped{said}",
+                            bin.display(),
+                            started.elapsed().as_secs_f64(),
+                            timeout.as_secs_f64()
+                        )));
+                    }
+                    last_error = Some(format!("{e}{said}"));
                 }
             }
         }
         Err(SimError(format!(
-            "could not connect to sumo: {}",
-            last_error.unwrap_or_default()
+            "could not connect to sumo within {} s: {}",
+            timeout.as_secs_f64(),
+            last_error.unwrap_or_else(|| "no time left to start it".into())
         )))
     }
 
     fn start(
-        child: Child,
+        child: SumoChild,
         core: Option<SharedCore>,
         mut conn: Connection,
         dir: WorkDir,
@@ -469,10 +498,32 @@ fn uncontrolled_halting_sources(
     (edges, single)
 }
 
+/// The last lines SUMO wrote to `path`, each distinct line once (SUMO repeats an error once
+/// per object it concerns), joined with ` | `.
 fn read_tail(path: &Path) -> String {
     let text = std::fs::read_to_string(path).unwrap_or_default();
-    let lines: Vec<&str> = text.lines().filter(|l| !l.trim().is_empty()).collect();
-    lines[lines.len().saturating_sub(5)..].join(" | ")
+    tail_of(&text)
+}
+
+fn tail_of(text: &str) -> String {
+    let mut lines: Vec<(&str, usize)> = Vec::new();
+    for l in text.lines().map(str::trim).filter(|l| !l.is_empty()) {
+        match lines.iter_mut().find(|(seen, _)| *seen == l) {
+            Some((_, n)) => *n += 1,
+            None => lines.push((l, 1)),
+        }
+    }
+    lines[lines.len().saturating_sub(5)..]
+        .iter()
+        .map(|&(l, n)| {
+            if n > 1 {
+                format!("{l} (×{n})")
+            } else {
+                l.to_string()
+            }
+        })
+        .collect::<Vec<_>>()
+        .join(" | ")
 }
 
 impl Simulator for SumoSim {
@@ -670,6 +721,16 @@ impl Drop for SumoSim {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn sumo_errors_repeated_per_object_are_reported_once() {
+        let said = "Error: The tls 'C' is not known.\nError: The tls 'C' is not known.\n\nError: The tls 'C' is not known.\nQuitting (on error).\n";
+        assert_eq!(
+            tail_of(said),
+            "Error: The tls 'C' is not known. (×3) | Quitting (on error)."
+        );
+        assert_eq!(tail_of("a\nb\n"), "a | b");
+    }
 
     #[test]
     fn halting_sources_cover_every_uncontrolled_lane_once() {

@@ -4,6 +4,8 @@
 use std::path::{Path, PathBuf};
 use std::process::Command;
 
+use crate::reaper::{die_with_parent, sumo_command};
+
 /// Errors from locating or running SUMO.
 #[derive(Debug, thiserror::Error)]
 pub enum SumoError {
@@ -21,7 +23,7 @@ pub enum SumoError {
 pub const INSTALL_HINT: &str = "install SUMO 1.28 with `pip install eclipse-sumo==1.28.0` (the project's `scripts/setup.sh` does this), or pass --sumo-bin /path/to/sumo, or set SUMO_HOME";
 
 fn runs(bin: &Path) -> bool {
-    Command::new(bin)
+    sumo_command(bin)
         .arg("--version")
         .output()
         .map(|o| o.status.success())
@@ -45,11 +47,30 @@ pub fn find_sumo(explicit: Option<&Path>) -> Result<PathBuf, SumoError> {
         )));
     }
     let mut candidates = Vec::new();
-    if let Ok(home) = std::env::var("SUMO_HOME") {
-        candidates.push(Path::new(&home).join("bin").join("sumo"));
+    let home = std::env::var_os("SUMO_HOME").filter(|h| !h.is_empty());
+    if let Some(home) = &home {
+        let home = Path::new(home);
+        if !home.is_dir() {
+            return Err(SumoError::NotFound(format!(
+                "SUMO_HOME is {}, which is not a directory; point it at a SUMO {} installation (the folder holding bin/sumo) or unset it",
+                home.display(),
+                crate::SUMO_VERSION
+            )));
+        }
+        let bin = home.join("bin").join("sumo");
+        if bin.is_file() && runs(&bin) {
+            return Ok(bin);
+        }
+        warn_once(&format!(
+            "SUMO_HOME is {} but {} is not a runnable sumo; looking in the eclipse-sumo Python package and on PATH instead",
+            home.display(),
+            bin.display()
+        ));
     }
     // the eclipse-sumo package's real binary before PATH, whose `sumo` may be a Python wrapper
-    if let Ok(out) = Command::new("python3")
+    let mut python = Command::new("python3");
+    die_with_parent(&mut python);
+    if let Ok(out) = python
         .args(["-c", "import sumo; print(sumo.SUMO_HOME)"])
         .output()
         && out.status.success()
@@ -68,9 +89,18 @@ pub fn find_sumo(explicit: Option<&Path>) -> Result<PathBuf, SumoError> {
         .ok_or_else(|| SumoError::NotFound(format!("no sumo binary found on SUMO_HOME, PATH or in the eclipse-sumo Python package; {INSTALL_HINT}")))
 }
 
+/// A warning on stderr, once per process (finding SUMO happens once per run).
+fn warn_once(message: &str) {
+    use std::io::Write as _;
+    static WARNED: std::sync::Once = std::sync::Once::new();
+    WARNED.call_once(|| {
+        let _ = writeln!(std::io::stderr(), "warning: {message}");
+    });
+}
+
 /// The version line `sumo --version` prints, e.g. `Eclipse SUMO sumo 1.28.0`.
 pub fn sumo_version(bin: &Path) -> Result<String, SumoError> {
-    let out = Command::new(bin)
+    let out = sumo_command(bin)
         .arg("--version")
         .output()
         .map_err(|e| SumoError::Io {

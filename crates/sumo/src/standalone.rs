@@ -1,11 +1,12 @@
 //! Running `sumo` as a standalone process and reading its outputs.
 
 use std::path::{Path, PathBuf};
-use std::process::Command;
+use std::process::Stdio;
 use std::time::Instant;
 
 use crate::export::ExportedScenario;
 use crate::locate::SumoError;
+use crate::reaper::{SumoChild, sumo_command};
 
 /// Options of a standalone run.
 #[derive(Debug, Clone, Default)]
@@ -32,7 +33,7 @@ pub fn run(
     scenario: &ExportedScenario,
     opts: &RunOptions,
 ) -> Result<RunOutput, SumoError> {
-    let mut cmd = Command::new(sumo);
+    let mut cmd = sumo_command(sumo);
     cmd.arg("-c")
         .arg(&scenario.config)
         .args([
@@ -59,18 +60,22 @@ pub fn run(
             .arg(t)
             .args(["--device.emissions.probability", "1"]);
     }
+    cmd.stdin(Stdio::null())
+        .stdout(Stdio::null())
+        .stderr(Stdio::piped());
     let start = Instant::now();
-    let out = cmd.output().map_err(|e| SumoError::Io {
+    let io = |e: std::io::Error| SumoError::Io {
         path: sumo.display().to_string(),
-        message: format!("cannot start sumo: {e}"),
-    })?;
+        message: format!("cannot run sumo: {e}"),
+    };
+    let mut child = SumoChild::spawn(&mut cmd).map_err(io)?;
+    let (status, stderr) = child.wait_with_stderr().map_err(io)?;
     let wall_seconds = start.elapsed().as_secs_f64();
-    if !out.status.success() {
+    if !status.success() {
         return Err(SumoError::Failed(format!(
-            "{} exited with {}: {}",
+            "{} exited with {status}: {}",
             sumo.display(),
-            out.status,
-            String::from_utf8_lossy(&out.stderr).trim()
+            stderr.trim()
         )));
     }
     Ok(RunOutput {

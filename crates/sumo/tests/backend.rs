@@ -240,3 +240,45 @@ fn waiting_times_and_crossings_are_read_only_on_request() {
     assert!(crossed > 150, "{crossed}");
     assert_eq!(crossed + on_lanes, full.0);
 }
+
+#[test]
+fn a_sumo_that_never_listens_is_stopped_at_the_start_up_limit_it_reports() {
+    let s = Scenario::default_scenario();
+    let d = demand(&s);
+    let dir = tempfile::tempdir().unwrap();
+    let fake = dir.path().join("sumo");
+    let pid_file = dir.path().join("pid");
+    // answers the version check, then loads forever
+    std::fs::write(
+        &fake,
+        format!(
+            "#!/bin/sh\nif [ \"$1\" = --version ]; then echo 'Eclipse SUMO sumo 1.28.0'; exit 0; fi\necho $$ > {}\necho 'Loading net-file from ...' >&2\nexec sleep 60\n",
+            pid_file.display()
+        ),
+    )
+    .unwrap();
+    use std::os::unix::fs::PermissionsExt as _;
+    std::fs::set_permissions(&fake, std::fs::Permissions::from_mode(0o755)).unwrap();
+    let opts = SumoOptions {
+        sumo_bin: Some(fake.clone()),
+        horizon_s: 60,
+        start_timeout: Some(std::time::Duration::from_millis(1500)),
+        ..SumoOptions::default()
+    };
+    let t = std::time::Instant::now();
+    let m = SumoSim::launch(&s, &d, &opts)
+        .err()
+        .expect("never connects")
+        .to_string();
+    let took = t.elapsed().as_secs_f64();
+    // one limit for the whole start-up, not one per attempt, and the message says how long
+    assert!((1.4..3.0).contains(&took), "{took} s: {m}");
+    assert!(
+        m.contains("did not accept a TraCI connection within 1.") && m.contains("limit is 1.5 s"),
+        "{m}"
+    );
+    assert!(m.contains("Loading net-file"), "what sumo said: {m}");
+    let pid = std::fs::read_to_string(&pid_file).unwrap();
+    let alive = Path::new(&format!("/proc/{}", pid.trim())).exists();
+    assert!(!alive, "the stuck sumo {pid} was stopped");
+}
