@@ -103,28 +103,35 @@ pub fn bench(args: &BenchArgs) -> Result<()> {
     let standalone = time_it(args.repeat, args.warmup, || {
         run(&sumo, &exported, &opts).map(|_| ()).map_err(Into::into)
     })?;
-    println!(
+    outln!(
         "same day: {} ×{}, {} s, seed {}, {departed:.0} vehicles; fastest (mean) of {} runs after {} untimed",
-        inputs.day, inputs.scale, inputs.horizon_s, args.seed, args.repeat, args.warmup
-    );
-    println!(
+        inputs.day,
+        inputs.scale,
+        inputs.horizon_s,
+        args.seed,
+        args.repeat,
+        args.warmup
+    )?;
+    outln!(
         "  native engine, fixed-time     {:>9.3} s ({:.3})",
-        native.0, native.1
-    );
-    println!(
+        native.0,
+        native.1
+    )?;
+    outln!(
         "  native engine, actuated       {:>9.3} s ({:.3})",
-        native_act.0, native_act.1
-    );
-    println!(
+        native_act.0,
+        native_act.1
+    )?;
+    outln!(
         "  sumo standalone, fixed-time   {:>9.3} s ({:.3})  {} with tripinfo + emissions",
         standalone.0,
         standalone.1,
         sumo.display()
-    );
-    println!(
+    )?;
+    outln!(
         "  speed-up native vs sumo       {:>9.1}×",
         standalone.0 / native.0
-    );
+    )?;
     if args.traci {
         let backend = time_it(args.repeat, args.warmup, || {
             run_on(
@@ -138,14 +145,15 @@ pub fn bench(args: &BenchArgs) -> Result<()> {
             )
             .map(|_| ())
         })?;
-        println!(
+        outln!(
             "  SUMO backend (TraCI), actuated{:>9.3} s ({:.3})  SUMO and client on one core, the readings actuated uses",
-            backend.0, backend.1
-        );
-        println!(
+            backend.0,
+            backend.1
+        )?;
+        outln!(
             "  backend / standalone          {:>9.2}×",
             backend.0 / standalone.0
-        );
+        )?;
         // what the two choices behind that figure are worth, one run each
         let variant = |sensors: Sensors, cores: CoreSharing| -> Result<f64> {
             let opts = SumoOptions {
@@ -161,15 +169,15 @@ pub fn bench(args: &BenchArgs) -> Result<()> {
             Ok(t.elapsed().as_secs_f64())
         };
         let all = variant(Sensors::ALL, CoreSharing::OneCore)?;
-        println!(
+        outln!(
             "    with every reading subscribed{all:>9.3} s (1 run)  waiting, counts, detectors, downstream: {:.2}×",
             all / standalone.0
-        );
+        )?;
         let free = variant(Sensors::default(), CoreSharing::Free)?;
-        println!(
+        outln!(
             "    SUMO and client not pinned   {free:>9.3} s (1 run)  {:.2}×",
             free / standalone.0
-        );
+        )?;
     }
     Ok(())
 }

@@ -45,7 +45,7 @@ pub fn export_sumo(args: &ExportArgs) -> Result<()> {
         Some(&program),
         inputs.horizon_s,
     )?;
-    println!(
+    outln!(
         "wrote {} ({} ×{}, {:.0} vehicles expected, fixed-time {} s); run: sumo-gui -c {}",
         out.dir.display(),
         demand.label,
@@ -53,6 +53,6 @@ pub fn export_sumo(args: &ExportArgs) -> Result<()> {
         demand.expected_veh(inputs.horizon_s),
         green,
         out.config.display()
-    );
+    )?;
     Ok(())
 }

@@ -11,6 +11,7 @@ use greentime_study::evaluate::{evaluate, load_policy, summary};
 use greentime_study::train::{TrainSpec, train};
 
 use crate::inputs::{ScenarioArgs, parse_seeds};
+use crate::out;
 use crate::simulate::{BackendArgs, Format};
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
@@ -135,17 +136,21 @@ pub fn train_cmd(args: &TrainArgs) -> Result<()> {
             .find(|(k, _)| k == "delay_s_per_veh")
             .map(|(_, v)| *v)
     });
-    println!(
+    outln!(
         "trained {} steps in {:.1} s: simulation {:.1} s, policy during rollouts {:.1} s, learning {:.1} s",
-        outcome.num_timesteps, t.total_s, t.env_s, t.rollout_policy_s, t.update_s
-    );
+        outcome.num_timesteps,
+        t.total_s,
+        t.env_s,
+        t.rollout_policy_s,
+        t.update_s
+    )?;
     if let Some(d) = last {
-        println!("last episodes' delay {d:.2} s/veh");
+        outln!("last episodes' delay {d:.2} s/veh")?;
     }
-    println!(
+    outln!(
         "wrote {} (policy, train_log.csv, checkpoints/)",
         outcome.out.display()
-    );
+    )?;
     Ok(())
 }
 
@@ -226,8 +231,8 @@ pub fn evaluate_cmd(args: &EvaluateArgs) -> Result<()> {
     }
     let json = serde_json::Value::Object(json);
     match args.format {
-        Format::Json => println!("{}", serde_json::to_string(&json)?),
-        Format::Text => print!("{table}"),
+        Format::Json => outln!("{}", serde_json::to_string(&json)?)?,
+        Format::Text => out::print(&table)?,
     }
     if let Some(dir) = &args.out {
         std::fs::create_dir_all(dir).with_context(|| format!("cannot create {}", dir.display()))?;
@@ -297,7 +302,7 @@ pub fn curve_cmd(args: &CurveArgs) -> Result<()> {
         &series,
         &refs,
     )?;
-    println!("wrote {}", args.out.display());
+    outln!("wrote {}", args.out.display())?;
     Ok(())
 }
 
@@ -332,6 +337,6 @@ pub fn reproduce_cmd(args: &ReproduceArgs) -> Result<()> {
         sumo_bin: args.backend.sumo_bin.clone(),
     };
     let report = greentime_study::reproduce::reproduce(&spec)?;
-    println!("wrote {}", report.display());
+    outln!("wrote {}", report.display())?;
     Ok(())
 }

@@ -1,4 +1,12 @@
 //! `greentime`: simulate, tune and benchmark signal controllers on the native engine and SUMO.
+//!
+//! Exit status: 0 on success, 2 on an error (one `error: ...` line on stderr), 141 when stdout
+//! was closed by its reader, 128 + n after signal n (SIGINT 130, SIGTERM 143, SIGHUP 129).
+//! Printing goes through [`out`].
+#![deny(clippy::print_stdout, clippy::print_stderr)]
+
+#[macro_use]
+mod out;
 
 mod bench;
 mod export;
@@ -48,6 +56,7 @@ fn main() {
     // more threads spin against the simulators on a 2-core machine)
     // SAFETY: first thing in main, before any other thread exists.
     unsafe { greentime_rl::set_candle_threads(1) };
+    out::install_signal_handling();
     let cli = Cli::parse();
     let result = match cli.command {
         Command::Simulate(a) => simulate::simulate(&a),
@@ -63,7 +72,7 @@ fn main() {
         Command::LearningCurve(a) => learn::curve_cmd(&a),
     };
     if let Err(e) = result {
-        eprintln!("error: {e:#}");
-        std::process::exit(2);
+        out::error(&e);
+        std::process::exit(out::ERROR_STATUS);
     }
 }

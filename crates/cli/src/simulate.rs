@@ -9,6 +9,7 @@ use greentime_simulator::Metrics;
 use indicatif::{ProgressBar, ProgressStyle};
 
 use crate::inputs::{ScenarioArgs, parse_seeds};
+use crate::out;
 pub use greentime_study::evaluate::ThresholdRule;
 use greentime_study::evaluate::grid_search;
 pub use greentime_study::{Backend, Inputs, mean_std, run_on};
@@ -182,7 +183,7 @@ pub fn simulate(args: &SimulateArgs) -> Result<()> {
         args.seed,
     )?;
     match args.format {
-        Format::Json => println!("{}", serde_json::to_string(&run.metrics)?),
+        Format::Json => outln!("{}", serde_json::to_string(&run.metrics)?)?,
         Format::Text => print_metrics(
             &format!(
                 "{} on {} ×{} seed {} ({} backend)",
@@ -193,7 +194,7 @@ pub fn simulate(args: &SimulateArgs) -> Result<()> {
                 b.backend
             ),
             &run.metrics,
-        ),
+        )?,
     }
     if let Some(dir) = &args.out {
         write_run(dir, &run)?;
@@ -219,27 +220,33 @@ pub fn simulate(args: &SimulateArgs) -> Result<()> {
             w.flush()?;
         }
         if args.format == Format::Text {
-            println!("wrote {}", dir.display());
+            outln!("wrote {}", dir.display())?;
         }
     }
     Ok(())
 }
 
-fn print_metrics(title: &str, m: &Metrics) {
-    println!("{title}");
-    println!("  delay       {:>10.2} s/veh", m.delay_s_per_veh);
-    println!("  queue       {:>10.2} veh", m.queue_veh);
-    println!("  throughput  {:>10.0} veh", m.throughput_veh);
-    println!("  CO2         {:>10.2} g/veh", m.co2_g_per_veh);
-    println!("  fuel        {:>10.2} g/veh", m.fuel_g_per_veh);
-    println!(
-        "  mean green  {:>10.2} s ({} decisions)",
-        m.mean_green_s, m.decisions
-    );
-    println!(
-        "  simulated   {:>10.0} s in {:.3} s wall",
-        m.sim_seconds, m.wall_seconds
-    );
+fn print_metrics(title: &str, m: &Metrics) -> Result<()> {
+    out::print(&format!(
+        "{title}
+  delay       {:>10.2} s/veh
+  queue       {:>10.2} veh
+  throughput  {:>10.0} veh
+  CO2         {:>10.2} g/veh
+  fuel        {:>10.2} g/veh
+  mean green  {:>10.2} s ({} decisions)
+  simulated   {:>10.0} s in {:.3} s wall
+",
+        m.delay_s_per_veh,
+        m.queue_veh,
+        m.throughput_veh,
+        m.co2_g_per_veh,
+        m.fuel_g_per_veh,
+        m.mean_green_s,
+        m.decisions,
+        m.sim_seconds,
+        m.wall_seconds
+    ))
 }
 
 /// Writes `metrics.json`, `metrics.csv`, `hourly.csv`, `hourly.json`, `greens.csv`.
@@ -321,32 +328,40 @@ pub fn tune(args: &TuneArgs, rule: ThresholdRule) -> Result<()> {
             mean_green_s: green,
         });
     }
-    println!(
+    outln!(
         "{} threshold search on {} ×{} ({} seeds, {} s)",
         rule.name(),
         inputs.day,
         inputs.scale,
         args.seeds.len(),
         inputs.horizon_s
-    );
-    println!(
+    )?;
+    outln!(
         "{:>8} {:>16} {:>10} {:>12}",
-        "T (veh)", "delay (s/veh)", "queue", "mean green"
-    );
+        "T (veh)",
+        "delay (s/veh)",
+        "queue",
+        "mean green"
+    )?;
     for r in &rows {
-        println!(
+        outln!(
             "{:>8} {:>9.2} ± {:<5.2} {:>10.2} {:>12.2}",
-            r.threshold_veh, r.delay_s_per_veh, r.delay_std, r.queue_veh, r.mean_green_s
-        );
+            r.threshold_veh,
+            r.delay_s_per_veh,
+            r.delay_std,
+            r.queue_veh,
+            r.mean_green_s
+        )?;
     }
     let best = rows
         .iter()
         .min_by(|a, b| a.delay_s_per_veh.total_cmp(&b.delay_s_per_veh))
         .expect("non-empty grid");
-    println!(
+    outln!(
         "best T = {} (delay {:.2} s/veh)",
-        best.threshold_veh, best.delay_s_per_veh
-    );
+        best.threshold_veh,
+        best.delay_s_per_veh
+    )?;
     if let Some(p) = &args.out {
         let mut w =
             csv::Writer::from_path(p).with_context(|| format!("cannot write {}", p.display()))?;
@@ -379,19 +394,31 @@ pub fn saturation_flow(args: &SaturationArgs) -> Result<()> {
     let b = &args.backend;
     let (setup, table) =
         greentime_study::saturation::measure_on(&scenario, b.backend, b.sumo_bin.as_deref())?;
-    println!(
+    outln!(
         "saturation flow on the {} backend: {} veh/h per lane arriving, {} s greens, first {} s of each left out, {} s",
-        b.backend, setup.demand_veh_per_h, setup.green_s, setup.startup_s, setup.horizon_s
-    );
-    println!(
+        b.backend,
+        setup.demand_veh_per_h,
+        setup.green_s,
+        setup.startup_s,
+        setup.horizon_s
+    )?;
+    outln!(
         "{:>8} {:>14} {:>12} {:>10} {:>9}",
-        "lane", "veh/h green", "headway s", "vehicles", "seconds"
-    );
+        "lane",
+        "veh/h green",
+        "headway s",
+        "vehicles",
+        "seconds"
+    )?;
     for r in &table {
-        println!(
+        outln!(
             "{:>8} {:>14.0} {:>12.3} {:>10} {:>9}",
-            r.lane, r.veh_per_h, r.headway_s, r.vehicles, r.seconds
-        );
+            r.lane,
+            r.veh_per_h,
+            r.headway_s,
+            r.vehicles,
+            r.seconds
+        )?;
     }
     if let Some(p) = &args.out {
         let mut w =

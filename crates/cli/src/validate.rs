@@ -11,6 +11,7 @@ use indicatif::{ProgressBar, ProgressStyle};
 use rayon::prelude::*;
 
 use crate::inputs::{ScenarioArgs, parse_seeds};
+use crate::out;
 use crate::simulate::{Backend, ControllerArgs, ControllerKind, mean_std, run_on};
 
 #[derive(Debug, Clone, Args)]
@@ -252,11 +253,11 @@ pub fn validate(args: &ValidateArgs) -> Result<()> {
     std::fs::write(args.out.join("validation.md"), &md)
         .with_context(|| format!("cannot write into {}", args.out.display()))?;
     std::fs::write(args.out.join("validation.csv"), csv.into_inner()?)?;
-    print!("{md}");
-    println!(
+    out::print(&md)?;
+    outln!(
         "wrote {}/validation.md and validation.csv",
         args.out.display()
-    );
+    )?;
     if failures > 0 {
         anyhow::bail!("{failures} checks FAIL");
     }

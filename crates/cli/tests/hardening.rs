@@ -1,0 +1,253 @@
+//! The command line under hostile conditions: closed or full stdout, signals while SUMO starts.
+
+use std::path::{Path, PathBuf};
+use std::process::{Command, Stdio};
+use std::time::{Duration, Instant};
+
+fn greentime() -> Command {
+    Command::new(env!("CARGO_BIN_EXE_greentime"))
+}
+
+const POLICY: &str = concat!(
+    env!("CARGO_MANIFEST_DIR"),
+    "/../../policies/weekday-per-second"
+);
+
+/// Commands that print to stdout, each quick.
+fn printing_commands(out: &Path) -> Vec<Vec<String>> {
+    let s = |v: &[&str]| v.iter().map(|x| x.to_string()).collect::<Vec<_>>();
+    vec![
+        s(&["simulate", "--horizon", "900"]),
+        s(&["simulate", "--horizon", "900", "--format", "json"]),
+        s(&[
+            "evaluate",
+            "--policy",
+            POLICY,
+            "--seeds",
+            "0",
+            "--horizon",
+            "900",
+        ]),
+        s(&[
+            "export-sumo",
+            "--horizon",
+            "900",
+            "--out",
+            out.to_str().unwrap(),
+        ]),
+    ]
+}
+
+#[test]
+fn a_closed_stdout_ends_quietly_with_status_141() {
+    let dir = tempfile::tempdir().unwrap();
+    for args in printing_commands(&dir.path().join("export")) {
+        let mut child = greentime()
+            .args(&args)
+            .stdout(Stdio::piped())
+            .stderr(Stdio::piped())
+            .spawn()
+            .unwrap();
+        // the reader goes away before anything is written
+        drop(child.stdout.take());
+        let out = child.wait_with_output().unwrap();
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert_eq!(out.status.code(), Some(141), "{args:?}: {err}");
+        assert!(err.is_empty(), "{args:?}: quiet, not {err:?}");
+    }
+}
+
+#[test]
+fn a_full_stdout_is_one_error_naming_stdout() {
+    let dir = tempfile::tempdir().unwrap();
+    for args in printing_commands(&dir.path().join("export")) {
+        let full = std::fs::OpenOptions::new()
+            .write(true)
+            .open("/dev/full")
+            .unwrap();
+        let out = greentime().args(&args).stdout(full).output().unwrap();
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert_eq!(out.status.code(), Some(2), "{args:?}: {err}");
+        assert!(!err.contains("panicked"), "{args:?}: {err}");
+        assert_eq!(err.trim().lines().count(), 1, "{args:?}: {err}");
+        assert!(
+            err.contains("stdout") && err.contains("No space left"),
+            "{args:?}: {err}"
+        );
+    }
+}
+
+/// (pid, parent pid, command line) of every process.
+fn processes() -> Vec<(u32, u32, String)> {
+    let mut out = Vec::new();
+    for e in std::fs::read_dir("/proc").unwrap().flatten() {
+        let Ok(pid) = e.file_name().to_string_lossy().parse::<u32>() else {
+            continue;
+        };
+        let stat = std::fs::read_to_string(e.path().join("stat")).unwrap_or_default();
+        // pid (comm) state ppid ...: comm may hold spaces, so split after the last ')'
+        let after = stat.rsplit_once(')').map_or("", |(_, r)| r);
+        let mut fields = after.split_whitespace();
+        let state = fields.next().unwrap_or("");
+        let ppid = fields.next().and_then(|p| p.parse().ok()).unwrap_or(0);
+        if state == "Z" {
+            continue; // exited, waiting to be reaped: not running
+        }
+        let cmdline = std::fs::read(e.path().join("cmdline")).unwrap_or_default();
+        let cmdline = String::from_utf8_lossy(&cmdline).replace('\0', " ");
+        out.push((pid, ppid, cmdline));
+    }
+    out
+}
+
+/// Running processes whose command line names `dir` (the temporary folders of one run).
+fn naming(dir: &Path) -> Vec<(u32, u32, String)> {
+    let d = dir.to_str().unwrap();
+    processes()
+        .into_iter()
+        .filter(|(_, _, c)| c.contains(d))
+        .collect()
+}
+
+/// xorshift64*, seeded from the clock (the seed is printed on failure).
+struct Rng(u64);
+
+impl Rng {
+    fn below(&mut self, n: u64) -> u64 {
+        self.0 ^= self.0 >> 12;
+        self.0 ^= self.0 << 25;
+        self.0 ^= self.0 >> 27;
+        self.0.wrapping_mul(0x2545_F491_4F6C_DD1D) % n
+    }
+}
+
+fn wait_until(limit: Duration, mut done: impl FnMut() -> bool) -> bool {
+    let end = Instant::now() + limit;
+    while Instant::now() < end {
+        if done() {
+            return true;
+        }
+        std::thread::sleep(Duration::from_millis(2));
+    }
+    done()
+}
+
+#[test]
+fn killing_greentime_while_sumo_starts_leaves_no_sumo_and_sigterm_no_folder() {
+    let seed = std::time::SystemTime::now()
+        .duration_since(std::time::UNIX_EPOCH)
+        .unwrap()
+        .as_nanos() as u64
+        | 1;
+    let mut rng = Rng(seed);
+    let base = tempfile::tempdir().unwrap();
+    let started = Instant::now();
+    let mut sumo_seen = 0;
+    for trial in 0..20 {
+        let tmp: PathBuf = base.path().join(format!("t{trial}"));
+        std::fs::create_dir(&tmp).unwrap();
+        let term = trial % 2 == 0;
+        let mut child = greentime()
+            .args([
+                "simulate",
+                "--backend",
+                "sumo",
+                "--horizon",
+                "3600",
+                "--format",
+                "json",
+            ])
+            .env("TMPDIR", &tmp)
+            .stdout(Stdio::null())
+            .stderr(Stdio::null())
+            .spawn()
+            .unwrap();
+        let pid = child.id();
+        // half the trials: a moment after greentime starts (finding sumo, writing its files,
+        // sumo loading, connecting); the other half: a moment after sumo was started
+        let ctx = format!("seed {seed}, trial {trial}");
+        if trial % 4 < 2 {
+            std::thread::sleep(Duration::from_millis(rng.below(450)));
+        } else {
+            let up = wait_until(Duration::from_secs(10), || {
+                naming(&tmp)
+                    .iter()
+                    .any(|(_, _, c)| c.contains("--remote-port"))
+            });
+            assert!(up, "{ctx}: sumo never started");
+            std::thread::sleep(Duration::from_millis(rng.below(150)));
+        }
+        let children: Vec<u32> = processes()
+            .into_iter()
+            .filter(|(_, ppid, c)| *ppid == pid && c.contains("sumo"))
+            .map(|(p, _, _)| p)
+            .collect();
+        sumo_seen += children.len();
+        let sig = if term { libc::SIGTERM } else { libc::SIGKILL };
+        // SAFETY: a signal to our own child
+        unsafe { libc::kill(pid as libc::pid_t, sig) };
+        let status = child.wait().unwrap();
+        use std::os::unix::process::ExitStatusExt as _;
+        if term {
+            // the run may have got as far as connecting, never to the end of the hour
+            assert_eq!(status.code(), Some(143), "{ctx}: {status}");
+        } else {
+            assert_eq!(status.signal(), Some(libc::SIGKILL), "{ctx}: {status}");
+        }
+        let gone = wait_until(Duration::from_secs(3), || {
+            naming(&tmp).is_empty()
+                && children
+                    .iter()
+                    .all(|c| !processes().iter().any(|(p, _, _)| p == c))
+        });
+        if !gone {
+            let left = naming(&tmp);
+            for (p, _, _) in &left {
+                // SAFETY: ends a process this test's greentime left behind
+                unsafe { libc::kill(*p as libc::pid_t, libc::SIGKILL) };
+            }
+            panic!(
+                "{ctx}: left behind after {}: {left:?}",
+                if term { "SIGTERM" } else { "SIGKILL" }
+            );
+        }
+        if term {
+            let left: Vec<_> = std::fs::read_dir(&tmp).unwrap().flatten().collect();
+            assert!(left.is_empty(), "{ctx}: temporary folders left: {left:?}");
+        }
+    }
+    // the trials did catch sumo starting
+    assert!(
+        sumo_seen >= 8,
+        "seed {seed}: sumo seen in {sumo_seen} trials"
+    );
+    assert!(started.elapsed() < Duration::from_secs(60));
+}
+
+#[test]
+fn a_sumo_home_pointing_nowhere_is_an_error_naming_it() {
+    let out = greentime()
+        .args(["simulate", "--backend", "sumo", "--horizon", "60"])
+        .env("SUMO_HOME", "/nonexistent/sumo-home")
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(2), "{err}");
+    assert!(
+        err.contains("SUMO_HOME is /nonexistent/sumo-home, which is not a directory"),
+        "{err}"
+    );
+    // a SUMO_HOME without a sumo in it: a warning, then the other places
+    let dir = tempfile::tempdir().unwrap();
+    let out = greentime()
+        .args(["simulate", "--backend", "sumo", "--horizon", "60"])
+        .env("SUMO_HOME", dir.path())
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(0), "{err}");
+    assert!(
+        err.contains("warning: SUMO_HOME is") && err.contains("is not a runnable sumo"),
+        "{err}"
+    );
+}
