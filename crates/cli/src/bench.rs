@@ -82,7 +82,7 @@ pub fn bench(args: &BenchArgs) -> Result<()> {
         .map(|_| ())
     })?;
     // sumo standalone on the same day: same arrivals, the fixed-time plan as a static program
-    let dir = tempfile::tempdir()?;
+    let dir = greentime_sumo::reaper::TempFolder::new()?;
     let demand = inputs.demand(args.seed)?;
     let arrivals = ArrivalStream::new(demand.clone(), args.seed).collect(inputs.horizon_s);
     let exported = export_scenario(

@@ -39,16 +39,15 @@ impl ScenarioArgs {
             Some(p) => Counts::from_file(p, &scenario)?,
             None => Counts::default_counts(&scenario),
         };
-        if self.horizon == 0 {
-            anyhow::bail!("--horizon: 0 s; expected a positive number of seconds (86400 = 24 h)");
-        }
-        Ok(Inputs {
+        let inputs = Inputs {
             scenario,
             counts,
             day,
             scale,
             horizon_s: self.horizon,
-        })
+        };
+        inputs.check()?;
+        Ok(inputs)
     }
 }
 

@@ -251,3 +251,100 @@ fn a_sumo_home_pointing_nowhere_is_an_error_naming_it() {
         "{err}"
     );
 }
+
+/// Runs greentime; (exit code, stderr, peak resident memory in bytes, seconds).
+fn run_measured(args: &[&str]) -> (Option<i32>, String, u64, f64) {
+    let dir = tempfile::tempdir().unwrap();
+    let err_path = dir.path().join("stderr");
+    let t = Instant::now();
+    #[allow(clippy::zombie_processes)] // reaped by wait4 below
+    let child = greentime()
+        .args(args)
+        .stdout(Stdio::null())
+        .stderr(std::fs::File::create(&err_path).unwrap())
+        .spawn()
+        .unwrap();
+    let pid = child.id() as libc::pid_t;
+    let (done_tx, done_rx) = std::sync::mpsc::channel::<()>();
+    // a run that does not end within 30 s is killed (the test then fails on its status)
+    let watchdog = std::thread::spawn(move || {
+        if done_rx.recv_timeout(Duration::from_secs(30)).is_err() {
+            // SAFETY: our own child, not yet waited for
+            unsafe { libc::kill(pid, libc::SIGKILL) };
+        }
+    });
+    let mut status = 0;
+    // SAFETY: wait4 on our own child; rusage is plain data
+    let mut usage: libc::rusage = unsafe { std::mem::zeroed() };
+    let r = unsafe { libc::wait4(child.id() as libc::pid_t, &mut status, 0, &mut usage) };
+    assert!(r > 0);
+    let _ = done_tx.send(());
+    watchdog.join().unwrap();
+    let code = libc::WIFEXITED(status).then(|| libc::WEXITSTATUS(status));
+    let err = std::fs::read_to_string(&err_path).unwrap();
+    // ru_maxrss is in KiB on Linux
+    (
+        code,
+        err,
+        usage.ru_maxrss as u64 * 1024,
+        t.elapsed().as_secs_f64(),
+    )
+}
+
+#[test]
+fn demand_near_the_cap_runs_in_bounded_memory_and_past_it_is_refused_at_once() {
+    const GIB: u64 = 1 << 30;
+    // the first hour of the weekday at ×780: ~398,000 vehicles, almost all waiting to enter
+    let (code, err, rss, _) = run_measured(&["simulate", "--horizon", "3600", "--scale", "780"]);
+    assert_eq!(code, Some(0), "{err}");
+    assert!(rss < 2 * GIB, "{rss} bytes");
+    let dir = tempfile::tempdir().unwrap();
+    let big = dir.path().join("big.csv");
+    let week = include_str!("../../../data/second-ring-road-week.csv");
+    let mut lines: Vec<String> = week.lines().map(str::to_string).collect();
+    let mut cells: Vec<&str> = lines[5].split(',').collect();
+    cells[9] = "1000000000000";
+    lines[5] = cells.join(",");
+    std::fs::write(&big, lines.join("\n")).unwrap();
+    for (args, needle) in [
+        (
+            vec!["simulate", "--scale", "1e9"],
+            "at most 400000 vehicles per run",
+        ),
+        (
+            vec!["simulate", "--scale", "800", "--horizon", "3600"],
+            "at most 400000 vehicles per run",
+        ),
+        (
+            vec!["simulate", "--counts", big.to_str().unwrap()],
+            "big.csv",
+        ),
+        (
+            vec!["simulate", "--horizon", "4294967295"],
+            "longer than the day the counts describe",
+        ),
+        (
+            vec!["simulate", "--horizon", "172800"],
+            "expected at most 86400",
+        ),
+        (
+            vec![
+                "train",
+                "--scale",
+                "1e9",
+                "--out",
+                dir.path().to_str().unwrap(),
+            ],
+            "at most 400000 vehicles per run",
+        ),
+    ] {
+        let (code, err, rss, secs) = run_measured(&args);
+        assert_eq!(code, Some(2), "{args:?}: {err}");
+        assert!(err.contains(needle), "{args:?}: {err}");
+        assert_eq!(err.trim().lines().count(), 1, "{args:?}: {err}");
+        assert!(
+            rss < GIB / 4 && secs < 5.0,
+            "{args:?}: {rss} bytes, {secs} s"
+        );
+    }
+}

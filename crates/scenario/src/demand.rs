@@ -12,7 +12,15 @@ use crate::scenario::Scenario;
 /// The default one-week counts (synthetic; see `data/README.md`).
 pub const DEFAULT_COUNTS_CSV: &str = include_str!("../../../data/second-ring-road-week.csv");
 
-const DAY_S: u32 = 86_400;
+/// The day counts describe, s: every day's rows run from 00:00 to 24:00, so no run is longer.
+pub const DAY_S: u32 = 86_400;
+
+/// The most vehicles one run may expect. Every vehicle that cannot enter the network yet waits
+/// in an insertion backlog, so the demand bounds the backlog: ~16 bytes a vehicle in the native
+/// engine, ~3.5 KB in SUMO (measured with SUMO 1.28), ~0.2 KB of route file on the SUMO
+/// backend. 400,000 keeps a run under ~1.5 GB even if no vehicle ever entered; it is 11 times
+/// the default weekday (36,300 vehicles), far beyond any intersection's capacity.
+pub const MAX_VEHICLES_PER_RUN: f64 = 400_000.0;
 
 /// A day of the week, Sunday first (the Gulf work week is Sunday–Thursday).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord, Hash)]
@@ -128,6 +136,93 @@ fn parse_hhmm(s: &str) -> Option<u32> {
     (m < 60).then_some(h * 3600 + m * 60)
 }
 
+fn hhmm(s: u32) -> String {
+    format!("{:02}:{:02}", s / 3600, s / 60 % 60)
+}
+
+/// Every day's rows start at 00:00 and follow each other at the file's one interval length up
+/// to 24:00: a row that is missing would otherwise stretch the row before it over its time
+/// (spreading that row's count thinner, losing the missing row's traffic) and a day that
+/// starts late would get no traffic before its first row.
+fn check_intervals(
+    days: &BTreeMap<Day, Vec<IntervalCounts>>,
+    lines: &BTreeMap<Day, Vec<usize>>,
+    err: &dyn Fn(usize, Option<&str>, String) -> ScenarioError,
+) -> Result<(), ScenarioError> {
+    // the interval length: the most common gap between rows (the smallest of a tie); one row
+    // a day counts the whole day
+    let mut gaps: BTreeMap<u32, usize> = BTreeMap::new();
+    for list in days.values() {
+        for w in list.windows(2) {
+            *gaps.entry(w[1].start_s - w[0].start_s).or_default() += 1;
+        }
+    }
+    let step = gaps
+        .iter()
+        .max_by(|a, b| a.1.cmp(b.1).then(b.0.cmp(a.0)))
+        .map_or(DAY_S, |(&g, _)| g);
+    let every = format!(
+        "each day needs one row every {} min from 00:00 to {}",
+        step / 60,
+        hhmm(DAY_S.saturating_sub(step))
+    );
+    for (day, list) in days {
+        let at = &lines[day];
+        let first = &list[0];
+        if first.start_s != 0 {
+            return Err(err(
+                at[0],
+                Some("start"),
+                format!(
+                    "{}'s first row starts at {}, so the day would have no traffic before it; {every}",
+                    day.name(),
+                    hhmm(first.start_s)
+                ),
+            ));
+        }
+        for (i, w) in list.windows(2).enumerate() {
+            let gap = w[1].start_s - w[0].start_s;
+            if gap != step {
+                let what = if gap > step {
+                    format!(
+                        "the {} row is missing (it would stretch the {} row over its time)",
+                        hhmm(w[0].start_s + step),
+                        hhmm(w[0].start_s)
+                    )
+                } else {
+                    format!("it comes {} min after the previous row", gap / 60)
+                };
+                return Err(err(
+                    at[i + 1],
+                    Some("start"),
+                    format!(
+                        "{} jumps from {} to {}, but this file's rows are {} min apart: {what}; {every}",
+                        day.name(),
+                        hhmm(w[0].start_s),
+                        hhmm(w[1].start_s),
+                        step / 60
+                    ),
+                ));
+            }
+        }
+        let last = list.last().expect("a day has rows");
+        if last.start_s + step != DAY_S {
+            return Err(err(
+                *at.last().expect("a day has rows"),
+                Some("start"),
+                format!(
+                    "{}'s last row starts at {}, but with rows {} min apart the day's last row starts at {} (rows missing at the end of the day?); {every}",
+                    day.name(),
+                    hhmm(last.start_s),
+                    step / 60,
+                    hhmm(DAY_S - step)
+                ),
+            ));
+        }
+    }
+    Ok(())
+}
+
 impl Counts {
     /// The default week of counts for the default scenario's movements.
     pub fn default_counts(scenario: &Scenario) -> Counts {
@@ -207,6 +302,8 @@ impl Counts {
         }
 
         let mut days: BTreeMap<Day, Vec<IntervalCounts>> = BTreeMap::new();
+        // the line of each row, per day
+        let mut lines: BTreeMap<Day, Vec<usize>> = BTreeMap::new();
         for rec in reader.records() {
             let rec = rec.map_err(|e| {
                 let line = e.position().map(|p| p.line() as usize).unwrap_or(0);
@@ -267,6 +364,7 @@ impl Counts {
                 end_s: DAY_S,
                 veh,
             });
+            lines.entry(day).or_default().push(line);
         }
         if days.is_empty() {
             return Err(err(
@@ -275,6 +373,7 @@ impl Counts {
                 "no data rows; expected one row per day and interval".into(),
             ));
         }
+        check_intervals(&days, &lines, &err)?;
         let mut h = crate::Fnv::default();
         h.write(text.as_bytes());
         Ok(Counts {
@@ -403,7 +502,42 @@ pub fn check_scale(scale: f64) -> Result<f64, ScenarioError> {
     }
 }
 
+/// Checks a run's length (`--horizon`): at least a second, at most the counts' day.
+pub fn check_horizon(horizon_s: u32, counts_origin: &str) -> Result<u32, ScenarioError> {
+    if horizon_s == 0 {
+        return Err(ScenarioError::Option {
+            option: "--horizon".into(),
+            message: "0 s; expected a positive number of seconds (86400 = 24 h)".into(),
+        });
+    }
+    if horizon_s > DAY_S {
+        return Err(ScenarioError::Option {
+            option: "--horizon".into(),
+            message: format!(
+                "{horizon_s} s is longer than the day the counts describe ({DAY_S} s = 24 h): the counts in {counts_origin} give the rates from 00:00 to 24:00, and the run would go on without traffic; expected at most {DAY_S}"
+            ),
+        });
+    }
+    Ok(horizon_s)
+}
+
 impl Demand {
+    /// Refuses a demand that expects more than [`MAX_VEHICLES_PER_RUN`] vehicles in
+    /// `[0, horizon_s)`; `counts_origin` names the counts in the message.
+    pub fn check_size(&self, horizon_s: u32, counts_origin: &str) -> Result<(), ScenarioError> {
+        let n = self.expected_veh(horizon_s);
+        if n <= MAX_VEHICLES_PER_RUN {
+            return Ok(());
+        }
+        Err(ScenarioError::Option {
+            option: "--scale".into(),
+            message: format!(
+                "{} ×{} expects {n:.0} vehicles in {horizon_s} s; greentime runs at most {MAX_VEHICLES_PER_RUN} vehicles per run (11 times the default weekday; each vehicle that cannot enter yet is held in memory); lower --scale or check the counts in {counts_origin}",
+                self.label, self.scale
+            ),
+        })
+    }
+
     /// Demand of a day profile at `scale`: each movement's count is split evenly over its lanes.
     pub fn new(
         scenario: &Scenario,

@@ -13,7 +13,8 @@ pub mod vtype;
 
 pub use arrivals::{Arrival, ArrivalStream};
 pub use demand::{
-    Counts, Day, DayProfile, DaySpec, Demand, DemandInterval, Flow, IntervalCounts, check_scale,
+    Counts, DAY_S, Day, DayProfile, DaySpec, Demand, DemandInterval, Flow, IntervalCounts,
+    MAX_VEHICLES_PER_RUN, check_horizon, check_scale,
 };
 pub use error::ScenarioError;
 pub use net::{Connection, Lane, LaneId, Net};

@@ -274,3 +274,138 @@ fn detector_too_close_to_a_lane_end() {
     let m = scenario_err(|t| t.replace("detector_gap_s = 2.0", "detector_gap_s = -1"));
     assert_has(&m, &["detector_gap_s", "expected seconds >= 0"]);
 }
+
+/// `n` rows of `day` from `start` every `step_min` minutes, each with one vehicle per movement.
+fn rows(day: &str, start_min: u32, step_min: u32, n: u32) -> String {
+    (0..n)
+        .map(|i| {
+            let t = start_min + i * step_min;
+            format!(
+                "{day},{:02}:{:02},1,1,1,1,1,1,1,1,1,1,1,1\n",
+                t / 60,
+                t % 60
+            )
+        })
+        .collect()
+}
+
+#[test]
+fn a_missing_row_is_an_error_not_a_stretched_interval() {
+    // 02:00 missing from an hourly day
+    let mut day = rows("sun", 0, 60, 2);
+    day += &rows("sun", 180, 60, 21);
+    let m = counts_err(&format!("{HEADER}\n{day}"));
+    assert_has(
+        &m,
+        &[
+            "my.csv",
+            "line 4",
+            "column `start`",
+            "sun jumps from 01:00 to 03:00",
+            "60 min apart",
+            "the 02:00 row is missing",
+            "one row every 60 min from 00:00 to 23:00",
+        ],
+    );
+    // the day's last row missing
+    let m = counts_err(&format!("{HEADER}\n{}", rows("sun", 0, 60, 23)));
+    assert_has(
+        &m,
+        &[
+            "line 24",
+            "sun's last row starts at 22:00",
+            "starts at 23:00",
+        ],
+    );
+    // an extra row between two others
+    let mut day = rows("sun", 0, 60, 3);
+    day += "sun,02:30,1,1,1,1,1,1,1,1,1,1,1,1\n";
+    day += &rows("sun", 180, 60, 21);
+    let m = counts_err(&format!("{HEADER}\n{day}"));
+    assert_has(
+        &m,
+        &["line 5", "sun jumps from 02:00 to 02:30", "30 min after"],
+    );
+}
+
+#[test]
+fn a_day_without_a_midnight_row_is_an_error() {
+    let m = counts_err(&format!("{HEADER}\n{}", rows("mon", 60, 60, 23)));
+    assert_has(
+        &m,
+        &[
+            "my.csv",
+            "line 2",
+            "column `start`",
+            "mon's first row starts at 01:00",
+            "no traffic before it",
+        ],
+    );
+}
+
+#[test]
+fn evenly_spaced_rows_of_any_length_are_valid() {
+    let s = Scenario::default_scenario();
+    for (step, n) in [(15, 96), (60, 24), (24 * 60, 1)] {
+        let text = format!(
+            "{HEADER}\n{}{}",
+            rows("sun", 0, step, n),
+            rows("fri", 0, step, n)
+        );
+        let c = Counts::parse(&text, "ok.csv", &s).unwrap();
+        let p = c
+            .profile(DaySpec::One(greentime_scenario::Day::Fri), || 0)
+            .unwrap();
+        assert_eq!(p.intervals.len() as u32, n);
+        assert_eq!(p.intervals.last().unwrap().end_s, 86_400);
+    }
+}
+
+#[test]
+fn demand_and_horizon_are_bounded() {
+    use greentime_scenario::{MAX_VEHICLES_PER_RUN, check_horizon};
+    let s = Scenario::default_scenario();
+    let c = Counts::default_counts(&s);
+    let p = c.profile(DaySpec::AverageWeekday, || 0).unwrap();
+    let fine = Demand::new(&s, &p, 10.0).unwrap();
+    assert!(fine.check_size(86_400, "week.csv").is_ok());
+    let huge = Demand::new(&s, &p, 1e9).unwrap();
+    let m = huge.check_size(86_400, "week.csv").unwrap_err().to_string();
+    assert_has(
+        &m,
+        &[
+            "--scale",
+            "weekday ×1000000000",
+            "36281400000000 vehicles in 86400 s",
+            "at most 400000 vehicles per run",
+            "week.csv",
+        ],
+    );
+    // the bound counts the horizon only
+    let short = (MAX_VEHICLES_PER_RUN / fine.expected_veh(3600) * 10.0).floor() * 0.99;
+    assert!(
+        Demand::new(&s, &p, short)
+            .unwrap()
+            .check_size(3600, "w")
+            .is_ok()
+    );
+    assert!(
+        Demand::new(&s, &p, short)
+            .unwrap()
+            .check_size(86_400, "w")
+            .is_err()
+    );
+    assert_eq!(check_horizon(86_400, "w").unwrap(), 86_400);
+    let m = check_horizon(172_800, "week.csv").unwrap_err().to_string();
+    assert_has(
+        &m,
+        &[
+            "--horizon",
+            "172800 s is longer than the day",
+            "week.csv",
+            "at most 86400",
+        ],
+    );
+    let m = check_horizon(0, "week.csv").unwrap_err().to_string();
+    assert_has(&m, &["--horizon", "positive"]);
+}

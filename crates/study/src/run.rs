@@ -7,7 +7,7 @@ use std::str::FromStr;
 use anyhow::Result;
 use greentime_control::{Controller, DayRun, Webster, run_day};
 use greentime_engine::{Departures, Engine, EngineConfig};
-use greentime_scenario::{Counts, DayProfile, DaySpec, Demand, Scenario};
+use greentime_scenario::{Counts, Day, DayProfile, DaySpec, Demand, Scenario, check_horizon};
 use greentime_simulator::Sensors;
 use greentime_sumo::{SumoOptions, SumoSim};
 
@@ -67,10 +67,30 @@ impl Inputs {
         }
     }
 
-    /// The demand of one run; `seed` picks the day of a `weekdays` mix.
+    /// The demand of one run; `seed` picks the day of a `weekdays` mix. Refuses a horizon
+    /// past the counts' day and a demand of more than
+    /// [`greentime_scenario::MAX_VEHICLES_PER_RUN`] vehicles.
     pub fn demand(&self, seed: u64) -> Result<Demand> {
+        check_horizon(self.horizon_s, &self.counts.origin)?;
         let profile = self.counts.profile(self.day, || (seed % 5) as usize)?;
-        Ok(Demand::new(&self.scenario, &profile, self.scale)?)
+        let demand = Demand::new(&self.scenario, &profile, self.scale)?;
+        demand.check_size(self.horizon_s, &self.counts.origin)?;
+        Ok(demand)
+    }
+
+    /// Checks what [`Inputs::demand`] checks for every day a run may draw, before any run.
+    pub fn check(&self) -> Result<()> {
+        check_horizon(self.horizon_s, &self.counts.origin)?;
+        let days: Vec<DaySpec> = match self.day {
+            DaySpec::WeekdayMix => Day::WEEKDAYS.into_iter().map(DaySpec::One).collect(),
+            d => vec![d],
+        };
+        for day in days {
+            let profile = self.counts.profile(day, || 0)?;
+            Demand::new(&self.scenario, &profile, self.scale)?
+                .check_size(self.horizon_s, &self.counts.origin)?;
+        }
+        Ok(())
     }
 
     /// The same inputs on another day or scale.
