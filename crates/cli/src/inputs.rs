@@ -1,6 +1,6 @@
 //! Turning command-line options into a scenario, counts and demand.
 
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 
 use anyhow::Result;
 use clap::Args;
@@ -27,8 +27,30 @@ pub struct ScenarioArgs {
     pub horizon: u32,
 }
 
+/// Reads a scenario file (or the embedded one) and prints its warnings.
+pub fn load_scenario(path: Option<&Path>) -> Result<Scenario> {
+    let scenario = match path {
+        Some(p) => Scenario::from_file(p)?,
+        None => Scenario::default_scenario(),
+    };
+    for w in &scenario.warnings {
+        crate::out::warn(w);
+    }
+    Ok(scenario)
+}
+
 impl ScenarioArgs {
+    /// The inputs, checked, with the scenario's warnings printed.
     pub fn load(&self) -> Result<Inputs> {
+        let inputs = self.load_quiet()?;
+        for w in &inputs.scenario.warnings {
+            crate::out::warn(w);
+        }
+        Ok(inputs)
+    }
+
+    /// [`ScenarioArgs::load`] without printing the warnings (for repeated loads).
+    pub fn load_quiet(&self) -> Result<Inputs> {
         let day: DaySpec = self.day.parse()?;
         let scale = check_scale(self.scale)?;
         let scenario = match &self.scenario {

@@ -5,7 +5,7 @@
 //!   status [`BROKEN_PIPE_STATUS`] = 141 = 128 + SIGPIPE, what a shell reports for a program
 //!   killed by SIGPIPE (Rust ignores the signal, so the write fails with EPIPE instead);
 //!   any other failure (a full disk: `> /dev/full`) is an error naming stdout, reported once.
-//! * stderr: [`error`] never fails (a closed stderr loses the message, nothing more).
+//! * stderr: [`warn`] and [`error`] never fail (a closed stderr loses the message, nothing more).
 //! * Signals: [`install_signal_handling`] makes SIGINT, SIGTERM and SIGHUP kill the live `sumo`
 //!   children and remove the temporary folders, then exit with 128 + the signal's number
 //!   (130, 143, 129).
@@ -34,6 +34,11 @@ macro_rules! outln {
     ($($arg:tt)*) => {
         $crate::out::print(&format!("{}\n", format_args!($($arg)*)))
     };
+}
+
+/// A warning on stderr.
+pub fn warn(message: &str) {
+    let _ = writeln!(std::io::stderr(), "warning: {message}");
 }
 
 /// The error that ends a command, on stderr.

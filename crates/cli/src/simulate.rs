@@ -387,10 +387,7 @@ pub struct SaturationArgs {
 
 /// `saturation-flow`: every lane's discharge rate from a standing queue, on one backend.
 pub fn saturation_flow(args: &SaturationArgs) -> Result<()> {
-    let scenario = match &args.scenario {
-        Some(p) => greentime_scenario::Scenario::from_file(p)?,
-        None => greentime_scenario::Scenario::default_scenario(),
-    };
+    let scenario = crate::inputs::load_scenario(args.scenario.as_deref())?;
     let b = &args.backend;
     let (setup, table) =
         greentime_study::saturation::measure_on(&scenario, b.backend, b.sumo_bin.as_deref())?;

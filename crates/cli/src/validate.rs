@@ -143,11 +143,16 @@ pub fn validate(args: &ValidateArgs) -> Result<()> {
             scale: case.scale,
             horizon,
         }
-        .load()
+        .load_quiet()
     };
     // fail early on bad inputs, before starting any simulator
-    for c in &cases {
-        inputs_for(c)?;
+    for (i, c) in cases.iter().enumerate() {
+        let inputs = inputs_for(c)?;
+        if i == 0 {
+            for w in &inputs.scenario.warnings {
+                out::warn(w);
+            }
+        }
         let _: DaySpec = c.day.parse()?;
     }
     let results: Vec<Result<(usize, Backend, u64, Metrics)>> = pool.install(|| {

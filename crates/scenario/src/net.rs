@@ -49,8 +49,12 @@ pub struct Connection {
 pub struct Net {
     pub lanes: Vec<Lane>,
     pub connections: Vec<Connection>,
-    /// Traffic-light ids with the number of links each controls (max link index + 1).
+    /// Traffic-light ids with the number of links each controls (max link index + 1); each
+    /// has a `<tlLogic>` whose states have that many characters.
     pub traffic_lights: Vec<(String, usize)>,
+    /// Pairs of link indices `(tl, i, j)`, `i < j`, whose paths conflict: the junction's
+    /// `<request index=.. foes=..>` rows (empty for a junction without them).
+    pub link_foes: Vec<(String, usize, usize)>,
     lane_index: HashMap<String, LaneId>,
 }
 
@@ -66,10 +70,18 @@ impl Net {
 
     /// Parses the text of a `.net.xml`; `origin` names it in errors.
     pub fn parse(text: &str, origin: &str) -> Result<Net, ScenarioError> {
-        let doc = roxmltree::Document::parse(text).map_err(|e| ScenarioError::Net {
-            path: origin.to_string(),
-            line: Some(e.pos().row as usize),
-            message: format!("not well-formed XML ({e}); expected a SUMO .net.xml file"),
+        let doc = roxmltree::Document::parse(text).map_err(|e| match e {
+            // the position roxmltree gives is not where the text stops
+            roxmltree::Error::UnexpectedEndOfStream => ScenarioError::Net {
+                path: origin.to_string(),
+                line: Some(text.lines().count().max(1)),
+                message: "the file ends in the middle of the XML (truncated?); expected a complete SUMO .net.xml file".into(),
+            },
+            e => ScenarioError::Net {
+                path: origin.to_string(),
+                line: Some(e.pos().row as usize),
+                message: format!("not well-formed XML ({e}); expected a SUMO .net.xml file"),
+            },
         })?;
         let root = doc.root_element();
         if root.tag_name().name() != "net" {
@@ -170,8 +182,34 @@ impl Net {
                     .copied()
                     .ok_or_else(|| err(n, format!("connection refers to unknown lane `{id}`")))
             };
+        // each traffic light's program: (id, characters of its states, its element)
+        let mut logics: Vec<(String, usize, roxmltree::Node)> = Vec::new();
+        for tl in root.children().filter(|n| n.has_tag_name("tlLogic")) {
+            let id = attr(tl, "id")?;
+            let mut len = None;
+            for phase in tl.children().filter(|n| n.has_tag_name("phase")) {
+                let n = attr(phase, "state")?.chars().count();
+                if len.is_some_and(|l| l != n) {
+                    return Err(err(
+                        phase,
+                        format!(
+                            "<phase> of tlLogic `{id}` has a {n}-character state, the one before it {}; expected one character per link in every phase",
+                            len.unwrap_or(0)
+                        ),
+                    ));
+                }
+                len = Some(n);
+            }
+            let Some(len) = len else {
+                return Err(err(tl, format!("tlLogic `{id}` has no <phase>")));
+            };
+            if !logics.iter().any(|(other, _, _)| *other == id) {
+                logics.push((id, len, tl));
+            }
+        }
         let mut connections = Vec::new();
         let mut tls: Vec<(String, usize)> = Vec::new();
+        let mut connection_nodes = Vec::new();
         for c in root.children().filter(|n| n.has_tag_name("connection")) {
             let from_edge = attr(c, "from")?;
             let to_edge = attr(c, "to")?;
@@ -188,6 +226,24 @@ impl Net {
                     let ix = ix
                         .parse::<usize>()
                         .map_err(|_| err(c, format!("linkIndex `{ix}` is not an index")))?;
+                    let Some((_, len, logic)) = logics.iter().find(|(id, _, _)| id == tl) else {
+                        return Err(err(
+                            c,
+                            format!(
+                                "the connection is controlled by traffic light `{tl}`, but the net has no <tlLogic id=\"{tl}\">; expected a net built by netconvert with its traffic-light program"
+                            ),
+                        ));
+                    };
+                    if ix >= *len {
+                        return Err(err(
+                            c,
+                            format!(
+                                "linkIndex=\"{ix}\" is out of range: tlLogic `{tl}` (line {}) has {len}-character states, for links 0 to {}",
+                                line_of(*logic),
+                                len - 1
+                            ),
+                        ));
+                    }
                     match tls.iter_mut().find(|(id, _)| id == tl) {
                         Some((_, n)) => *n = (*n).max(ix + 1),
                         None => tls.push((tl.to_string(), ix + 1)),
@@ -203,13 +259,110 @@ impl Net {
                 tl,
                 dir: c.attribute("dir").unwrap_or("s").to_string(),
             });
+            connection_nodes.push(c);
         }
-        Ok(Net {
+        for (id, n) in &tls {
+            let (_, len, logic) = logics
+                .iter()
+                .find(|(l, _, _)| l == id)
+                .expect("checked per connection");
+            if len != n {
+                return Err(err(
+                    *logic,
+                    format!(
+                        "tlLogic `{id}` has {len}-character states but its connections use link indices 0 to {}; expected one character per link",
+                        n - 1
+                    ),
+                ));
+            }
+        }
+        let mut net = Net {
             lanes,
             connections,
             traffic_lights: tls,
+            link_foes: Vec::new(),
             lane_index,
-        })
+        };
+        for j in root.children().filter(|n| n.has_tag_name("junction")) {
+            net.read_foes(j, &err)?;
+        }
+        Ok(net)
+    }
+
+    /// Adds the conflicts of junction `j`'s `<request>` rows to [`Net::link_foes`]. SUMO numbers
+    /// a junction's links in the order of its `incLanes`, each lane's connections in file
+    /// order; the `foes` string has one character per link, the last link first.
+    fn read_foes(
+        &mut self,
+        j: roxmltree::Node,
+        err: &dyn Fn(roxmltree::Node, String) -> ScenarioError,
+    ) -> Result<(), ScenarioError> {
+        let requests: Vec<roxmltree::Node> =
+            j.children().filter(|n| n.has_tag_name("request")).collect();
+        if requests.is_empty() {
+            return Ok(());
+        }
+        let inc: Vec<&str> = j
+            .attribute("incLanes")
+            .unwrap_or("")
+            .split_whitespace()
+            .collect();
+        let mut links: Vec<Option<(String, usize)>> = Vec::new();
+        for l in inc.iter().filter_map(|l| self.lane(l)) {
+            if self.lanes[l].internal {
+                continue;
+            }
+            links.extend(
+                self.connections
+                    .iter()
+                    .filter(|c| c.from == l)
+                    .map(|c| c.tl.clone()),
+            );
+        }
+        if links.len() != requests.len() {
+            // not numbered as SUMO numbers links (a hand-made net): nothing to compare
+            return Ok(());
+        }
+        let n = links.len();
+        let mut foes = Vec::new();
+        for r in &requests {
+            let index = r
+                .attribute("index")
+                .and_then(|i| i.parse::<usize>().ok())
+                .filter(|&i| i < n)
+                .ok_or_else(|| {
+                    err(
+                        *r,
+                        format!("<request> needs an `index` below the junction's {n} links"),
+                    )
+                })?;
+            let row = r.attribute("foes").unwrap_or("");
+            if row.len() != n || !row.bytes().all(|b| b == b'0' || b == b'1') {
+                return Err(err(
+                    *r,
+                    format!(
+                        "<request index=\"{index}\"> has foes=\"{row}\"; expected {n} characters 0 or 1, one per link of the junction"
+                    ),
+                ));
+            }
+            for (k, b) in row.bytes().rev().enumerate() {
+                if b == b'1' {
+                    foes.push((index, k));
+                }
+            }
+        }
+        for (a, b) in foes {
+            if let (Some((ta, ia)), Some((tb, ib))) = (&links[a], &links[b])
+                && ta == tb
+                && ia != ib
+            {
+                let pair = (ta.clone(), *ia.min(ib), *ia.max(ib));
+                if !self.link_foes.contains(&pair) {
+                    self.link_foes.push(pair);
+                }
+            }
+        }
+        Ok(())
     }
 
     /// Looks a lane up by its SUMO id.

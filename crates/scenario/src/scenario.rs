@@ -108,6 +108,9 @@ pub struct Scenario {
     /// The lanes the traffic light's links lead to, in order of first link index.
     pub outgoing_lanes: Vec<LaneId>,
     pub movements: Vec<Movement>,
+    /// What is legal but probably not meant, one message each naming the file and the
+    /// element: greens for links whose paths cross, movements never served, no yellow.
+    pub warnings: Vec<String>,
 }
 
 /// The default scenario file, embedded.
@@ -184,12 +187,16 @@ impl Scenario {
                     .iter()
                     .map(|(id, _)| id.as_str())
                     .collect();
+                let has = if known.is_empty() {
+                    "it has none (no <tlLogic>, no connection with a `tl`); expected a net built by netconvert with the junction as a traffic light".to_string()
+                } else {
+                    format!("it has: {}", known.join(", "))
+                };
                 field_err(
                     "traffic_light",
                     format!(
-                        "`{}` is not a traffic light of {net_origin}; it has: {}",
-                        file.traffic_light,
-                        known.join(", ")
+                        "`{}` is not a traffic light of {net_origin}; {has}",
+                        file.traffic_light
                     ),
                 )
             })?;
@@ -346,13 +353,37 @@ impl Scenario {
             for &ix in &m.lanes {
                 let lane_id = format!("{}_{ix}", m.from);
                 let lane = net.lane(&lane_id).ok_or_else(|| {
+                    let n = net.lanes.iter().filter(|l| l.edge == m.from).count();
+                    let has = if n == 1 {
+                        "only lane 0".to_string()
+                    } else {
+                        format!("lanes 0 to {}", n - 1)
+                    };
                     field_err(
                         &format!("{field}.lanes"),
-                        format!("lane `{lane_id}` is not in the net {net_origin} (edge `{}` has lanes 0..{})",
-                            m.from,
-                            net.lanes.iter().filter(|l| l.edge == m.from).count()),
+                        format!(
+                            "lane `{lane_id}` is not in the net {net_origin} (edge `{}` has {has})",
+                            m.from
+                        ),
                     )
                 })?;
+                if let Some(other) = movements.iter().find(|o: &&Movement| {
+                    o.from_edge == m.from && o.to_edge == m.to && o.lanes.contains(&ix)
+                }) {
+                    return Err(field_err(
+                        &format!("{field}.lanes"),
+                        format!(
+                            "lane `{lane_id}` towards `{}` is already movement `{}`'s; a lane and a destination belong to one movement (merge the two movements and their counts columns)",
+                            m.to, other.name
+                        ),
+                    ));
+                }
+                if m.lanes.iter().filter(|&&l| l == ix).count() > 1 {
+                    return Err(field_err(
+                        &format!("{field}.lanes"),
+                        format!("lane {ix} is listed twice; expected each lane index once"),
+                    ));
+                }
                 let path = net.lane_path(lane, &m.to).ok_or_else(|| {
                     field_err(
                         &format!("{field}.lanes"),
@@ -379,6 +410,61 @@ impl Scenario {
             ));
         }
 
+        let mut warnings = Vec::new();
+        let link_name = |ix: usize| {
+            links
+                .iter()
+                .find(|(i, _, _)| *i == ix)
+                .map(|&(_, from, to)| {
+                    format!("{ix} ({} → {})", net.lanes[from].id, net.lanes[to].edge)
+                })
+                .unwrap_or_else(|| ix.to_string())
+        };
+        let green = |state: &str, ix: usize| matches!(state.as_bytes().get(ix), Some(b'G' | b'g'));
+        for (i, p) in phases.iter().enumerate() {
+            let crossing: Vec<String> = net
+                .link_foes
+                .iter()
+                .filter(|(tl, a, b)| {
+                    *tl == file.traffic_light && green(&p.green, *a) && green(&p.green, *b)
+                })
+                .map(|&(_, a, b)| format!("{} and {}", link_name(a), link_name(b)))
+                .collect();
+            if !crossing.is_empty() {
+                let more = crossing.len().saturating_sub(4);
+                let mut listed = crossing[..crossing.len().min(4)].join(", ");
+                if more > 0 {
+                    listed += &format!(" and {more} more pairs");
+                }
+                warnings.push(format!(
+                    "{origin}: phases[{i}] `{}` gives green to links whose paths cross (foes in the junction's <request> rows of {net_origin}): {}; the simulated vehicles may drive through each other; serve them in separate phases",
+                    p.name,
+                    listed
+                ));
+            }
+        }
+        for m in &movements {
+            let unserved: Vec<String> = m
+                .paths
+                .iter()
+                .filter_map(|path| net.link_index(path[0], &m.to_edge, &file.traffic_light))
+                .filter(|&ix| !phases.iter().any(|p| green(&p.green, ix)))
+                .map(link_name)
+                .collect();
+            if !unserved.is_empty() {
+                warnings.push(format!(
+                    "{origin}: movements.{} never gets a green: no phase has `G` or `g` for link {}; its vehicles will only queue",
+                    m.name,
+                    unserved.join(", link ")
+                ));
+            }
+        }
+        if file.yellow_s == 0 {
+            warnings.push(format!(
+                "{origin}: field `yellow_s`: 0 s: every green turns red at once, with no yellow; expected the usual 3 to 5 s"
+            ));
+        }
+
         Ok(Scenario {
             name: file.name,
             net,
@@ -396,6 +482,7 @@ impl Scenario {
             detector_pos_m,
             outgoing_lanes,
             movements,
+            warnings,
         })
     }
 

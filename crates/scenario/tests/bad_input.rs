@@ -123,6 +123,21 @@ fn bad_scale() {
     assert!(Demand::new(&s, &p, -0.5).is_err());
 }
 
+/// The default scenario and net, each with an edit, loaded from files.
+fn scenario_with(
+    edit: impl Fn(&str) -> String,
+    edit_net: impl Fn(&str) -> String,
+) -> Result<Scenario, greentime_scenario::ScenarioError> {
+    let dir = tempfile::tempdir().unwrap();
+    let src = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../scenarios/second-ring-road");
+    let net = std::fs::read_to_string(src.join("intersection.net.xml")).unwrap();
+    std::fs::write(dir.path().join("intersection.net.xml"), edit_net(&net)).unwrap();
+    let text = edit(&std::fs::read_to_string(src.join("scenario.toml")).unwrap());
+    let path = dir.path().join("my.toml");
+    std::fs::write(&path, text).unwrap();
+    Scenario::from_file(&path)
+}
+
 /// The default scenario file with one edit, loaded next to the default net.
 fn scenario_err(edit: impl Fn(&str) -> String) -> String {
     let dir = tempfile::tempdir().unwrap();
@@ -165,7 +180,7 @@ fn movement_lane_not_in_net() {
             "my.toml",
             "movements.EBL.lanes",
             "lane `W2C_7` is not in the net",
-            "lanes 0..4",
+            "(edge `W2C` has lanes 0 to 3)",
         ],
     );
 }
@@ -408,4 +423,125 @@ fn demand_and_horizon_are_bounded() {
     );
     let m = check_horizon(0, "week.csv").unwrap_err().to_string();
     assert_has(&m, &["--horizon", "positive"]);
+}
+
+/// The 1-based line of the first occurrence of `needle` in the default net.
+fn net_line(needle: &str) -> usize {
+    let net = greentime_scenario::DEFAULT_NET_XML;
+    net[..net.find(needle).unwrap()].matches('\n').count() + 1
+}
+
+fn net_err(edit_net: impl Fn(&str) -> String) -> String {
+    scenario_with(|t| t.to_string(), edit_net)
+        .unwrap_err()
+        .to_string()
+}
+
+#[test]
+fn a_net_without_its_traffic_light_program_is_an_error() {
+    let m = net_err(|n| {
+        let (a, b) = (
+            n.find("    <tlLogic").unwrap(),
+            n.find("</tlLogic>").unwrap(),
+        );
+        format!("{}{}", &n[..a], &n[b + "</tlLogic>".len()..])
+    });
+    assert_has(
+        &m,
+        &[
+            "intersection.net.xml",
+            "controlled by traffic light `C`",
+            "no <tlLogic id=\"C\">",
+        ],
+    );
+    assert!(m.contains(", line "), "{m}");
+}
+
+#[test]
+fn a_link_index_beyond_the_program_names_the_connection() {
+    let conn = r#"<connection from="W2C" to="C2N" fromLane="3" toLane="1" via=":C_13_0" tl="C" linkIndex="13""#;
+    let line = net_line(conn);
+    let m = net_err(|n| n.replace(conn, &conn.replace("linkIndex=\"13\"", "linkIndex=\"99\"")));
+    assert_has(
+        &m,
+        &[
+            "intersection.net.xml",
+            &format!("line {line}"),
+            "linkIndex=\"99\" is out of range",
+            "14-character states, for links 0 to 13",
+        ],
+    );
+}
+
+#[test]
+fn a_truncated_net_is_reported_where_it_stops() {
+    let m = net_err(|n| n[..3000].to_string());
+    let lines = greentime_scenario::DEFAULT_NET_XML[..3000].lines().count();
+    assert_has(
+        &m,
+        &[
+            "intersection.net.xml",
+            &format!("line {lines}"),
+            "ends in the middle",
+        ],
+    );
+}
+
+#[test]
+fn two_movements_on_one_lane_and_route_are_an_error() {
+    let m = scenario_err(|t| {
+        t.replace(
+            "EBR = { from = \"W2C\", to = \"C2S\", lanes = [0] }",
+            "EBR = { from = \"W2C\", to = \"C2S\", lanes = [0] }\nEBX = { from = \"W2C\", to = \"C2E\", lanes = [2] }",
+        )
+    });
+    assert_has(
+        &m,
+        &[
+            "my.toml",
+            "movements.EBX.lanes",
+            "lane `W2C_2` towards `C2E` is already movement `EBT`'s",
+        ],
+    );
+}
+
+#[test]
+fn suspicious_but_legal_scenarios_are_warned_about_by_element() {
+    assert!(Scenario::default_scenario().warnings.is_empty());
+    // everything green at once: the through movements cross each other and the left turns
+    let s = scenario_with(
+        |t| t.replace("green = \"rrrGGGrrrrGGGr\"", "green = \"GGGGGGGGGGGGGG\""),
+        |n| n.to_string(),
+    )
+    .unwrap();
+    assert_eq!(s.warnings.len(), 1, "{:?}", s.warnings);
+    assert_has(
+        &s.warnings[0],
+        &[
+            "my.toml",
+            "phases[0] `east-west through + right`",
+            "paths cross",
+            "1 (N2C_0 → C2S) and 4 (E2C_1 → C2W)",
+            "separate phases",
+        ],
+    );
+    // the east-west left turns never green; no yellow
+    let s = scenario_with(
+        |t| {
+            t.replace("green = \"rrrrrrGrrrrrrG\"", "green = \"rrrrrrGrrrrrrr\"")
+                .replace("yellow_s = 3", "yellow_s = 0")
+        },
+        |n| n.to_string(),
+    )
+    .unwrap();
+    assert_eq!(s.warnings.len(), 2, "{:?}", s.warnings);
+    assert_has(
+        &s.warnings[0],
+        &[
+            "my.toml",
+            "movements.EBL never gets a green",
+            "link 13 (W2C_3 → C2N)",
+        ],
+    );
+    assert_has(&s.warnings[1], &["my.toml", "`yellow_s`", "0 s"]);
 }
