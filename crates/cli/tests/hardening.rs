@@ -348,3 +348,57 @@ fn demand_near_the_cap_runs_in_bounded_memory_and_past_it_is_refused_at_once() {
         );
     }
 }
+
+#[test]
+fn a_policy_with_nan_weights_is_refused_not_run_as_a_fixed_plan() {
+    let dir = tempfile::tempdir().unwrap();
+    let p = dir.path().join("nan-policy");
+    std::fs::create_dir(&p).unwrap();
+    for f in ["manifest.json", "policy.safetensors"] {
+        std::fs::copy(Path::new(POLICY).join(f), p.join(f)).unwrap();
+    }
+    let weights = p.join("policy.safetensors");
+    let mut bytes = std::fs::read(&weights).unwrap();
+    let n = bytes.len();
+    bytes[n - 4..].copy_from_slice(&f32::NAN.to_le_bytes());
+    std::fs::write(&weights, &bytes).unwrap();
+    // the manifest's checksum made to match: only the values are wrong
+    let mut h: u64 = 0xcbf2_9ce4_8422_2325;
+    for &b in &bytes {
+        h ^= u64::from(b);
+        h = h.wrapping_mul(0x0000_0100_0000_01b3);
+    }
+    let manifest = p.join("manifest.json");
+    let mut m: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(&manifest).unwrap()).unwrap();
+    m["weights"]["fnv1a64"] = format!("{h:016x}").into();
+    std::fs::write(&manifest, m.to_string()).unwrap();
+    for args in [
+        vec![
+            "evaluate",
+            "--policy",
+            p.to_str().unwrap(),
+            "--seeds",
+            "0",
+            "--horizon",
+            "600",
+        ],
+        vec![
+            "simulate",
+            "--controller",
+            "policy",
+            "--policy",
+            p.to_str().unwrap(),
+            "--horizon",
+            "600",
+        ],
+    ] {
+        let out = greentime().args(&args).output().unwrap();
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert_eq!(out.status.code(), Some(2), "{args:?}: {err}");
+        assert!(
+            err.contains("policy.safetensors") && err.contains("NaN"),
+            "{args:?}: {err}"
+        );
+    }
+}

@@ -222,6 +222,13 @@ fn read_tensors(
             .chunks_exact(4)
             .map(|c| f32::from_le_bytes([c[0], c[1], c[2], c[3]]))
             .collect();
+        // a NaN weight makes every action NaN, which would then be taken for the middle one
+        if let Some(i) = values.iter().position(|v| !v.is_finite()) {
+            return Err(bad(format!(
+                "tensor `{name}` holds {} at element {i}; expected finite weights (the training diverged, or the file was altered)",
+                values[i]
+            )));
+        }
         out.push(Tensor::from_vec(values, shape.as_slice(), &Device::Cpu)?);
     }
     Ok(out)
@@ -280,7 +287,43 @@ pub fn read_manifest(dir: impl AsRef<Path>) -> Result<Manifest> {
             m.layout.obs_dim
         )));
     }
+    if let Some(n) = &m.obs_norm {
+        check_statistics("obs_norm", &n.rms).map_err(&bad)?;
+        if !(n.clip.is_finite() && n.clip > 0.0 && n.epsilon.is_finite() && n.epsilon >= 0.0) {
+            return Err(bad(format!(
+                "obs_norm has clip {} and epsilon {}; expected a positive clip and epsilon >= 0",
+                n.clip, n.epsilon
+            )));
+        }
+    }
+    if let Some(r) = &m.reward_norm {
+        check_statistics("reward_norm", r).map_err(&bad)?;
+    }
     Ok(m)
+}
+
+/// Running statistics a policy can normalise with: finite means, finite variances >= 0, a
+/// positive count.
+fn check_statistics(name: &str, rms: &RunningMeanStd) -> std::result::Result<(), String> {
+    if let Some(i) = rms.mean.iter().position(|v| !v.is_finite()) {
+        return Err(format!(
+            "{name}.rms.mean[{i}] is {}; expected a finite mean",
+            rms.mean[i]
+        ));
+    }
+    if let Some(i) = rms.var.iter().position(|v| !(v.is_finite() && *v >= 0.0)) {
+        return Err(format!(
+            "{name}.rms.var[{i}] is {}; expected a variance: finite and >= 0",
+            rms.var[i]
+        ));
+    }
+    if !(rms.count.is_finite() && rms.count > 0.0) {
+        return Err(format!(
+            "{name}.rms.count is {}; expected a positive count",
+            rms.count
+        ));
+    }
+    Ok(())
 }
 
 fn check_obs_dim(dir: &Path, m: &Manifest, expected: Option<usize>) -> Result<()> {

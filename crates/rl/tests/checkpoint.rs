@@ -229,3 +229,46 @@ fn checkpoint_every_and_latest() {
         (256, Some(1))
     );
 }
+
+#[test]
+fn non_finite_weights_and_impossible_statistics_do_not_load() {
+    let tmp = tempfile::tempdir().unwrap();
+    trained(tmp.path());
+    let dir = tmp.path();
+    let weights = dir.join(WEIGHTS_FILE);
+    let manifest = dir.join(MANIFEST_FILE);
+    let bytes = std::fs::read(&weights).unwrap();
+    let text = std::fs::read_to_string(&manifest).unwrap();
+
+    // a NaN in the last tensor's data, with the manifest's checksum made to match
+    let mut nan = bytes.clone();
+    let n = nan.len();
+    nan[n - 4..].copy_from_slice(&f32::NAN.to_le_bytes());
+    std::fs::write(&weights, &nan).unwrap();
+    let mut m: serde_json::Value = serde_json::from_str(&text).unwrap();
+    m["weights"]["fnv1a64"] = format!("{:016x}", greentime_rl::checkpoint::fnv1a64(&nan)).into();
+    std::fs::write(&manifest, m.to_string()).unwrap();
+    let e = Policy::load(dir, Some(2)).unwrap_err();
+    assert!(matches!(e, RlError::Weights { .. }), "{e}");
+    assert!(
+        message(&e).contains(WEIGHTS_FILE)
+            && message(&e).contains("NaN")
+            && message(&e).contains("expected finite weights"),
+        "{e}"
+    );
+    std::fs::write(&weights, &bytes).unwrap();
+
+    // a negative variance of the observation statistics (JSON has no NaN)
+    let mut m: serde_json::Value = serde_json::from_str(&text).unwrap();
+    m["obs_norm"]["rms"]["var"][1] = serde_json::json!(-1.0);
+    std::fs::write(&manifest, m.to_string()).unwrap();
+    let e = Policy::load(dir, Some(2)).unwrap_err();
+    assert!(matches!(e, RlError::Manifest { .. }), "{e}");
+    let e = message(&e);
+    assert!(
+        e.contains(MANIFEST_FILE) && e.contains("obs_norm.rms.var[1] is -1"),
+        "{e}"
+    );
+    std::fs::write(&manifest, &text).unwrap();
+    Policy::load(dir, Some(2)).unwrap();
+}

@@ -19,10 +19,11 @@ impl Controller for PolicyController {
     fn green_s(&mut self, decision: &Decision<'_>) -> f64 {
         let obs = observation(decision);
         match self.policy.act_deterministic(&obs) {
-            Ok(a) => action_to_green(f64::from(a[0]), decision.plan),
-            // a loaded policy whose layout was checked cannot fail on a well-sized observation;
-            // the loop rejects NaN with a clear error
-            Err(_) => f64::NAN,
+            Ok(a) if a[0].is_finite() => action_to_green(f64::from(a[0]), decision.plan),
+            // a loaded policy (finite weights, layout checked) cannot fail or return NaN on a
+            // well-sized observation; if it does, the loop rejects the NaN with a clear error
+            // rather than `action_to_green` taking it for the middle green
+            _ => f64::NAN,
         }
     }
 
