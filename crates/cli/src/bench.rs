@@ -19,13 +19,13 @@ use crate::simulate::{Backend, run_on};
 pub struct BenchArgs {
     #[command(flatten)]
     pub inputs: ScenarioArgs,
-    #[arg(long, default_value_t = 0)]
+    #[arg(long, default_value_t = 0, value_parser = crate::inputs::parse_seed, allow_hyphen_values = true)]
     pub seed: u64,
     /// Repetitions of each measurement (the fastest is reported, with the mean).
-    #[arg(long, default_value_t = 3)]
+    #[arg(long, default_value_t = 3, value_parser = crate::inputs::parse_u32, allow_hyphen_values = true)]
     pub repeat: u32,
     /// Untimed runs before each measurement (caches, allocator, CPU clock), as for every one.
-    #[arg(long, default_value_t = 1)]
+    #[arg(long, default_value_t = 1, value_parser = crate::inputs::parse_u32, allow_hyphen_values = true)]
     pub warmup: u32,
     /// Also time the SUMO backend (TraCI) with the actuated controller.
     #[arg(long)]
@@ -41,7 +41,7 @@ fn time_it(n: u32, warmup: u32, mut f: impl FnMut() -> Result<()>) -> Result<(f6
         f()?;
     }
     let mut times = Vec::new();
-    for _ in 0..n.max(1) {
+    for _ in 0..n {
         let t = Instant::now();
         f()?;
         times.push(t.elapsed().as_secs_f64());
@@ -51,6 +51,9 @@ fn time_it(n: u32, warmup: u32, mut f: impl FnMut() -> Result<()>) -> Result<(f6
 }
 
 pub fn bench(args: &BenchArgs) -> Result<()> {
+    if args.repeat == 0 {
+        anyhow::bail!("--repeat 0: expected at least one timed run per measurement");
+    }
     let inputs = args.inputs.load()?;
     let sumo = find_sumo(args.sumo_bin.as_deref())?;
     let plan = &inputs.scenario.signal;

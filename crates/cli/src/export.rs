@@ -17,10 +17,10 @@ pub struct ExportArgs {
     #[arg(long)]
     pub out: PathBuf,
     /// Seed that picks the day of a `weekdays` mix.
-    #[arg(long, default_value_t = 0)]
+    #[arg(long, default_value_t = 0, value_parser = crate::inputs::parse_seed, allow_hyphen_values = true)]
     pub seed: u64,
     /// Green of the fixed-time program written with the scenario, s (default: the scenario's).
-    #[arg(long)]
+    #[arg(long, value_parser = crate::inputs::parse_u32, allow_hyphen_values = true)]
     pub green: Option<u32>,
 }
 

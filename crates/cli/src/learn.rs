@@ -42,19 +42,19 @@ pub struct TrainArgs {
     pub reward: PresetArg,
     #[arg(long, value_enum, default_value = "study")]
     pub reward_form: FormArg,
-    #[arg(long, default_value_t = 0)]
+    #[arg(long, default_value_t = 0, value_parser = crate::inputs::parse_seed, allow_hyphen_values = true)]
     pub seed: u64,
-    #[arg(long, default_value_t = 500_000)]
+    #[arg(long, default_value_t = 500_000, value_parser = crate::inputs::parse_u64, allow_hyphen_values = true)]
     pub timesteps: u64,
-    #[arg(long, default_value_t = 1)]
+    #[arg(long, default_value_t = 1, value_parser = crate::inputs::parse_usize, allow_hyphen_values = true)]
     pub n_envs: usize,
     #[arg(long, default_value_t = 3e-4)]
     pub learning_rate: f64,
-    #[arg(long, default_value_t = 2048)]
+    #[arg(long, default_value_t = 2048, value_parser = crate::inputs::parse_usize, allow_hyphen_values = true)]
     pub n_steps: usize,
-    #[arg(long, default_value_t = 1024)]
+    #[arg(long, default_value_t = 1024, value_parser = crate::inputs::parse_usize, allow_hyphen_values = true)]
     pub batch_size: usize,
-    #[arg(long, default_value_t = 10)]
+    #[arg(long, default_value_t = 10, value_parser = crate::inputs::parse_usize, allow_hyphen_values = true)]
     pub n_epochs: usize,
     #[arg(long, default_value_t = 0.995)]
     pub gamma: f64,
@@ -75,7 +75,7 @@ pub struct TrainArgs {
     #[arg(long, default_value_t = true, action = clap::ArgAction::Set)]
     pub normalize_reward: bool,
     /// Save a checkpoint every this many steps (0: only at the end).
-    #[arg(long, default_value_t = 100_000)]
+    #[arg(long, default_value_t = 100_000, value_parser = crate::inputs::parse_u64, allow_hyphen_values = true)]
     pub checkpoint_every: u64,
     /// Continue from the latest checkpoint in --out.
     #[arg(long)]
@@ -84,6 +84,11 @@ pub struct TrainArgs {
 
 impl TrainArgs {
     pub fn spec(&self) -> Result<TrainSpec> {
+        if self.timesteps == 0 {
+            anyhow::bail!(
+                "--timesteps 0: nothing would be trained; expected a positive number of decisions (the study: 500000)"
+            );
+        }
         let inputs = self.inputs.load()?;
         let ppo = PpoConfig {
             learning_rate: self.learning_rate,
@@ -161,7 +166,7 @@ pub struct EvaluateArgs {
     /// Policy directory written by `train`.
     #[arg(long)]
     pub policy: PathBuf,
-    #[arg(long, default_value = "0-4", value_parser = parse_seeds)]
+    #[arg(long, default_value = "0-4", value_parser = parse_seeds, allow_hyphen_values = true)]
     pub seeds: std::vec::Vec<u64>,
     #[command(flatten)]
     pub backend: BackendArgs,
@@ -315,9 +320,9 @@ pub struct ReproduceArgs {
     #[arg(long)]
     pub quick: bool,
     /// Trainings per policy, with seeds 0..N (the spread across training seeds is reported).
-    #[arg(long, default_value_t = 1)]
+    #[arg(long, default_value_t = 1, value_parser = crate::inputs::parse_u64, allow_hyphen_values = true)]
     pub train_seeds: u64,
-    #[arg(long, default_value = "0-4", value_parser = parse_seeds)]
+    #[arg(long, default_value = "0-4", value_parser = parse_seeds, allow_hyphen_values = true)]
     pub eval_seeds: std::vec::Vec<u64>,
     #[command(flatten)]
     pub backend: BackendArgs,

@@ -103,11 +103,36 @@ impl ControllerArgs {
             .controller
     }
 
+    /// Options given for another controller than the one chosen are an error, not ignored.
+    pub fn check_applicable(&self) -> Result<()> {
+        if self.policy.is_some() && self.controller != ControllerKind::Policy {
+            anyhow::bail!(
+                "--policy is for --controller policy, not --controller {}; drop --policy or add --controller policy",
+                self.controller
+            );
+        }
+        if self.green.is_some() && self.controller != ControllerKind::Fixed {
+            anyhow::bail!(
+                "--green is for --controller fixed, not --controller {}; drop --green or add --controller fixed",
+                self.controller
+            );
+        }
+        Ok(())
+    }
+
     pub fn build(&self, inputs: &Inputs) -> Result<Box<dyn Controller + Send>> {
+        self.check_applicable()?;
         let plan = &inputs.scenario.signal;
         Ok(match self.controller {
             ControllerKind::Fixed => {
                 let green_s = self.green.unwrap_or(f64::from(plan.fixed_green_s));
+                if green_s.fract() != 0.0 {
+                    anyhow::bail!(
+                        "--green: {green_s} s is not a whole number of seconds; the simulation steps one second at a time (use {} or {})",
+                        green_s.floor(),
+                        green_s.ceil()
+                    );
+                }
                 let (lo, hi) = (f64::from(plan.min_green_s), f64::from(plan.max_green_s));
                 if !(lo..=hi).contains(&green_s) {
                     anyhow::bail!(
@@ -155,7 +180,7 @@ pub struct SimulateArgs {
     #[command(flatten)]
     pub backend: BackendArgs,
     /// Seed of the run's random streams (arrivals, speed factors, dawdling).
-    #[arg(long, default_value_t = 0)]
+    #[arg(long, default_value_t = 0, value_parser = crate::inputs::parse_seed, allow_hyphen_values = true)]
     pub seed: u64,
     #[arg(long, value_enum, default_value = "text")]
     pub format: Format,
@@ -165,6 +190,7 @@ pub struct SimulateArgs {
 }
 
 pub fn simulate(args: &SimulateArgs) -> Result<()> {
+    args.controller.check_applicable()?;
     let inputs = args.inputs.load()?;
     // Webster's plans are kept for `webster-plan.csv`
     let webster = (args.controller.controller == ControllerKind::Webster)
@@ -279,7 +305,7 @@ pub struct TuneArgs {
     #[command(flatten)]
     pub inputs: ScenarioArgs,
     /// Evaluation seeds, e.g. 0-4.
-    #[arg(long, default_value = "0-4", value_parser = parse_seeds)]
+    #[arg(long, default_value = "0-4", value_parser = parse_seeds, allow_hyphen_values = true)]
     pub seeds: std::vec::Vec<u64>,
     /// Thresholds T to try, vehicles.
     #[arg(long, value_delimiter = ',', default_values_t = [10.0, 20.0, 30.0, 40.0, 50.0, 60.0, 75.0, 100.0, 150.0, 200.0, 300.0, 500.0])]

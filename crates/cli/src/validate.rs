@@ -20,10 +20,10 @@ pub struct ValidateArgs {
     #[arg(long)]
     pub quick: bool,
     /// Evaluation seeds (default 0-4; --quick: 0-1).
-    #[arg(long, value_parser = parse_seeds)]
+    #[arg(long, value_parser = parse_seeds, allow_hyphen_values = true)]
     pub seeds: Option<std::vec::Vec<u64>>,
     /// Simulated seconds per run (default 24 h; --quick: 6 h).
-    #[arg(long)]
+    #[arg(long, value_parser = crate::inputs::parse_horizon, allow_hyphen_values = true)]
     pub horizon: Option<u32>,
     /// Scenario file (default: the embedded intersection).
     #[arg(long)]
@@ -38,7 +38,7 @@ pub struct ValidateArgs {
     #[arg(long)]
     pub sumo_bin: Option<PathBuf>,
     /// Parallel runs (default: the number of cores).
-    #[arg(long)]
+    #[arg(long, value_parser = crate::inputs::parse_usize, allow_hyphen_values = true)]
     pub jobs: Option<usize>,
     /// Also validate the classical baselines (webster, max-pressure, gap-actuated) on every case.
     #[arg(long)]
@@ -122,10 +122,12 @@ pub fn validate(args: &ValidateArgs) -> Result<()> {
                 .flat_map(move |&s| [Backend::Sumo, Backend::Native].map(|b| (c, b, s)))
         })
         .collect();
+    if args.jobs == Some(0) {
+        anyhow::bail!("--jobs 0: expected at least one parallel run (default: one per core)");
+    }
     let threads = args
         .jobs
-        .unwrap_or_else(|| std::thread::available_parallelism().map_or(1, usize::from))
-        .max(1);
+        .unwrap_or_else(|| std::thread::available_parallelism().map_or(1, usize::from));
     let pool = rayon::ThreadPoolBuilder::new()
         .num_threads(threads)
         .build()?;

@@ -402,3 +402,59 @@ fn a_policy_with_nan_weights_is_refused_not_run_as_a_fixed_plan() {
         );
     }
 }
+
+#[test]
+fn options_that_would_be_misread_or_ignored_are_clear_errors() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("t");
+    let cases: Vec<(Vec<&str>, Vec<&str>)> = vec![
+        (
+            vec!["simulate", "--seed", "-1"],
+            vec!["--seed", "`-1` is not a seed", "whole number"],
+        ),
+        (
+            vec!["simulate", "--horizon", "-5"],
+            vec!["--horizon", "`-5` is not a number of seconds", "1 to 86400"],
+        ),
+        (
+            vec!["simulate", "--green", "22.5"],
+            vec!["--green", "22.5 s is not a whole number", "22 or 23"],
+        ),
+        (
+            vec!["simulate", "--controller", "actuated", "--policy", POLICY],
+            vec!["--policy is for --controller policy", "actuated"],
+        ),
+        (
+            vec!["evaluate", "--policy", POLICY, "--seeds", "3,1,3"],
+            vec!["--seeds", "lists seed 3 twice"],
+        ),
+        (
+            vec!["tune-actuated", "--seeds", "0-4,2"],
+            vec!["--seeds", "lists seed 2 twice"],
+        ),
+        (
+            vec!["train", "--timesteps", "0", "--out", out.to_str().unwrap()],
+            vec!["--timesteps 0", "nothing would be trained"],
+        ),
+        (
+            vec!["validate", "--jobs", "0", "--out", out.to_str().unwrap()],
+            vec!["--jobs 0", "at least one"],
+        ),
+        (
+            vec!["bench", "--repeat", "0"],
+            vec!["--repeat 0", "at least one timed run"],
+        ),
+    ];
+    for (args, parts) in cases {
+        let o = greentime().args(&args).output().unwrap();
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert_eq!(o.status.code(), Some(2), "{args:?}: {err}");
+        assert!(!err.contains("panicked"), "{args:?}: {err}");
+        assert!(err.starts_with("error: "), "{args:?}: {err}");
+        for p in parts {
+            assert!(err.contains(p), "{args:?}: {err:?} lacks {p:?}");
+        }
+    }
+    // nothing was trained or validated into the folder
+    assert!(!out.exists());
+}

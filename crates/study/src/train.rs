@@ -136,6 +136,10 @@ impl Callback for Logger {
 /// Trains and saves the policy; returns the logs and the time split.
 pub fn train(spec: &TrainSpec) -> Result<TrainOutcome> {
     spec.ppo.validate()?;
+    if spec.ppo.total_timesteps == 0 {
+        anyhow::bail!("total_timesteps is 0: nothing would be trained");
+    }
+    spec.inputs.check()?;
     std::fs::create_dir_all(&spec.out)
         .with_context(|| format!("cannot create {}", spec.out.display()))?;
     let reward = RewardConfig::preset(spec.preset, spec.form);
