@@ -3,11 +3,12 @@
 use std::fmt::Write as _;
 use std::path::PathBuf;
 
-use anyhow::{Context, Result};
+use anyhow::Result;
 use clap::{Args, ValueEnum};
 use greentime_control::env::{RewardForm, RewardPreset};
 use greentime_rl::PpoConfig;
 use greentime_study::evaluate::{evaluate, load_policy, summary};
+use greentime_study::output::{OutputDir, check_file, provenance};
 use greentime_study::train::{TrainSpec, train};
 
 use crate::inputs::{ScenarioArgs, parse_seeds};
@@ -182,7 +183,12 @@ pub struct EvaluateArgs {
 
 pub fn evaluate_cmd(args: &EvaluateArgs) -> Result<()> {
     let inputs = args.inputs.load()?;
-    let (policy, _) = load_policy(&args.policy, &inputs)?;
+    let (policy, manifest) = load_policy(&args.policy, &inputs)?;
+    let out = args
+        .out
+        .as_deref()
+        .map(|d| OutputDir::prepare(d, &["evaluation.json", "evaluation.csv"]))
+        .transpose()?;
     let b = &args.backend;
     let results = evaluate(
         Some((&policy, "policy")),
@@ -239,13 +245,28 @@ pub fn evaluate_cmd(args: &EvaluateArgs) -> Result<()> {
         Format::Json => outln!("{}", serde_json::to_string(&json)?)?,
         Format::Text => out::print(&table)?,
     }
-    if let Some(dir) = &args.out {
-        std::fs::create_dir_all(dir).with_context(|| format!("cannot create {}", dir.display()))?;
-        std::fs::write(
-            dir.join("evaluation.json"),
-            serde_json::to_string_pretty(&json)?,
+    if let Some(out) = &out {
+        let provenance = provenance(
+            "evaluate",
+            Some(&inputs),
+            serde_json::json!({
+                "controllers": results.iter().map(|r| r.controller.clone()).collect::<Vec<_>>(),
+                "policy": args.policy,
+                "policy_weights_fnv1a64": manifest.weights.fnv1a64,
+                "actuated_threshold_veh": args.threshold,
+                "backend": b.backend,
+                "seeds": args.seeds,
+            }),
+        );
+        let mut json = json;
+        json["provenance"] = provenance.clone();
+        out.write_all(
+            &[
+                ("evaluation.json", serde_json::to_vec_pretty(&json)?),
+                ("evaluation.csv", csv.into_bytes()),
+            ],
+            &provenance,
         )?;
-        std::fs::write(dir.join("evaluation.csv"), csv)?;
     }
     Ok(())
 }
@@ -266,6 +287,7 @@ pub struct CurveArgs {
 /// `learning-curve`: episode delay against training steps, as SVG.
 pub fn curve_cmd(args: &CurveArgs) -> Result<()> {
     use greentime_study::figures::{Series, line_chart};
+    check_file(&args.out)?;
     let mut series = Vec::new();
     for dir in &args.policies {
         let log = greentime_study::train::read_log(dir)?;

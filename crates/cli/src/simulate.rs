@@ -1,12 +1,14 @@
 //! `simulate` and `tune-actuated`.
 
-use std::path::{Path, PathBuf};
+use std::path::PathBuf;
 
-use anyhow::{Context, Result};
+use anyhow::Result;
 use clap::{Args, ValueEnum};
 use greentime_control::{Actuated, Controller, DayRun, FixedTime, GapActuated, MaxPressure};
 use greentime_simulator::Metrics;
+use greentime_study::output::{OutputDir, check_file, provenance, write_file};
 use indicatif::{ProgressBar, ProgressStyle};
+use serde_json::{Value, json};
 
 use crate::inputs::{ScenarioArgs, parse_seeds};
 use crate::out;
@@ -103,6 +105,20 @@ impl ControllerArgs {
             .controller
     }
 
+    /// The options the chosen controller uses (for provenance records).
+    pub fn options(&self) -> Value {
+        match self.controller {
+            ControllerKind::Fixed => json!({"green_s": self.green}),
+            ControllerKind::Actuated => json!({"threshold_veh": self.threshold}),
+            ControllerKind::MaxPressure => {
+                json!({"pressure_threshold_veh": self.pressure_threshold})
+            }
+            ControllerKind::GapActuated => json!({"max_gap_s": self.max_gap}),
+            ControllerKind::Policy => json!({"policy": self.policy}),
+            ControllerKind::Webster => json!({}),
+        }
+    }
+
     /// Options given for another controller than the one chosen are an error, not ignored.
     pub fn check_applicable(&self) -> Result<()> {
         if self.policy.is_some() && self.controller != ControllerKind::Policy {
@@ -192,6 +208,12 @@ pub struct SimulateArgs {
 pub fn simulate(args: &SimulateArgs) -> Result<()> {
     args.controller.check_applicable()?;
     let inputs = args.inputs.load()?;
+    // a folder that cannot take the files fails now, not after the run
+    let out = args
+        .out
+        .as_deref()
+        .map(|d| OutputDir::prepare(d, &SIMULATE_FILES))
+        .transpose()?;
     // Webster's plans are kept for `webster-plan.csv`
     let webster = (args.controller.controller == ControllerKind::Webster)
         .then(|| inputs.webster())
@@ -222,34 +244,50 @@ pub fn simulate(args: &SimulateArgs) -> Result<()> {
             &run.metrics,
         )?,
     }
-    if let Some(dir) = &args.out {
-        write_run(dir, &run)?;
+    if let Some(out) = &out {
+        let provenance = provenance(
+            "simulate",
+            Some(&inputs),
+            json!({
+                "controller": controller.name(),
+                "controller_options": args.controller.options(),
+                "backend": b.backend,
+                "seed": args.seed,
+            }),
+        );
+        let mut files = run_files(&run, &provenance)?;
         if let Some(webster) = &webster {
-            let mut w = csv::Writer::from_path(dir.join("webster-plan.csv"))?;
-            w.write_record([
-                "hour",
-                "flow_ratio_sum",
-                "optimum_cycle_s",
-                "cycle_s",
-                "greens_s",
-            ])?;
-            for p in &webster.plans {
-                let greens: Vec<String> = p.greens_s.iter().map(|g| format!("{g:.1}")).collect();
-                w.write_record([
-                    p.hour.to_string(),
-                    format!("{:.3}", p.flow_ratio_sum),
-                    format!("{:.1}", p.optimum_cycle_s),
-                    format!("{:.1}", p.cycle_s),
-                    greens.join(" "),
-                ])?;
-            }
-            w.flush()?;
+            files.push(("webster-plan.csv", webster_plan_csv(webster)?));
         }
+        out.write_all(&files, &provenance)?;
         if args.format == Format::Text {
-            outln!("wrote {}", dir.display())?;
+            outln!("wrote {}", out.path().display())?;
         }
     }
     Ok(())
+}
+
+/// Webster's hourly plans as CSV.
+fn webster_plan_csv(webster: &greentime_control::Webster) -> Result<Vec<u8>> {
+    let mut w = csv::Writer::from_writer(Vec::new());
+    w.write_record([
+        "hour",
+        "flow_ratio_sum",
+        "optimum_cycle_s",
+        "cycle_s",
+        "greens_s",
+    ])?;
+    for p in &webster.plans {
+        let greens: Vec<String> = p.greens_s.iter().map(|g| format!("{g:.1}")).collect();
+        w.write_record([
+            p.hour.to_string(),
+            format!("{:.3}", p.flow_ratio_sum),
+            format!("{:.1}", p.optimum_cycle_s),
+            format!("{:.1}", p.cycle_s),
+            greens.join(" "),
+        ])?;
+    }
+    Ok(w.into_inner()?)
 }
 
 fn print_metrics(title: &str, m: &Metrics) -> Result<()> {
@@ -275,29 +313,60 @@ fn print_metrics(title: &str, m: &Metrics) -> Result<()> {
     ))
 }
 
-/// Writes `metrics.json`, `metrics.csv`, `hourly.csv`, `hourly.json`, `greens.csv`.
-pub fn write_run(dir: &Path, run: &DayRun) -> Result<()> {
-    std::fs::create_dir_all(dir).with_context(|| format!("cannot create {}", dir.display()))?;
-    let w = |name: &str, text: String| -> Result<()> {
-        let p = dir.join(name);
-        std::fs::write(&p, text).with_context(|| format!("cannot write {}", p.display()))
+/// What `simulate --out` may write.
+pub const SIMULATE_FILES: [&str; 6] = [
+    "metrics.json",
+    "metrics.csv",
+    "hourly.json",
+    "hourly.csv",
+    "greens.csv",
+    "webster-plan.csv",
+];
+
+/// The files of a run: `metrics.json` and `metrics.csv` (with the provenance: a `provenance`
+/// object, columns after the metrics), `hourly.json`, `hourly.csv`, `greens.csv`.
+pub fn run_files(run: &DayRun, provenance: &Value) -> Result<Vec<(&'static str, Vec<u8>)>> {
+    let mut metrics = serde_json::to_value(&run.metrics)?;
+    metrics["provenance"] = provenance.clone();
+    let mut files = vec![
+        ("metrics.json", serde_json::to_vec_pretty(&metrics)?),
+        ("hourly.json", serde_json::to_vec_pretty(&run.hourly)?),
+    ];
+    // one row: the metrics, then every plain value of the provenance
+    let mut header = Vec::new();
+    let mut row = Vec::new();
+    let cell = |v: &Value| match v {
+        Value::String(s) => Some(s.clone()),
+        Value::Number(n) => Some(n.to_string()),
+        Value::Bool(b) => Some(b.to_string()),
+        _ => None,
     };
-    w("metrics.json", serde_json::to_string_pretty(&run.metrics)?)?;
-    w("hourly.json", serde_json::to_string_pretty(&run.hourly)?)?;
+    let plain = serde_json::to_value(&run.metrics)?;
+    for (k, v) in plain.as_object().into_iter().flatten() {
+        header.push(k.clone());
+        row.push(cell(v).unwrap_or_default());
+    }
+    for (k, v) in provenance.as_object().into_iter().flatten() {
+        if let Some(c) = cell(v) {
+            header.push(k.clone());
+            row.push(c);
+        }
+    }
     let mut csv = csv::Writer::from_writer(Vec::new());
-    csv.serialize(&run.metrics)?;
-    w("metrics.csv", String::from_utf8(csv.into_inner()?)?)?;
+    csv.write_record(&header)?;
+    csv.write_record(&row)?;
+    files.push(("metrics.csv", csv.into_inner()?));
     let mut csv = csv::Writer::from_writer(Vec::new());
     for h in &run.hourly {
         csv.serialize(h)?;
     }
-    w("hourly.csv", String::from_utf8(csv.into_inner()?)?)?;
+    files.push(("hourly.csv", csv.into_inner()?));
     let mut csv = csv::Writer::from_writer(Vec::new());
     for g in &run.greens {
         csv.serialize(g)?;
     }
-    w("greens.csv", String::from_utf8(csv.into_inner()?)?)?;
-    Ok(())
+    files.push(("greens.csv", csv.into_inner()?));
+    Ok(files)
 }
 
 #[derive(Debug, Clone, Args)]
@@ -331,6 +400,9 @@ pub fn tune(args: &TuneArgs, rule: ThresholdRule) -> Result<()> {
     let inputs = args.inputs.load()?;
     if let Some(t) = args.grid.iter().find(|t| !(t.is_finite() && **t > 0.0)) {
         anyhow::bail!("--grid: {t} is not a positive threshold");
+    }
+    if let Some(p) = &args.out {
+        check_file(p)?;
     }
     let bar = ProgressBar::new((args.grid.len() * args.seeds.len()) as u64).with_style(
         ProgressStyle::with_template("{msg} [{bar:40}] {pos}/{len} runs, ETA {eta}")
@@ -389,12 +461,16 @@ pub fn tune(args: &TuneArgs, rule: ThresholdRule) -> Result<()> {
         best.delay_s_per_veh
     )?;
     if let Some(p) = &args.out {
-        let mut w =
-            csv::Writer::from_path(p).with_context(|| format!("cannot write {}", p.display()))?;
+        let mut w = csv::Writer::from_writer(Vec::new());
         for r in &rows {
             w.serialize(r)?;
         }
-        w.flush()?;
+        let provenance = provenance(
+            &format!("tune-{}", rule.name()),
+            Some(&inputs),
+            json!({"backend": Backend::Native, "seeds": args.seeds, "grid": args.grid}),
+        );
+        write_file(p, &w.into_inner()?, &provenance)?;
     }
     Ok(())
 }
@@ -414,6 +490,9 @@ pub struct SaturationArgs {
 /// `saturation-flow`: every lane's discharge rate from a standing queue, on one backend.
 pub fn saturation_flow(args: &SaturationArgs) -> Result<()> {
     let scenario = crate::inputs::load_scenario(args.scenario.as_deref())?;
+    if let Some(p) = &args.out {
+        check_file(p)?;
+    }
     let b = &args.backend;
     let (setup, table) =
         greentime_study::saturation::measure_on(&scenario, b.backend, b.sumo_bin.as_deref())?;
@@ -444,12 +523,21 @@ pub fn saturation_flow(args: &SaturationArgs) -> Result<()> {
         )?;
     }
     if let Some(p) = &args.out {
-        let mut w =
-            csv::Writer::from_path(p).with_context(|| format!("cannot write {}", p.display()))?;
+        let mut w = csv::Writer::from_writer(Vec::new());
         for r in &table {
             w.serialize(r)?;
         }
-        w.flush()?;
+        let provenance = provenance(
+            "saturation-flow",
+            None,
+            json!({
+                "backend": b.backend,
+                "scenario": scenario.name,
+                "scenario_net": scenario.net_origin,
+                "scenario_fingerprint": scenario.fingerprint(),
+            }),
+        );
+        write_file(p, &w.into_inner()?, &provenance)?;
     }
     Ok(())
 }

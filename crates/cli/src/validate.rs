@@ -10,6 +10,8 @@ use greentime_simulator::Metrics;
 use indicatif::{ProgressBar, ProgressStyle};
 use rayon::prelude::*;
 
+use greentime_study::output::{OutputDir, provenance};
+
 use crate::inputs::{ScenarioArgs, parse_seeds};
 use crate::out;
 use crate::simulate::{Backend, ControllerArgs, ControllerKind, mean_std, run_on};
@@ -147,13 +149,16 @@ pub fn validate(args: &ValidateArgs) -> Result<()> {
         }
         .load_quiet()
     };
-    // fail early on bad inputs, before starting any simulator
+    // fail early on bad inputs and an unwritable --out, before starting any simulator
+    let out_dir = OutputDir::prepare(&args.out, &["validation.md", "validation.csv"])?;
+    let mut first = None;
     for (i, c) in cases.iter().enumerate() {
         let inputs = inputs_for(c)?;
         if i == 0 {
             for w in &inputs.scenario.warnings {
                 out::warn(w);
             }
+            first = Some(inputs);
         }
         let _: DaySpec = c.day.parse()?;
     }
@@ -202,10 +207,18 @@ pub fn validate(args: &ValidateArgs) -> Result<()> {
     ])?;
     let _ = writeln!(
         md,
-        "# Native engine vs SUMO {}\n\nSeeds {:?}, horizon {} s; both simulators get the same arrival times per seed (common random numbers); tolerances: 3% delay, queue, CO2, fuel; 0.3% throughput.\n",
+        "# Native engine vs SUMO {}\n\nSeeds {:?}, horizon {} s; both simulators get the same arrival times per seed (common random numbers); tolerances: 3% delay, queue, CO2, fuel; 0.3% throughput.\ngreentime {}; scenario `{}` (fingerprint {}), counts {} (fingerprint {}).\n",
         greentime_sumo::SUMO_VERSION,
         seeds,
-        horizon
+        horizon,
+        env!("CARGO_PKG_VERSION"),
+        first.as_ref().map_or("", |i| i.scenario.name.as_str()),
+        first
+            .as_ref()
+            .map(|i| i.scenario.fingerprint())
+            .unwrap_or_default(),
+        first.as_ref().map_or("", |i| i.counts.origin.as_str()),
+        first.as_ref().map_or("", |i| i.counts.fingerprint.as_str()),
     );
     let _ = writeln!(
         md,
@@ -255,11 +268,28 @@ pub fn validate(args: &ValidateArgs) -> Result<()> {
         CHECKS.len() * cases.len() - failures,
         CHECKS.len() * cases.len()
     );
-    std::fs::create_dir_all(&args.out)
-        .with_context(|| format!("cannot create {}", args.out.display()))?;
-    std::fs::write(args.out.join("validation.md"), &md)
-        .with_context(|| format!("cannot write into {}", args.out.display()))?;
-    std::fs::write(args.out.join("validation.csv"), csv.into_inner()?)?;
+    let mut provenance = provenance(
+        "validate",
+        first.as_ref(),
+        serde_json::json!({
+            "cases": cases.iter().map(|c| format!("{} {} ×{}", c.controller, c.day, c.scale)).collect::<Vec<_>>(),
+            "backends": [Backend::Native, Backend::Sumo],
+            "sumo_version": greentime_sumo::SUMO_VERSION,
+            "seeds": seeds,
+        }),
+    );
+    // the cases have their own days and scales
+    if let Some(p) = provenance.as_object_mut() {
+        p.remove("day");
+        p.remove("scale");
+    }
+    out_dir.write_all(
+        &[
+            ("validation.md", md.clone().into_bytes()),
+            ("validation.csv", csv.into_inner()?),
+        ],
+        &provenance,
+    )?;
     out::print(&md)?;
     outln!(
         "wrote {}/validation.md and validation.csv",

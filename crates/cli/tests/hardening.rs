@@ -458,3 +458,193 @@ fn options_that_would_be_misread_or_ignored_are_clear_errors() {
     // nothing was trained or validated into the folder
     assert!(!out.exists());
 }
+
+fn run(args: &[&str]) -> (Option<i32>, String, String) {
+    let o = greentime().args(args).output().unwrap();
+    (
+        o.status.code(),
+        String::from_utf8_lossy(&o.stdout).into_owned(),
+        String::from_utf8_lossy(&o.stderr).into_owned(),
+    )
+}
+
+#[test]
+fn an_unwritable_out_fails_before_the_run_and_writes_nothing() {
+    let tmp = tempfile::tempdir().unwrap();
+    let file = tmp.path().join("a-file");
+    std::fs::write(&file, "x").unwrap();
+    // a folder with one of the result names taken by a directory
+    let blocked = tmp.path().join("blocked");
+    std::fs::create_dir_all(blocked.join("metrics.csv")).unwrap();
+    let f = file.to_str().unwrap();
+    let b = blocked.to_str().unwrap();
+    let svg = file.join("curve.svg");
+    let cases: Vec<(Vec<&str>, Vec<&str>)> = vec![
+        (vec!["simulate", "--out", f], vec!["a-file", "it is a file"]),
+        (
+            vec!["simulate", "--out", b],
+            vec!["metrics.csv", "in the way"],
+        ),
+        (
+            vec!["evaluate", "--policy", POLICY, "--out", f],
+            vec!["a-file", "it is a file"],
+        ),
+        (
+            vec!["tune-actuated", "--out", b],
+            vec!["blocked", "it is a directory"],
+        ),
+        (
+            vec!["validate", "--out", f, "--seeds", "0"],
+            vec!["a-file", "it is a file"],
+        ),
+        (
+            vec![
+                "learning-curve",
+                "--policy",
+                POLICY,
+                "--baselines",
+                "false",
+                "--out",
+                svg.to_str().unwrap(),
+            ],
+            vec!["curve.svg", "cannot write"],
+        ),
+    ];
+    for (args, parts) in cases {
+        let t = Instant::now();
+        let (code, out, err) = run(&args);
+        assert_eq!(code, Some(2), "{args:?}: {err}");
+        // a full day of evaluation or validation takes far longer
+        assert!(t.elapsed() < Duration::from_secs(3), "{args:?}: ran first");
+        assert!(out.is_empty(), "{args:?}: {out}");
+        assert_eq!(err.trim().lines().count(), 1, "{args:?}: {err}");
+        for p in parts {
+            assert!(err.contains(p), "{args:?}: {err:?} lacks {p:?}");
+        }
+    }
+    let left: Vec<_> = std::fs::read_dir(&blocked)
+        .unwrap()
+        .map(|e| e.unwrap().file_name())
+        .collect();
+    assert_eq!(left, ["metrics.csv"], "nothing written next to the block");
+}
+
+#[test]
+fn a_reused_out_keeps_no_stale_files_and_each_file_says_what_made_it() {
+    let tmp = tempfile::tempdir().unwrap();
+    let d = tmp.path().join("out");
+    let ds = d.to_str().unwrap();
+    let common = ["--horizon", "3600", "--day", "fri", "--scale", "1.1"];
+    let mut a = vec!["simulate", "--controller", "webster", "--out", ds];
+    a.extend(common);
+    assert_eq!(run(&a).0, Some(0));
+    assert!(d.join("webster-plan.csv").exists());
+    let mut a = vec![
+        "simulate",
+        "--controller",
+        "fixed",
+        "--seed",
+        "7",
+        "--out",
+        ds,
+    ];
+    a.extend(common);
+    let (code, _, err) = run(&a);
+    assert_eq!(code, Some(0), "{err}");
+    assert!(
+        !d.join("webster-plan.csv").exists(),
+        "webster's plan is not fixed-time's"
+    );
+    let json = |p: &Path| -> serde_json::Value {
+        serde_json::from_str(&std::fs::read_to_string(p).unwrap()).unwrap()
+    };
+    let m = json(&d.join("metrics.json"));
+    let p = &m["provenance"];
+    assert_eq!(p["command"], "simulate");
+    assert_eq!(p["controller"], "fixed");
+    assert_eq!(p["backend"], "native");
+    assert_eq!(p["day"], "fri");
+    assert_eq!(p["scale"], 1.1);
+    assert_eq!(p["seed"], 7);
+    assert_eq!(p["horizon_s"], 3600);
+    assert_eq!(p["greentime_version"], env!("CARGO_PKG_VERSION"));
+    for k in ["scenario_fingerprint", "counts_fingerprint"] {
+        assert_eq!(p[k].as_str().map(str::len), Some(16), "{k}: {p}");
+    }
+    assert!(m["delay_s_per_veh"].as_f64().unwrap() > 0.0);
+    // every file has its record; the stale one's is gone
+    let record = json(&d.join("provenance.json"));
+    for f in [
+        "metrics.json",
+        "metrics.csv",
+        "hourly.json",
+        "hourly.csv",
+        "greens.csv",
+    ] {
+        assert_eq!(record["files"][f], *p, "{f}");
+    }
+    assert!(record["files"].get("webster-plan.csv").is_none());
+    let csv = std::fs::read_to_string(d.join("metrics.csv")).unwrap();
+    let mut rows = csv::Reader::from_reader(csv.as_bytes());
+    let header = rows.headers().unwrap().clone();
+    let row = rows.records().next().unwrap().unwrap();
+    let col = |k: &str| &row[header.iter().position(|h| h == k).unwrap()];
+    assert_eq!(col("controller"), "fixed");
+    assert_eq!(col("day"), "fri");
+    assert_eq!(col("seed"), "7");
+    assert_eq!(col("counts_fingerprint"), p["counts_fingerprint"]);
+    // evaluate into the same folder: its files join the record, the others keep theirs
+    let (code, _, err) = run(&[
+        "evaluate",
+        "--policy",
+        POLICY,
+        "--seeds",
+        "0",
+        "--horizon",
+        "600",
+        "--out",
+        ds,
+    ]);
+    assert_eq!(code, Some(0), "{err}");
+    let record = json(&d.join("provenance.json"));
+    assert_eq!(record["files"]["evaluation.csv"]["command"], "evaluate");
+    assert_eq!(
+        record["files"]["evaluation.csv"]["seeds"],
+        serde_json::json!([0])
+    );
+    assert_eq!(record["files"]["hourly.csv"]["controller"], "fixed");
+    let e = json(&d.join("evaluation.json"));
+    assert_eq!(e["provenance"]["policy"], POLICY);
+    assert!(e["fixed"]["delay_s_per_veh"].as_f64().is_some());
+    let names: Vec<String> = std::fs::read_dir(&d)
+        .unwrap()
+        .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+        .collect();
+    assert!(
+        names.iter().all(|n| !n.starts_with('.')),
+        "temporary files left: {names:?}"
+    );
+}
+
+#[test]
+fn reproduce_confirming_on_sumo_checks_sumo_before_training() {
+    let tmp = tempfile::tempdir().unwrap();
+    let d = tmp.path().join("r");
+    let t = Instant::now();
+    let (code, _, err) = run(&[
+        "reproduce",
+        "--quick",
+        "--confirm-on-sumo",
+        "--sumo-bin",
+        "/no/sumo",
+        "--out",
+        d.to_str().unwrap(),
+    ]);
+    assert_eq!(code, Some(2), "{err}");
+    assert!(
+        err.contains("--confirm-on-sumo needs SUMO") && err.contains("/no/sumo"),
+        "{err}"
+    );
+    assert!(t.elapsed() < Duration::from_secs(5));
+    assert!(!d.join("policies").exists(), "nothing trained");
+}

@@ -1,4 +1,5 @@
-//! Figures as SVG (plotters' SVG backend: text stays text, no system libraries).
+//! Figures as SVG (plotters' SVG backend: text stays text, no system libraries), drawn in
+//! memory and written atomically (an error names the file).
 
 use std::path::Path;
 
@@ -92,7 +93,8 @@ pub fn line_chart(
         return Err(anyhow!("{}: nothing to plot", path.display()));
     }
     let pad = ((y1 - y0) * 0.08).max(1e-6);
-    let root = SVGBackend::new(path, (900, 520)).into_drawing_area();
+    let mut svg = String::new();
+    let root = SVGBackend::with_string(&mut svg, (900, 520)).into_drawing_area();
     root.fill(&WHITE)?;
     let mut chart = ChartBuilder::on(&root)
         .caption(title, ("sans-serif", 22))
@@ -121,7 +123,9 @@ pub fn line_chart(
     draw_references(&mut chart, references, (x0, x1), series.len(), 1)?;
     draw_legend(&mut chart, None)?;
     root.present()?;
-    Ok(())
+    drop(chart);
+    drop(root);
+    crate::output::write_atomic(path, svg.as_bytes())
 }
 
 /// A series over the hours of the day: (hour, mean, std) per point.
@@ -137,7 +141,8 @@ pub fn band_chart(path: &Path, title: &str, y_label: &str, bands: &[Band]) -> Re
         .flat_map(|b| b.points.iter().map(|p| p.1 + p.2))
         .filter(|y| y.is_finite())
         .fold(0.0, f64::max);
-    let root = SVGBackend::new(path, (900, 480)).into_drawing_area();
+    let mut svg = String::new();
+    let root = SVGBackend::with_string(&mut svg, (900, 480)).into_drawing_area();
     root.fill(&WHITE)?;
     let mut chart = ChartBuilder::on(&root)
         .caption(title, ("sans-serif", 22))
@@ -174,7 +179,9 @@ pub fn band_chart(path: &Path, title: &str, y_label: &str, bands: &[Band]) -> Re
     }
     draw_legend(&mut chart, Some(SeriesLabelPosition::UpperLeft))?;
     root.present()?;
-    Ok(())
+    drop(chart);
+    drop(root);
+    crate::output::write_atomic(path, svg.as_bytes())
 }
 
 /// Vertical bars with value labels and horizontal reference lines (label, y).
@@ -192,7 +199,8 @@ pub fn bar_chart(
         .filter(|y| y.is_finite())
         .fold(0.0, f64::max);
     let n = bars.len().max(1);
-    let root = SVGBackend::new(path, (900, 480)).into_drawing_area();
+    let mut svg = String::new();
+    let root = SVGBackend::with_string(&mut svg, (900, 480)).into_drawing_area();
     root.fill(&WHITE)?;
     let labels: Vec<String> = bars.iter().map(|b| b.0.clone()).collect();
     let mut chart = ChartBuilder::on(&root)
@@ -234,5 +242,7 @@ pub fn bar_chart(
         draw_legend(&mut chart, None)?;
     }
     root.present()?;
-    Ok(())
+    drop(chart);
+    drop(root);
+    crate::output::write_atomic(path, svg.as_bytes())
 }

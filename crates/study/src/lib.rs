@@ -7,6 +7,7 @@
 
 pub mod evaluate;
 pub mod figures;
+pub mod output;
 pub mod policy_controller;
 pub mod reproduce;
 pub mod run;

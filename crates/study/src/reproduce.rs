@@ -19,6 +19,7 @@ use crate::evaluate::{
     grid_search, load_policy, mean_of,
 };
 use crate::figures::{Band, Series, band_chart, bar_chart, line_chart};
+use crate::output::write_atomic;
 use crate::run::{Backend, Inputs, mean_std};
 use crate::train::{TrainSpec, read_log, train};
 
@@ -194,7 +195,7 @@ fn train_all(
                 if !reuse {
                     train(&train_spec)
                         .with_context(|| format!("training {} seed {seed}", job.name))?;
-                    std::fs::write(&stamp, serde_json::to_string_pretty(&wanted)?)?;
+                    write_atomic(&stamp, serde_json::to_string_pretty(&wanted)?.as_bytes())?;
                 }
                 bar.inc(1);
                 bar.set_message(format!(
@@ -271,6 +272,16 @@ pub fn reproduce(spec: &ReproduceSpec) -> Result<PathBuf> {
     let started = Instant::now();
     let s = spec.settings();
     let out = &spec.out;
+    // what can fail fast does, before hours of training: SUMO for the confirmation stage,
+    // and a folder that takes files
+    if spec.confirm_on_sumo && spec.backend == Backend::Native {
+        greentime_sumo::find_checked_sumo(spec.sumo_bin.as_deref())
+            .context("--confirm-on-sumo needs SUMO")?;
+    }
+    crate::output::OutputDir::prepare(
+        out,
+        &["report.md", "results.csv", "results.json", "manifest.json"],
+    )?;
     let figures = out.join("figures");
     std::fs::create_dir_all(&figures)
         .with_context(|| format!("cannot create {}", figures.display()))?;
@@ -651,13 +662,13 @@ pub fn reproduce(spec: &ReproduceSpec) -> Result<PathBuf> {
         let _ = writeln!(md, "| {k} | {v:.1} |");
     }
     let report = out.join("report.md");
-    std::fs::write(&report, &md)?;
+    write_atomic(&report, md.as_bytes())?;
     let mut csv = String::from("path,value\n");
     flatten(&Value::Object(results.clone()), String::new(), &mut csv);
-    std::fs::write(out.join("results.csv"), csv)?;
-    std::fs::write(
-        out.join("results.json"),
-        serde_json::to_string_pretty(&Value::Object(results))?,
+    write_atomic(&out.join("results.csv"), csv.as_bytes())?;
+    write_atomic(
+        &out.join("results.json"),
+        serde_json::to_string_pretty(&Value::Object(results))?.as_bytes(),
     )?;
     let manifest = json!({
         "greentime_version": env!("CARGO_PKG_VERSION"),
@@ -673,9 +684,9 @@ pub fn reproduce(spec: &ReproduceSpec) -> Result<PathBuf> {
         "policies": trained.iter().map(|(j, d)| json!({"name": j.name, "dirs": d})).collect::<Vec<_>>(),
         "stage_seconds": stages.iter().map(|(k, v)| (k.clone(), json!(v))).collect::<serde_json::Map<_, _>>(),
     });
-    std::fs::write(
-        out.join("manifest.json"),
-        serde_json::to_string_pretty(&manifest)?,
+    write_atomic(
+        &out.join("manifest.json"),
+        serde_json::to_string_pretty(&manifest)?.as_bytes(),
     )?;
     Ok(report)
 }

@@ -140,8 +140,7 @@ pub fn train(spec: &TrainSpec) -> Result<TrainOutcome> {
         anyhow::bail!("total_timesteps is 0: nothing would be trained");
     }
     spec.inputs.check()?;
-    std::fs::create_dir_all(&spec.out)
-        .with_context(|| format!("cannot create {}", spec.out.display()))?;
+    crate::output::OutputDir::prepare(&spec.out, &[LOG_FILE, "timing.json"])?;
     let reward = RewardConfig::preset(spec.preset, spec.form);
     let envs: Vec<TrafficEnv> = (0..spec.ppo.n_envs)
         .map(|_| TrafficEnv::new(&spec.inputs, reward))
@@ -217,9 +216,9 @@ pub fn train(spec: &TrainSpec) -> Result<TrainOutcome> {
         timing: result.timing,
         num_timesteps: result.num_timesteps,
     };
-    std::fs::write(
-        spec.out.join("timing.json"),
-        serde_json::to_string_pretty(&outcome.timing)?,
+    crate::output::write_atomic(
+        &spec.out.join("timing.json"),
+        serde_json::to_string_pretty(&outcome.timing)?.as_bytes(),
     )?;
     Ok(outcome)
 }

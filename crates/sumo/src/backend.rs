@@ -22,7 +22,7 @@ use greentime_traci::{Batch, Connection, InFlight, Value, connect_with_retry, fr
 
 use crate::core_share::SharedCore;
 use crate::export::{DETECTOR_PREFIX, Routes, export_scenario};
-use crate::locate::{find_sumo, sumo_version};
+use crate::locate::find_checked_sumo;
 use crate::reaper::{SumoChild, TempFolder, sumo_command};
 use crate::standalone::read_tripinfo_emissions;
 
@@ -139,14 +139,7 @@ impl SumoSim {
         demand: &Demand,
         opts: &SumoOptions,
     ) -> Result<SumoSim, SimError> {
-        let bin = find_sumo(opts.sumo_bin.as_deref()).map_err(err)?;
-        let version = sumo_version(&bin).map_err(err)?;
-        if !version.contains(SUMO_VERSION) {
-            return Err(SimError(format!(
-                "{} is `{version}`; greentime's SUMO backend needs SUMO {SUMO_VERSION} (pip install eclipse-sumo=={SUMO_VERSION})",
-                bin.display()
-            )));
-        }
+        let bin = find_checked_sumo(opts.sumo_bin.as_deref()).map_err(err)?;
         let dir = match &opts.keep_dir {
             Some(p) => WorkDir::Kept(p.clone()),
             None => WorkDir::Temp(

@@ -193,11 +193,30 @@ pub fn detectors_xml(scenario: &Scenario) -> String {
     s
 }
 
-fn write(path: &Path, text: &str) -> Result<(), SumoError> {
-    std::fs::write(path, text).map_err(|e| SumoError::Io {
+/// Writes every `(path, text)` under a temporary name first, then renames them into place: a
+/// failure (a full disk) leaves no half-written scenario behind.
+fn write_all(files: &[(&Path, &str)]) -> Result<(), SumoError> {
+    let io = |path: &Path, e: std::io::Error| SumoError::Io {
         path: path.display().to_string(),
         message: format!("cannot write: {e}"),
-    })
+    };
+    let mut staged: Vec<(PathBuf, &Path)> = Vec::new();
+    for &(path, text) in files {
+        let name = path.file_name().unwrap_or_default().to_string_lossy();
+        let tmp = path.with_file_name(format!(".{name}.tmp-{}", std::process::id()));
+        if let Err(e) = std::fs::write(&tmp, text) {
+            let _ = std::fs::remove_file(&tmp);
+            for (t, _) in &staged {
+                let _ = std::fs::remove_file(t);
+            }
+            return Err(io(path, e));
+        }
+        staged.push((tmp, path));
+    }
+    for (tmp, path) in &staged {
+        std::fs::rename(tmp, path).map_err(|e| io(path, e))?;
+    }
+    Ok(())
 }
 
 /// Writes net, routes, the signal program (if any) and a `.sumocfg` running to `end_s` into `dir`.
@@ -214,31 +233,31 @@ pub fn export_scenario(
         message: format!("cannot create the directory: {e}"),
     })?;
     let net = dir.join("net.net.xml");
-    write(&net, &scenario.net_xml)?;
     let routes_path = dir.join("routes.rou.xml");
-    write(&routes_path, &routes_xml(scenario, routes, vtype))?;
-    let signal = match program {
-        Some(p) => {
-            let path = dir.join("signal.add.xml");
-            write(&path, &signal_xml(scenario, p))?;
-            Some(path)
-        }
-        None => None,
-    };
+    let routes_text = routes_xml(scenario, routes, vtype);
+    let signal = program.map(|p| (dir.join("signal.add.xml"), signal_xml(scenario, p)));
     let detectors = dir.join("detectors.add.xml");
-    write(&detectors, &detectors_xml(scenario))?;
+    let detectors_text = detectors_xml(scenario);
     let config = dir.join("scenario.sumocfg");
     let additional = if signal.is_some() {
         "        <additional-files value=\"signal.add.xml\"/>\n"
     } else {
         ""
     };
-    write(
-        &config,
-        &format!(
-            "<?xml version=\"1.0\" encoding=\"UTF-8\"?>\n<configuration>\n    <input>\n        <net-file value=\"net.net.xml\"/>\n        <route-files value=\"routes.rou.xml\"/>\n{additional}    </input>\n    <time>\n        <begin value=\"0\"/>\n        <end value=\"{end_s}\"/>\n        <step-length value=\"1\"/>\n    </time>\n</configuration>\n"
-        ),
-    )?;
+    let config_text = format!(
+        "<?xml version=\"1.0\" encoding=\"UTF-8\"?>\n<configuration>\n    <input>\n        <net-file value=\"net.net.xml\"/>\n        <route-files value=\"routes.rou.xml\"/>\n{additional}    </input>\n    <time>\n        <begin value=\"0\"/>\n        <end value=\"{end_s}\"/>\n        <step-length value=\"1\"/>\n    </time>\n</configuration>\n"
+    );
+    let mut files: Vec<(&Path, &str)> = vec![
+        (&net, &scenario.net_xml),
+        (&routes_path, &routes_text),
+        (&detectors, &detectors_text),
+        (&config, &config_text),
+    ];
+    if let Some((path, text)) = &signal {
+        files.push((path, text));
+    }
+    write_all(&files)?;
+    let signal = signal.map(|(p, _)| p);
     Ok(ExportedScenario {
         dir: dir.to_path_buf(),
         net,

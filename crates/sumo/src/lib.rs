@@ -16,4 +16,4 @@ pub use backend::{
     CoreSharing, DEFAULT_START_TIMEOUT, SUMO_VERSION, SumoArrivals, SumoOptions, SumoSim,
 };
 pub use export::{ExportedScenario, RouteVehicle, Routes, SignalProgram, export_scenario};
-pub use locate::{SumoError, find_sumo};
+pub use locate::{SumoError, find_checked_sumo, find_sumo};

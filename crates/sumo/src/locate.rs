@@ -89,6 +89,21 @@ pub fn find_sumo(explicit: Option<&Path>) -> Result<PathBuf, SumoError> {
         .ok_or_else(|| SumoError::NotFound(format!("no sumo binary found on SUMO_HOME, PATH or in the eclipse-sumo Python package; {INSTALL_HINT}")))
 }
 
+/// Finds a runnable `sumo` ([`find_sumo`]) and checks that it is the SUMO release greentime
+/// is validated against ([`crate::SUMO_VERSION`]).
+pub fn find_checked_sumo(explicit: Option<&Path>) -> Result<PathBuf, SumoError> {
+    let bin = find_sumo(explicit)?;
+    let version = sumo_version(&bin)?;
+    if !version.contains(crate::SUMO_VERSION) {
+        return Err(SumoError::NotFound(format!(
+            "{} is `{version}`; greentime's SUMO backend needs SUMO {v} (pip install eclipse-sumo=={v})",
+            bin.display(),
+            v = crate::SUMO_VERSION
+        )));
+    }
+    Ok(bin)
+}
+
 /// A warning on stderr, once per process (finding SUMO happens once per run).
 fn warn_once(message: &str) {
     use std::io::Write as _;
