@@ -417,7 +417,8 @@ impl SumoSim {
         self.conn = None;
         let _ = self.child.kill();
         let status = self.child.wait().map(|s| s.to_string()).unwrap_or_default();
-        let said = read_tail(&self.dir.path().join("sumo.stderr"));
+        let text = std::fs::read_to_string(self.dir.path().join("sumo.stderr")).unwrap_or_default();
+        let said = tail_of(&beyond(&text, &e.0));
         let said = if said.is_empty() {
             String::new()
         } else {
@@ -496,6 +497,22 @@ fn uncontrolled_halting_sources(
 fn read_tail(path: &Path) -> String {
     let text = std::fs::read_to_string(path).unwrap_or_default();
     tail_of(&text)
+}
+
+/// The lines of SUMO's output that `error` does not already say (SUMO also prints the error it
+/// answers a TraCI command with).
+fn beyond(text: &str, error: &str) -> String {
+    text.lines()
+        .filter(|l| {
+            let core = l.trim().trim_start_matches("Error: ");
+            let core = match core.strip_prefix("Answered with error to command ") {
+                Some(rest) => rest.split_once(": ").map_or(rest, |(_, r)| r),
+                None => core,
+            };
+            core.is_empty() || !error.contains(core.trim_end_matches('.'))
+        })
+        .collect::<Vec<_>>()
+        .join("\n")
 }
 
 fn tail_of(text: &str) -> String {
@@ -723,6 +740,10 @@ mod tests {
             "Error: The tls 'C' is not known. (×3) | Quitting (on error)."
         );
         assert_eq!(tail_of("a\nb\n"), "a | b");
+        // what the TraCI error already says is not said again
+        let error = "SUMO answered command 0xC2 with an error: Traffic light 'X' is not known";
+        let said = "Error: Answered with error to command 0xc2: Traffic light 'X' is not known.\nQuitting (on error).\n";
+        assert_eq!(tail_of(&beyond(said, error)), "Quitting (on error).");
     }
 
     #[test]

@@ -282,3 +282,33 @@ fn a_sumo_that_never_listens_is_stopped_at_the_start_up_limit_it_reports() {
     let alive = Path::new(&format!("/proc/{}", pid.trim())).exists();
     assert!(!alive, "the stuck sumo {pid} was stopped");
 }
+
+#[test]
+fn sumo_s_error_is_reported_once() {
+    // a net whose traffic-light program is gone (the scenario reader refuses such a net; here it
+    // is removed after loading): SUMO fails on every link of the light
+    let mut s = Scenario::default_scenario();
+    let (a, b) = (
+        s.net_xml.find("    <tlLogic").unwrap(),
+        s.net_xml.find("</tlLogic>").unwrap(),
+    );
+    s.net_xml = format!(
+        "{}{}",
+        &s.net_xml[..a],
+        &s.net_xml[b + "</tlLogic>".len()..]
+    );
+    let d = demand(&s);
+    let opts = SumoOptions {
+        horizon_s: 60,
+        ..SumoOptions::default()
+    };
+    let m = match SumoSim::launch(&s, &d, &opts) {
+        Err(e) => e.to_string(),
+        Ok(mut sim) => sim
+            .step()
+            .err()
+            .expect("SUMO cannot run this net")
+            .to_string(),
+    };
+    assert_eq!(m.matches("is not known").count(), 1, "{m}");
+}
