@@ -306,8 +306,7 @@ fn sumo_s_error_is_reported_once() {
         Err(e) => e.to_string(),
         Ok(mut sim) => sim
             .step()
-            .err()
-            .expect("SUMO cannot run this net")
+            .expect_err("SUMO cannot run this net")
             .to_string(),
     };
     assert_eq!(m.matches("is not known").count(), 1, "{m}");
