@@ -49,7 +49,7 @@ pub struct TrainArgs {
     pub timesteps: u64,
     #[arg(long, default_value_t = 1, value_parser = crate::inputs::parse_usize, allow_hyphen_values = true)]
     pub n_envs: usize,
-    #[arg(long, default_value_t = 3e-4)]
+    #[arg(long, default_value_t = 3e-4, allow_negative_numbers = true)]
     pub learning_rate: f64,
     #[arg(long, default_value_t = 2048, value_parser = crate::inputs::parse_usize, allow_hyphen_values = true)]
     pub n_steps: usize,
@@ -57,17 +57,17 @@ pub struct TrainArgs {
     pub batch_size: usize,
     #[arg(long, default_value_t = 10, value_parser = crate::inputs::parse_usize, allow_hyphen_values = true)]
     pub n_epochs: usize,
-    #[arg(long, default_value_t = 0.995)]
+    #[arg(long, default_value_t = 0.995, allow_negative_numbers = true)]
     pub gamma: f64,
-    #[arg(long, default_value_t = 0.97)]
+    #[arg(long, default_value_t = 0.97, allow_negative_numbers = true)]
     pub gae_lambda: f64,
-    #[arg(long, default_value_t = 0.1)]
+    #[arg(long, default_value_t = 0.1, allow_negative_numbers = true)]
     pub clip_range: f64,
-    #[arg(long, default_value_t = 0.01)]
+    #[arg(long, default_value_t = 0.01, allow_negative_numbers = true)]
     pub ent_coef: f64,
-    #[arg(long, default_value_t = 0.5)]
+    #[arg(long, default_value_t = 0.5, allow_negative_numbers = true)]
     pub vf_coef: f64,
-    #[arg(long, default_value_t = 0.5)]
+    #[arg(long, default_value_t = 0.5, allow_negative_numbers = true)]
     pub max_grad_norm: f64,
     /// Running observation normalisation (VecNormalize), saved with the policy.
     #[arg(long, default_value_t = true, action = clap::ArgAction::Set)]
@@ -172,7 +172,7 @@ pub struct EvaluateArgs {
     #[command(flatten)]
     pub backend: BackendArgs,
     /// Actuated baseline threshold T.
-    #[arg(long, default_value_t = 50.0)]
+    #[arg(long, default_value_t = 50.0, allow_negative_numbers = true)]
     pub threshold: f64,
     #[arg(long, value_enum, default_value = "text")]
     pub format: Format,
@@ -182,6 +182,12 @@ pub struct EvaluateArgs {
 }
 
 pub fn evaluate_cmd(args: &EvaluateArgs) -> Result<()> {
+    if !(args.threshold.is_finite() && args.threshold > 0.0) {
+        anyhow::bail!(
+            "--threshold: {} is not a positive number of vehicles",
+            args.threshold
+        );
+    }
     let inputs = args.inputs.load()?;
     let (policy, manifest) = load_policy(&args.policy, &inputs)?;
     let out = args

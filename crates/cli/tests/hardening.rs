@@ -444,6 +444,20 @@ fn options_that_would_be_misread_or_ignored_are_clear_errors() {
             vec!["bench", "--repeat", "0"],
             vec!["--repeat 0", "at least one timed run"],
         ),
+        (
+            vec!["evaluate", "--policy", POLICY, "--threshold", "-1"],
+            vec!["--threshold", "-1 is not a positive"],
+        ),
+        (
+            vec![
+                "train",
+                "--learning-rate",
+                "-1",
+                "--out",
+                out.to_str().unwrap(),
+            ],
+            vec!["learning_rate must be > 0, got -1"],
+        ),
     ];
     for (args, parts) in cases {
         let o = greentime().args(&args).output().unwrap();
