@@ -201,6 +201,19 @@ impl Scenario {
                 )
             })?;
 
+        for (field, v) in [
+            ("yellow_s", file.yellow_s),
+            ("max_green_s", file.max_green_s),
+        ] {
+            if v > 3600 {
+                return Err(field_err(
+                    field,
+                    format!(
+                        "{v} s is more than an hour; expected seconds such as 3 (yellow) or 60 (green)"
+                    ),
+                ));
+            }
+        }
         if file.min_green_s == 0 {
             return Err(field_err("min_green_s", "must be at least 1 s".into()));
         }

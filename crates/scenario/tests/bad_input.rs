@@ -200,6 +200,14 @@ fn phase_state_of_wrong_length() {
 }
 
 #[test]
+fn signal_times_beyond_an_hour_are_errors() {
+    let m = scenario_err(|t| t.replace("yellow_s = 3", "yellow_s = 4000000000"));
+    assert_has(&m, &["my.toml", "field `yellow_s`", "more than an hour"]);
+    let m = scenario_err(|t| t.replace("max_green_s = 60", "max_green_s = 7200"));
+    assert_has(&m, &["my.toml", "field `max_green_s`", "more than an hour"]);
+}
+
+#[test]
 fn min_green_above_max_green() {
     let m = scenario_err(|t| t.replace("min_green_s = 15", "min_green_s = 70"));
     assert_has(
