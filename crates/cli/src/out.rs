@@ -41,8 +41,18 @@ pub fn warn(message: &str) {
     let _ = writeln!(std::io::stderr(), "warning: {message}");
 }
 
-/// The error that ends a command, on stderr.
+/// Set once a signal is being handled: the process is about to exit with its status.
+static TERMINATING: std::sync::atomic::AtomicBool = std::sync::atomic::AtomicBool::new(false);
+
+/// The error that ends a command, on stderr. While a signal is being handled the error is a
+/// consequence of it (Ctrl-C reaches `sumo` too, which then drops the connection): nothing is
+/// printed and the signal's exit status wins.
 pub fn error(e: &anyhow::Error) {
+    if TERMINATING.load(std::sync::atomic::Ordering::SeqCst) {
+        loop {
+            std::thread::park();
+        }
+    }
     let _ = writeln!(std::io::stderr(), "error: {e:#}");
 }
 
@@ -75,6 +85,7 @@ pub fn install_signal_handling() {
                 let mut sig = 0;
                 // SAFETY: waits for one of the blocked signals of `set`.
                 if unsafe { libc::sigwait(&set, &mut sig) } == 0 {
+                    TERMINATING.store(true, std::sync::atomic::Ordering::SeqCst);
                     greentime_sumo::reaper::cleanup();
                     // SAFETY: ends the process at once; nothing else needs to run.
                     unsafe { libc::_exit(128 + sig) };

@@ -662,3 +662,39 @@ fn reproduce_confirming_on_sumo_checks_sumo_before_training() {
     assert!(t.elapsed() < Duration::from_secs(5));
     assert!(!d.join("policies").exists(), "nothing trained");
 }
+
+#[test]
+fn ctrl_c_reaching_greentime_and_sumo_ends_with_130_and_no_error() {
+    use std::os::unix::process::CommandExt as _;
+    let base = tempfile::tempdir().unwrap();
+    for trial in 0..4 {
+        let tmp = base.path().join(format!("t{trial}"));
+        std::fs::create_dir(&tmp).unwrap();
+        let err_path = base.path().join(format!("err{trial}"));
+        let mut child = greentime()
+            .args(["simulate", "--backend", "sumo", "--horizon", "3600"])
+            .env("TMPDIR", &tmp)
+            .stdout(Stdio::null())
+            .stderr(std::fs::File::create(&err_path).unwrap())
+            // its own process group, as a shell's foreground job
+            .process_group(0)
+            .spawn()
+            .unwrap();
+        let pgid = child.id() as libc::pid_t;
+        let up = wait_until(Duration::from_secs(10), || {
+            naming(&tmp)
+                .iter()
+                .any(|(_, _, c)| c.contains("--remote-port"))
+        });
+        assert!(up, "trial {trial}: sumo never started");
+        std::thread::sleep(Duration::from_millis(40 * trial));
+        // SAFETY: SIGINT to the process group of our own child (what Ctrl-C does)
+        unsafe { libc::kill(-pgid, libc::SIGINT) };
+        let status = child.wait().unwrap();
+        let err = std::fs::read_to_string(&err_path).unwrap();
+        assert_eq!(status.code(), Some(130), "trial {trial}: {status}: {err}");
+        assert!(!err.contains("error"), "trial {trial}: {err}");
+        assert!(wait_until(Duration::from_secs(3), || naming(&tmp).is_empty()));
+        assert_eq!(std::fs::read_dir(&tmp).unwrap().count(), 0, "trial {trial}");
+    }
+}
