@@ -17,9 +17,10 @@ pub const DAY_S: u32 = 86_400;
 
 /// The most vehicles one run may expect. Every vehicle that cannot enter the network yet waits
 /// in an insertion backlog, so the demand bounds the backlog: ~16 bytes a vehicle in the native
-/// engine, ~3.5 KB in SUMO (measured with SUMO 1.28), ~0.2 KB of route file on the SUMO
-/// backend. 400,000 keeps a run under ~1.5 GB even if no vehicle ever entered; it is 11 times
-/// the default weekday (36,300 vehicles), far beyond any intersection's capacity.
+/// engine, ~4 KB in SUMO, ~0.2 KB of route file on the SUMO backend. At the bound, with almost
+/// every vehicle backlogged (the default weekday's first hour ×780, 398,000 vehicles), SUMO 1.28
+/// peaked at 1.7 GB and greentime's native run at 20 MB. It is 11 times the default weekday
+/// (36,300 vehicles), far beyond any intersection's capacity.
 pub const MAX_VEHICLES_PER_RUN: f64 = 400_000.0;
 
 /// A day of the week, Sunday first (the Gulf work week is Sunday–Thursday).
