@@ -42,15 +42,23 @@ fn printing_commands(out: &Path) -> Vec<Vec<String>> {
 fn a_closed_stdout_ends_quietly_with_status_141() {
     let dir = tempfile::tempdir().unwrap();
     for args in printing_commands(&dir.path().join("export")) {
-        let mut child = greentime()
+        // a pipe whose reader is gone before greentime starts
+        let mut fds = [0; 2];
+        // SAFETY: pipe fills two new descriptors, which we own from here
+        assert_eq!(unsafe { libc::pipe(fds.as_mut_ptr()) }, 0);
+        let (read, write) = unsafe {
+            use std::os::fd::FromRawFd as _;
+            (
+                std::os::fd::OwnedFd::from_raw_fd(fds[0]),
+                std::os::fd::OwnedFd::from_raw_fd(fds[1]),
+            )
+        };
+        drop(read);
+        let out = greentime()
             .args(&args)
-            .stdout(Stdio::piped())
-            .stderr(Stdio::piped())
-            .spawn()
+            .stdout(Stdio::from(write))
+            .output()
             .unwrap();
-        // the reader goes away before anything is written
-        drop(child.stdout.take());
-        let out = child.wait_with_output().unwrap();
         let err = String::from_utf8_lossy(&out.stderr);
         assert_eq!(out.status.code(), Some(141), "{args:?}: {err}");
         assert!(err.is_empty(), "{args:?}: quiet, not {err:?}");
