@@ -19,13 +19,13 @@ use crate::simulate::{Backend, run_on};
 pub struct BenchArgs {
     #[command(flatten)]
     pub inputs: ScenarioArgs,
-    #[arg(long, default_value_t = 0)]
+    #[arg(long, default_value_t = 0, value_parser = crate::inputs::parse_seed, allow_hyphen_values = true)]
     pub seed: u64,
     /// Repetitions of each measurement (the fastest is reported, with the mean).
-    #[arg(long, default_value_t = 3)]
+    #[arg(long, default_value_t = 3, value_parser = crate::inputs::parse_u32, allow_hyphen_values = true)]
     pub repeat: u32,
     /// Untimed runs before each measurement (caches, allocator, CPU clock), as for every one.
-    #[arg(long, default_value_t = 1)]
+    #[arg(long, default_value_t = 1, value_parser = crate::inputs::parse_u32, allow_hyphen_values = true)]
     pub warmup: u32,
     /// Also time the SUMO backend (TraCI) with the actuated controller.
     #[arg(long)]
@@ -41,7 +41,7 @@ fn time_it(n: u32, warmup: u32, mut f: impl FnMut() -> Result<()>) -> Result<(f6
         f()?;
     }
     let mut times = Vec::new();
-    for _ in 0..n.max(1) {
+    for _ in 0..n {
         let t = Instant::now();
         f()?;
         times.push(t.elapsed().as_secs_f64());
@@ -51,6 +51,9 @@ fn time_it(n: u32, warmup: u32, mut f: impl FnMut() -> Result<()>) -> Result<(f6
 }
 
 pub fn bench(args: &BenchArgs) -> Result<()> {
+    if args.repeat == 0 {
+        anyhow::bail!("--repeat 0: expected at least one timed run per measurement");
+    }
     let inputs = args.inputs.load()?;
     let sumo = find_sumo(args.sumo_bin.as_deref())?;
     if inputs.routes.is_some() {
@@ -85,7 +88,7 @@ pub fn bench(args: &BenchArgs) -> Result<()> {
         .map(|_| ())
     })?;
     // sumo standalone on the same day: same arrivals, the fixed-time plan as a static program
-    let dir = tempfile::tempdir()?;
+    let dir = greentime_sumo::reaper::TempFolder::new()?;
     let demand = inputs.demand(args.seed)?;
     let arrivals = ArrivalStream::new(demand.clone(), args.seed).collect(inputs.horizon_s);
     let exported = export_scenario(
@@ -106,28 +109,35 @@ pub fn bench(args: &BenchArgs) -> Result<()> {
     let standalone = time_it(args.repeat, args.warmup, || {
         run(&sumo, &exported, &opts).map(|_| ()).map_err(Into::into)
     })?;
-    println!(
+    outln!(
         "same day: {} ×{}, {} s, seed {}, {departed:.0} vehicles; fastest (mean) of {} runs after {} untimed",
-        inputs.day, inputs.scale, inputs.horizon_s, args.seed, args.repeat, args.warmup
-    );
-    println!(
+        inputs.day,
+        inputs.scale,
+        inputs.horizon_s,
+        args.seed,
+        args.repeat,
+        args.warmup
+    )?;
+    outln!(
         "  native engine, fixed-time     {:>9.3} s ({:.3})",
-        native.0, native.1
-    );
-    println!(
+        native.0,
+        native.1
+    )?;
+    outln!(
         "  native engine, actuated       {:>9.3} s ({:.3})",
-        native_act.0, native_act.1
-    );
-    println!(
+        native_act.0,
+        native_act.1
+    )?;
+    outln!(
         "  sumo standalone, fixed-time   {:>9.3} s ({:.3})  {} with tripinfo + emissions",
         standalone.0,
         standalone.1,
         sumo.display()
-    );
-    println!(
+    )?;
+    outln!(
         "  speed-up native vs sumo       {:>9.1}×",
         standalone.0 / native.0
-    );
+    )?;
     if args.traci {
         let backend = time_it(args.repeat, args.warmup, || {
             run_on(
@@ -141,14 +151,15 @@ pub fn bench(args: &BenchArgs) -> Result<()> {
             )
             .map(|_| ())
         })?;
-        println!(
+        outln!(
             "  SUMO backend (TraCI), actuated{:>9.3} s ({:.3})  SUMO and client on one core, the readings actuated uses",
-            backend.0, backend.1
-        );
-        println!(
+            backend.0,
+            backend.1
+        )?;
+        outln!(
             "  backend / standalone          {:>9.2}×",
             backend.0 / standalone.0
-        );
+        )?;
         // what the two choices behind that figure are worth, one run each
         let variant = |sensors: Sensors, cores: CoreSharing| -> Result<f64> {
             let opts = SumoOptions {
@@ -164,15 +175,15 @@ pub fn bench(args: &BenchArgs) -> Result<()> {
             Ok(t.elapsed().as_secs_f64())
         };
         let all = variant(Sensors::ALL, CoreSharing::OneCore)?;
-        println!(
+        outln!(
             "    with every reading subscribed{all:>9.3} s (1 run)  waiting, counts, detectors, downstream: {:.2}×",
             all / standalone.0
-        );
+        )?;
         let free = variant(Sensors::default(), CoreSharing::Free)?;
-        println!(
+        outln!(
             "    SUMO and client not pinned   {free:>9.3} s (1 run)  {:.2}×",
             free / standalone.0
-        );
+        )?;
     }
     Ok(())
 }
@@ -238,26 +249,27 @@ fn bench_routes(args: &BenchArgs, inputs: &Inputs, sumo: &std::path::Path) -> Re
         }
         Ok(())
     })?;
-    println!(
+    outln!(
         "same vehicles: {}, seed {}, {departed:.0} vehicles; fastest (mean) of {} runs after {} untimed",
         inputs.demand_label(),
         args.seed,
         args.repeat,
         args.warmup
-    );
-    println!(
+    )?;
+    outln!(
         "  native engine, program        {:>9.4} s ({:.4})",
-        native.0, native.1
-    );
-    println!(
+        native.0,
+        native.1
+    )?;
+    outln!(
         "  sumo standalone, program      {:>9.4} s ({:.4})  {} with tripinfo + emissions",
         standalone.0,
         standalone.1,
         sumo.display()
-    );
-    println!(
+    )?;
+    outln!(
         "  speed-up native vs sumo       {:>9.1}×",
         standalone.0 / native.0
-    );
+    )?;
     Ok(())
 }

@@ -17,10 +17,10 @@ pub struct ExportArgs {
     #[arg(long)]
     pub out: PathBuf,
     /// Seed that picks the day of a `weekdays` mix.
-    #[arg(long, default_value_t = 0)]
+    #[arg(long, default_value_t = 0, value_parser = crate::inputs::parse_seed, allow_hyphen_values = true)]
     pub seed: u64,
     /// Green of the fixed-time program written with the scenario, s (default: the scenario's).
-    #[arg(long)]
+    #[arg(long, value_parser = crate::inputs::parse_u32, allow_hyphen_values = true)]
     pub green: Option<u32>,
 }
 
@@ -42,7 +42,7 @@ pub fn export_sumo(args: &ExportArgs) -> Result<()> {
         Some(&program),
         inputs.horizon_s,
     )?;
-    println!(
+    outln!(
         "wrote {} ({} ×{}, {:.0} vehicles expected, fixed-time {} s); run: sumo-gui -c {}",
         out.dir.display(),
         demand.label,
@@ -50,6 +50,6 @@ pub fn export_sumo(args: &ExportArgs) -> Result<()> {
         demand.expected_veh(inputs.horizon_s),
         green,
         out.config.display()
-    );
+    )?;
     Ok(())
 }

@@ -48,7 +48,7 @@ pub struct ScenarioArgs {
     #[arg(long)]
     pub end: Option<u32>,
     /// Simulated seconds (24 h by default).
-    #[arg(long, default_value_t = 86_400)]
+    #[arg(long, default_value_t = 86_400, value_parser = parse_horizon, allow_hyphen_values = true)]
     pub horizon: u32,
     /// Share of the counts' vehicles that are trucks (SUMO's truck class), 0 to 1 (the study:
     /// 0). With route files, their own vTypes say.
@@ -56,9 +56,31 @@ pub struct ScenarioArgs {
     pub heavy_share: f64,
 }
 
+/// Reads a scenario file (or the embedded one) and prints its warnings.
+pub fn load_scenario(path: Option<&Path>) -> Result<Scenario> {
+    let scenario = match path {
+        Some(p) => Scenario::from_file(p)?,
+        None => Scenario::default_scenario(),
+    };
+    for w in &scenario.warnings {
+        crate::out::warn(w);
+    }
+    Ok(scenario)
+}
+
 impl ScenarioArgs {
-    /// The scenario, demand and time span these options name.
+    /// The scenario, demand and time span these options name, checked, with the scenario's
+    /// warnings printed.
     pub fn load(&self) -> Result<Inputs> {
+        let inputs = self.load_quiet()?;
+        for w in &inputs.scenario.warnings {
+            crate::out::warn(w);
+        }
+        Ok(inputs)
+    }
+
+    /// [`ScenarioArgs::load`] without printing the warnings (for repeated loads).
+    pub fn load_quiet(&self) -> Result<Inputs> {
         let day: DaySpec = self.day.parse()?;
         let scale = check_scale(self.scale)?;
         let cfg = self
@@ -69,11 +91,11 @@ impl ScenarioArgs {
         if let Some(c) = &cfg
             && !c.not_applied.is_empty()
         {
-            eprintln!(
-                "warning: {}: greentime runs SUMO's defaults, not these options: {} (--seed sets the seed)",
+            crate::out::warn(&format!(
+                "{}: greentime runs SUMO's defaults, not these options: {} (--seed sets the seed)",
                 c.origin.display(),
                 c.not_applied.join(", ")
-            );
+            ));
         }
         let net_path = cfg.as_ref().map(|c| c.net.clone()).or(self.net.clone());
         let additional: Vec<PathBuf> = cfg
@@ -127,7 +149,7 @@ impl ScenarioArgs {
                 .collect();
             let set = RouteSet::from_files(&paths, &scenario.net, begin_s)?;
             for w in &set.warnings {
-                eprintln!("warning: {w}");
+                crate::out::warn(w);
             }
             if set.is_empty() {
                 anyhow::bail!(
@@ -158,7 +180,7 @@ impl ScenarioArgs {
                 )
             })?,
         };
-        Ok(Inputs {
+        let inputs = Inputs {
             scenario,
             counts,
             day,
@@ -175,7 +197,9 @@ impl ScenarioArgs {
                 }
                 self.heavy_share
             },
-        })
+        };
+        inputs.check()?;
+        Ok(inputs)
     }
 }
 
@@ -197,21 +221,78 @@ fn only_light(net: &Path) -> Result<String> {
     }
 }
 
-/// Parses `0-4`, `0,2,5` or `3`.
+/// Parses `0-4`, `0,2,5` or `3`; a seed listed twice is an error (it would count twice in
+/// the means).
 pub fn parse_seeds(s: &str) -> Result<Vec<u64>, String> {
-    let mut out = Vec::new();
+    let mut out: Vec<u64> = Vec::new();
     for part in s.split(',') {
         let part = part.trim();
-        let bad = || format!("`{s}` is not a seed list; expected e.g. 0-4, 0,2,5 or 3");
-        if let Some((a, b)) = part.split_once('-') {
-            let (a, b): (u64, u64) = (a.parse().map_err(|_| bad())?, b.parse().map_err(|_| bad())?);
-            if a > b {
-                return Err(bad());
+        let bad = || {
+            format!(
+                "`{s}` is not a seed list; expected e.g. 0-4, 0,2,5 or 3 (seeds are whole numbers >= 0)"
+            )
+        };
+        let (a, b): (u64, u64) = match part.split_once('-') {
+            Some((a, b)) => (a.parse().map_err(|_| bad())?, b.parse().map_err(|_| bad())?),
+            None => {
+                let a = part.parse().map_err(|_| bad())?;
+                (a, a)
             }
-            out.extend(a..=b);
-        } else {
-            out.push(part.parse().map_err(|_| bad())?);
+        };
+        if a > b {
+            return Err(bad());
         }
+        if let Some(d) = out.iter().find(|&&x| (a..=b).contains(&x)) {
+            return Err(format!(
+                "`{s}` lists seed {d} twice; expected each seed once"
+            ));
+        }
+        if b - a >= 100_000 {
+            return Err(format!(
+                "`{s}` lists {} seeds; expected at most 100000",
+                b - a + 1
+            ));
+        }
+        out.extend(a..=b);
     }
     Ok(out)
+}
+
+/// A seed (`--seed`): `-1` or `2.5` get a message saying what a seed is, not clap's
+/// "unexpected argument".
+pub fn parse_seed(s: &str) -> Result<u64, String> {
+    s.parse().map_err(|_| {
+        format!(
+            "`{s}` is not a seed; expected a whole number from 0 to {}",
+            u64::MAX
+        )
+    })
+}
+
+/// Simulated seconds (`--horizon`; its range is checked with the counts).
+pub fn parse_horizon(s: &str) -> Result<u32, String> {
+    s.parse().map_err(|_| {
+        format!(
+            "`{s}` is not a number of seconds; expected a whole number from 1 to {} (24 h)",
+            greentime_scenario::DAY_S
+        )
+    })
+}
+
+/// A whole number of steps or runs (`--repeat`, `--green`, ...).
+pub fn parse_u32(s: &str) -> Result<u32, String> {
+    s.parse()
+        .map_err(|_| format!("`{s}` is not a whole number from 0 to {}", u32::MAX))
+}
+
+/// As [`parse_u32`], for the larger counts (`--timesteps`, `--jobs`, ...).
+pub fn parse_u64(s: &str) -> Result<u64, String> {
+    s.parse()
+        .map_err(|_| format!("`{s}` is not a whole number from 0 to {}", u64::MAX))
+}
+
+/// As [`parse_u32`], for sizes.
+pub fn parse_usize(s: &str) -> Result<usize, String> {
+    s.parse()
+        .map_err(|_| format!("`{s}` is not a whole number from 0 to {}", usize::MAX))
 }

@@ -3,14 +3,16 @@
 use std::fmt::Write as _;
 use std::path::PathBuf;
 
-use anyhow::{Context, Result};
+use anyhow::Result;
 use clap::{Args, ValueEnum};
 use greentime_control::env::{RewardForm, RewardPreset};
 use greentime_rl::PpoConfig;
 use greentime_study::evaluate::{evaluate, load_policy, summary};
+use greentime_study::output::{OutputDir, check_file, provenance};
 use greentime_study::train::{TrainSpec, train};
 
 use crate::inputs::{ScenarioArgs, parse_seeds};
+use crate::out;
 use crate::simulate::{BackendArgs, Format};
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
@@ -41,31 +43,31 @@ pub struct TrainArgs {
     pub reward: PresetArg,
     #[arg(long, value_enum, default_value = "study")]
     pub reward_form: FormArg,
-    #[arg(long, default_value_t = 0)]
+    #[arg(long, default_value_t = 0, value_parser = crate::inputs::parse_seed, allow_hyphen_values = true)]
     pub seed: u64,
-    #[arg(long, default_value_t = 500_000)]
+    #[arg(long, default_value_t = 500_000, value_parser = crate::inputs::parse_u64, allow_hyphen_values = true)]
     pub timesteps: u64,
-    #[arg(long, default_value_t = 1)]
+    #[arg(long, default_value_t = 1, value_parser = crate::inputs::parse_usize, allow_hyphen_values = true)]
     pub n_envs: usize,
-    #[arg(long, default_value_t = 3e-4)]
+    #[arg(long, default_value_t = 3e-4, allow_negative_numbers = true)]
     pub learning_rate: f64,
-    #[arg(long, default_value_t = 2048)]
+    #[arg(long, default_value_t = 2048, value_parser = crate::inputs::parse_usize, allow_hyphen_values = true)]
     pub n_steps: usize,
-    #[arg(long, default_value_t = 1024)]
+    #[arg(long, default_value_t = 1024, value_parser = crate::inputs::parse_usize, allow_hyphen_values = true)]
     pub batch_size: usize,
-    #[arg(long, default_value_t = 10)]
+    #[arg(long, default_value_t = 10, value_parser = crate::inputs::parse_usize, allow_hyphen_values = true)]
     pub n_epochs: usize,
-    #[arg(long, default_value_t = 0.995)]
+    #[arg(long, default_value_t = 0.995, allow_negative_numbers = true)]
     pub gamma: f64,
-    #[arg(long, default_value_t = 0.97)]
+    #[arg(long, default_value_t = 0.97, allow_negative_numbers = true)]
     pub gae_lambda: f64,
-    #[arg(long, default_value_t = 0.1)]
+    #[arg(long, default_value_t = 0.1, allow_negative_numbers = true)]
     pub clip_range: f64,
-    #[arg(long, default_value_t = 0.01)]
+    #[arg(long, default_value_t = 0.01, allow_negative_numbers = true)]
     pub ent_coef: f64,
-    #[arg(long, default_value_t = 0.5)]
+    #[arg(long, default_value_t = 0.5, allow_negative_numbers = true)]
     pub vf_coef: f64,
-    #[arg(long, default_value_t = 0.5)]
+    #[arg(long, default_value_t = 0.5, allow_negative_numbers = true)]
     pub max_grad_norm: f64,
     /// Running observation normalisation (VecNormalize), saved with the policy.
     #[arg(long, default_value_t = true, action = clap::ArgAction::Set)]
@@ -74,7 +76,7 @@ pub struct TrainArgs {
     #[arg(long, default_value_t = true, action = clap::ArgAction::Set)]
     pub normalize_reward: bool,
     /// Save a checkpoint every this many steps (0: only at the end).
-    #[arg(long, default_value_t = 100_000)]
+    #[arg(long, default_value_t = 100_000, value_parser = crate::inputs::parse_u64, allow_hyphen_values = true)]
     pub checkpoint_every: u64,
     /// Continue from the latest checkpoint in --out.
     #[arg(long)]
@@ -83,6 +85,11 @@ pub struct TrainArgs {
 
 impl TrainArgs {
     pub fn spec(&self) -> Result<TrainSpec> {
+        if self.timesteps == 0 {
+            anyhow::bail!(
+                "--timesteps 0: nothing would be trained; expected a positive number of decisions (the study: 500000)"
+            );
+        }
         let inputs = self.inputs.load()?;
         let ppo = PpoConfig {
             learning_rate: self.learning_rate,
@@ -135,17 +142,21 @@ pub fn train_cmd(args: &TrainArgs) -> Result<()> {
             .find(|(k, _)| k == "delay_s_per_veh")
             .map(|(_, v)| *v)
     });
-    println!(
+    outln!(
         "trained {} steps in {:.1} s: simulation {:.1} s, policy during rollouts {:.1} s, learning {:.1} s",
-        outcome.num_timesteps, t.total_s, t.env_s, t.rollout_policy_s, t.update_s
-    );
+        outcome.num_timesteps,
+        t.total_s,
+        t.env_s,
+        t.rollout_policy_s,
+        t.update_s
+    )?;
     if let Some(d) = last {
-        println!("last episodes' delay {d:.2} s/veh");
+        outln!("last episodes' delay {d:.2} s/veh")?;
     }
-    println!(
+    outln!(
         "wrote {} (policy, train_log.csv, checkpoints/)",
         outcome.out.display()
-    );
+    )?;
     Ok(())
 }
 
@@ -156,12 +167,12 @@ pub struct EvaluateArgs {
     /// Policy directory written by `train`.
     #[arg(long)]
     pub policy: PathBuf,
-    #[arg(long, default_value = "0-4", value_parser = parse_seeds)]
+    #[arg(long, default_value = "0-4", value_parser = parse_seeds, allow_hyphen_values = true)]
     pub seeds: std::vec::Vec<u64>,
     #[command(flatten)]
     pub backend: BackendArgs,
     /// Actuated baseline threshold T.
-    #[arg(long, default_value_t = 50.0)]
+    #[arg(long, default_value_t = 50.0, allow_negative_numbers = true)]
     pub threshold: f64,
     #[arg(long, value_enum, default_value = "text")]
     pub format: Format,
@@ -171,8 +182,19 @@ pub struct EvaluateArgs {
 }
 
 pub fn evaluate_cmd(args: &EvaluateArgs) -> Result<()> {
+    if !(args.threshold.is_finite() && args.threshold > 0.0) {
+        anyhow::bail!(
+            "--threshold: {} is not a positive number of vehicles",
+            args.threshold
+        );
+    }
     let inputs = args.inputs.load()?;
-    let (policy, _) = load_policy(&args.policy, &inputs)?;
+    let (policy, manifest) = load_policy(&args.policy, &inputs)?;
+    let out = args
+        .out
+        .as_deref()
+        .map(|d| OutputDir::prepare(d, &["evaluation.json", "evaluation.csv"]))
+        .transpose()?;
     let b = &args.backend;
     let results = evaluate(
         Some((&policy, "policy")),
@@ -225,16 +247,31 @@ pub fn evaluate_cmd(args: &EvaluateArgs) -> Result<()> {
     }
     let json = serde_json::Value::Object(json);
     match args.format {
-        Format::Json => println!("{}", serde_json::to_string(&json)?),
-        Format::Text => print!("{table}"),
+        Format::Json => outln!("{}", serde_json::to_string(&json)?)?,
+        Format::Text => out::print(&table)?,
     }
-    if let Some(dir) = &args.out {
-        std::fs::create_dir_all(dir).with_context(|| format!("cannot create {}", dir.display()))?;
-        std::fs::write(
-            dir.join("evaluation.json"),
-            serde_json::to_string_pretty(&json)?,
+    if let Some(out) = &out {
+        let provenance = provenance(
+            "evaluate",
+            Some(&inputs),
+            serde_json::json!({
+                "controllers": results.iter().map(|r| r.controller.clone()).collect::<Vec<_>>(),
+                "policy": args.policy,
+                "policy_weights_fnv1a64": manifest.weights.fnv1a64,
+                "actuated_threshold_veh": args.threshold,
+                "backend": b.backend,
+                "seeds": args.seeds,
+            }),
+        );
+        let mut json = json;
+        json["provenance"] = provenance.clone();
+        out.write_all(
+            &[
+                ("evaluation.json", serde_json::to_vec_pretty(&json)?),
+                ("evaluation.csv", csv.into_bytes()),
+            ],
+            &provenance,
         )?;
-        std::fs::write(dir.join("evaluation.csv"), csv)?;
     }
     Ok(())
 }
@@ -255,6 +292,7 @@ pub struct CurveArgs {
 /// `learning-curve`: episode delay against training steps, as SVG.
 pub fn curve_cmd(args: &CurveArgs) -> Result<()> {
     use greentime_study::figures::{Series, line_chart};
+    check_file(&args.out)?;
     let mut series = Vec::new();
     for dir in &args.policies {
         let log = greentime_study::train::read_log(dir)?;
@@ -296,7 +334,7 @@ pub fn curve_cmd(args: &CurveArgs) -> Result<()> {
         &series,
         &refs,
     )?;
-    println!("wrote {}", args.out.display());
+    outln!("wrote {}", args.out.display())?;
     Ok(())
 }
 
@@ -309,9 +347,9 @@ pub struct ReproduceArgs {
     #[arg(long)]
     pub quick: bool,
     /// Trainings per policy, with seeds 0..N (the spread across training seeds is reported).
-    #[arg(long, default_value_t = 1)]
+    #[arg(long, default_value_t = 1, value_parser = crate::inputs::parse_u64, allow_hyphen_values = true)]
     pub train_seeds: u64,
-    #[arg(long, default_value = "0-4", value_parser = parse_seeds)]
+    #[arg(long, default_value = "0-4", value_parser = parse_seeds, allow_hyphen_values = true)]
     pub eval_seeds: std::vec::Vec<u64>,
     #[command(flatten)]
     pub backend: BackendArgs,
@@ -331,6 +369,6 @@ pub fn reproduce_cmd(args: &ReproduceArgs) -> Result<()> {
         sumo_bin: args.backend.sumo_bin.clone(),
     };
     let report = greentime_study::reproduce::reproduce(&spec)?;
-    println!("wrote {}", report.display());
+    outln!("wrote {}", report.display())?;
     Ok(())
 }

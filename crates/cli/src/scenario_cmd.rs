@@ -108,14 +108,13 @@ fn init(a: &InitArgs) -> Result<()> {
     check.with_context(|| format!("the scenario for `{}` does not validate", a.tls))?;
     std::fs::write(&a.out, &text).with_context(|| format!("cannot write {}", a.out.display()))?;
     let phases = file.phases.len();
-    eprintln!(
+    crate::outln!(
         "wrote {}: traffic light `{}`, {phases} green phases, {} movements (`greentime scenario show {}` lists them)",
         a.out.display(),
         a.tls,
         file.movements.len(),
         a.out.display()
-    );
-    Ok(())
+    )
 }
 
 fn show(a: &ShowArgs) -> Result<()> {
@@ -124,8 +123,7 @@ fn show(a: &ShowArgs) -> Result<()> {
         (None, Some(net), Some(tls)) => Scenario::from_net(net, tls)?.0,
         _ => Scenario::default_scenario(),
     };
-    print!("{}", describe(&scenario));
-    Ok(())
+    crate::out::print(&describe(&scenario))
 }
 
 /// The text of `scenario show`.

@@ -1,16 +1,19 @@
 //! `simulate` and `tune-actuated`.
 
-use std::path::{Path, PathBuf};
+use std::path::PathBuf;
 
-use anyhow::{Context, Result};
+use anyhow::Result;
 use clap::{Args, ValueEnum};
 use greentime_control::{
     Actuated, Controller, DayRun, FixedTime, GapActuated, MaxPressure, Program,
 };
 use greentime_simulator::Metrics;
+use greentime_study::output::{OutputDir, check_file, provenance, write_file};
 use indicatif::{ProgressBar, ProgressStyle};
+use serde_json::{Value, json};
 
 use crate::inputs::{ScenarioArgs, parse_seeds};
+use crate::out;
 pub use greentime_study::evaluate::ThresholdRule;
 use greentime_study::evaluate::grid_search;
 pub use greentime_study::{Backend, Inputs, mean_std, run_on};
@@ -107,11 +110,50 @@ impl ControllerArgs {
             .controller
     }
 
+    /// The options the chosen controller uses (for provenance records).
+    pub fn options(&self) -> Value {
+        match self.controller {
+            ControllerKind::Fixed => json!({"green_s": self.green}),
+            ControllerKind::Actuated => json!({"threshold_veh": self.threshold}),
+            ControllerKind::MaxPressure => {
+                json!({"pressure_threshold_veh": self.pressure_threshold})
+            }
+            ControllerKind::GapActuated => json!({"max_gap_s": self.max_gap}),
+            ControllerKind::Policy => json!({"policy": self.policy}),
+            ControllerKind::Webster | ControllerKind::Program => json!({}),
+        }
+    }
+
+    /// Options given for another controller than the one chosen are an error, not ignored.
+    pub fn check_applicable(&self) -> Result<()> {
+        if self.policy.is_some() && self.controller != ControllerKind::Policy {
+            anyhow::bail!(
+                "--policy is for --controller policy, not --controller {}; drop --policy or add --controller policy",
+                self.controller
+            );
+        }
+        if self.green.is_some() && self.controller != ControllerKind::Fixed {
+            anyhow::bail!(
+                "--green is for --controller fixed, not --controller {}; drop --green or add --controller fixed",
+                self.controller
+            );
+        }
+        Ok(())
+    }
+
     pub fn build(&self, inputs: &Inputs) -> Result<Box<dyn Controller + Send>> {
+        self.check_applicable()?;
         let plan = &inputs.scenario.signal;
         Ok(match self.controller {
             ControllerKind::Fixed => {
                 let green_s = self.green.unwrap_or(f64::from(plan.fixed_green_s));
+                if green_s.fract() != 0.0 {
+                    anyhow::bail!(
+                        "--green: {green_s} s is not a whole number of seconds; the simulation steps one second at a time (use {} or {})",
+                        green_s.floor(),
+                        green_s.ceil()
+                    );
+                }
                 let (lo, hi) = plan.green_bounds_s();
                 let (lo, hi) = (f64::from(lo), f64::from(hi));
                 if !(lo..=hi).contains(&green_s) {
@@ -161,7 +203,7 @@ pub struct SimulateArgs {
     #[command(flatten)]
     pub backend: BackendArgs,
     /// Seed of the run's random streams (arrivals, speed factors, dawdling).
-    #[arg(long, default_value_t = 0)]
+    #[arg(long, default_value_t = 0, value_parser = crate::inputs::parse_seed, allow_hyphen_values = true)]
     pub seed: u64,
     #[arg(long, value_enum, default_value = "text")]
     pub format: Format,
@@ -171,7 +213,14 @@ pub struct SimulateArgs {
 }
 
 pub fn simulate(args: &SimulateArgs) -> Result<()> {
+    args.controller.check_applicable()?;
     let inputs = args.inputs.load()?;
+    // a folder that cannot take the files fails now, not after the run
+    let out = args
+        .out
+        .as_deref()
+        .map(|d| OutputDir::prepare(d, &SIMULATE_FILES))
+        .transpose()?;
     // Webster's plans are kept for `webster-plan.csv`
     let webster = (args.controller.controller == ControllerKind::Webster)
         .then(|| inputs.webster())
@@ -189,7 +238,7 @@ pub fn simulate(args: &SimulateArgs) -> Result<()> {
         args.seed,
     )?;
     match args.format {
-        Format::Json => println!("{}", serde_json::to_string(&run.metrics)?),
+        Format::Json => outln!("{}", serde_json::to_string(&run.metrics)?)?,
         Format::Text => print_metrics(
             &format!(
                 "{} on {} seed {} ({} backend)",
@@ -199,78 +248,131 @@ pub fn simulate(args: &SimulateArgs) -> Result<()> {
                 b.backend
             ),
             &run.metrics,
-        ),
+        )?,
     }
-    if let Some(dir) = &args.out {
-        write_run(dir, &run)?;
+    if let Some(out) = &out {
+        let provenance = provenance(
+            "simulate",
+            Some(&inputs),
+            json!({
+                "controller": controller.name(),
+                "controller_options": args.controller.options(),
+                "backend": b.backend,
+                "seed": args.seed,
+            }),
+        );
+        let mut files = run_files(&run, &provenance)?;
         if let Some(webster) = &webster {
-            let mut w = csv::Writer::from_path(dir.join("webster-plan.csv"))?;
-            w.write_record([
-                "hour",
-                "flow_ratio_sum",
-                "optimum_cycle_s",
-                "cycle_s",
-                "greens_s",
-            ])?;
-            for p in &webster.plans {
-                let greens: Vec<String> = p.greens_s.iter().map(|g| format!("{g:.1}")).collect();
-                w.write_record([
-                    p.hour.to_string(),
-                    format!("{:.3}", p.flow_ratio_sum),
-                    format!("{:.1}", p.optimum_cycle_s),
-                    format!("{:.1}", p.cycle_s),
-                    greens.join(" "),
-                ])?;
-            }
-            w.flush()?;
+            files.push(("webster-plan.csv", webster_plan_csv(webster)?));
         }
+        out.write_all(&files, &provenance)?;
         if args.format == Format::Text {
-            println!("wrote {}", dir.display());
+            outln!("wrote {}", out.path().display())?;
         }
     }
     Ok(())
 }
 
-fn print_metrics(title: &str, m: &Metrics) {
-    println!("{title}");
-    println!("  delay       {:>10.2} s/veh", m.delay_s_per_veh);
-    println!("  queue       {:>10.2} veh", m.queue_veh);
-    println!("  throughput  {:>10.0} veh", m.throughput_veh);
-    println!("  CO2         {:>10.2} g/veh", m.co2_g_per_veh);
-    println!("  fuel        {:>10.2} g/veh", m.fuel_g_per_veh);
-    println!(
-        "  mean green  {:>10.2} s ({} decisions)",
-        m.mean_green_s, m.decisions
-    );
-    println!(
-        "  simulated   {:>10.0} s in {:.3} s wall",
-        m.sim_seconds, m.wall_seconds
-    );
+/// Webster's hourly plans as CSV.
+fn webster_plan_csv(webster: &greentime_control::Webster) -> Result<Vec<u8>> {
+    let mut w = csv::Writer::from_writer(Vec::new());
+    w.write_record([
+        "hour",
+        "flow_ratio_sum",
+        "optimum_cycle_s",
+        "cycle_s",
+        "greens_s",
+    ])?;
+    for p in &webster.plans {
+        let greens: Vec<String> = p.greens_s.iter().map(|g| format!("{g:.1}")).collect();
+        w.write_record([
+            p.hour.to_string(),
+            format!("{:.3}", p.flow_ratio_sum),
+            format!("{:.1}", p.optimum_cycle_s),
+            format!("{:.1}", p.cycle_s),
+            greens.join(" "),
+        ])?;
+    }
+    Ok(w.into_inner()?)
 }
 
-/// Writes `metrics.json`, `metrics.csv`, `hourly.csv`, `hourly.json`, `greens.csv`.
-pub fn write_run(dir: &Path, run: &DayRun) -> Result<()> {
-    std::fs::create_dir_all(dir).with_context(|| format!("cannot create {}", dir.display()))?;
-    let w = |name: &str, text: String| -> Result<()> {
-        let p = dir.join(name);
-        std::fs::write(&p, text).with_context(|| format!("cannot write {}", p.display()))
+fn print_metrics(title: &str, m: &Metrics) -> Result<()> {
+    out::print(&format!(
+        "{title}
+  delay       {:>10.2} s/veh
+  queue       {:>10.2} veh
+  throughput  {:>10.0} veh
+  CO2         {:>10.2} g/veh
+  fuel        {:>10.2} g/veh
+  mean green  {:>10.2} s ({} decisions)
+  simulated   {:>10.0} s in {:.3} s wall
+",
+        m.delay_s_per_veh,
+        m.queue_veh,
+        m.throughput_veh,
+        m.co2_g_per_veh,
+        m.fuel_g_per_veh,
+        m.mean_green_s,
+        m.decisions,
+        m.sim_seconds,
+        m.wall_seconds
+    ))
+}
+
+/// What `simulate --out` may write.
+pub const SIMULATE_FILES: [&str; 6] = [
+    "metrics.json",
+    "metrics.csv",
+    "hourly.json",
+    "hourly.csv",
+    "greens.csv",
+    "webster-plan.csv",
+];
+
+/// The files of a run: `metrics.json` and `metrics.csv` (with the provenance: a `provenance`
+/// object, columns after the metrics), `hourly.json`, `hourly.csv`, `greens.csv`.
+pub fn run_files(run: &DayRun, provenance: &Value) -> Result<Vec<(&'static str, Vec<u8>)>> {
+    let mut metrics = serde_json::to_value(&run.metrics)?;
+    metrics["provenance"] = provenance.clone();
+    let mut files = vec![
+        ("metrics.json", serde_json::to_vec_pretty(&metrics)?),
+        ("hourly.json", serde_json::to_vec_pretty(&run.hourly)?),
+    ];
+    // one row: the metrics, then every plain value of the provenance
+    let mut header = Vec::new();
+    let mut row = Vec::new();
+    let cell = |v: &Value| match v {
+        Value::String(s) => Some(s.clone()),
+        Value::Number(n) => Some(n.to_string()),
+        Value::Bool(b) => Some(b.to_string()),
+        _ => None,
     };
-    w("metrics.json", serde_json::to_string_pretty(&run.metrics)?)?;
-    w("hourly.json", serde_json::to_string_pretty(&run.hourly)?)?;
+    let plain = serde_json::to_value(&run.metrics)?;
+    for (k, v) in plain.as_object().into_iter().flatten() {
+        header.push(k.clone());
+        row.push(cell(v).unwrap_or_default());
+    }
+    for (k, v) in provenance.as_object().into_iter().flatten() {
+        if let Some(c) = cell(v) {
+            header.push(k.clone());
+            row.push(c);
+        }
+    }
     let mut csv = csv::Writer::from_writer(Vec::new());
-    csv.serialize(&run.metrics)?;
-    w("metrics.csv", String::from_utf8(csv.into_inner()?)?)?;
+    csv.write_record(&header)?;
+    csv.write_record(&row)?;
+    files.push(("metrics.csv", csv.into_inner()?));
     let mut csv = csv::Writer::from_writer(Vec::new());
     for h in &run.hourly {
         csv.serialize(h)?;
     }
-    w("hourly.csv", String::from_utf8(csv.into_inner()?)?)?;
+    files.push(("hourly.csv", csv.into_inner()?));
     let mut csv = csv::Writer::from_writer(Vec::new());
     for g in &run.greens {
         csv.serialize(g)?;
     }
-    w("greens.csv", String::from_utf8(csv.into_inner()?)?)?;
-    Ok(())
+    files.push(("greens.csv", csv.into_inner()?));
+    Ok(files)
 }
 
 #[derive(Debug, Clone, Args)]
@@ -278,7 +380,7 @@ pub struct TuneArgs {
     #[command(flatten)]
     pub inputs: ScenarioArgs,
     /// Evaluation seeds, e.g. 0-4.
-    #[arg(long, default_value = "0-4", value_parser = parse_seeds)]
+    #[arg(long, default_value = "0-4", value_parser = parse_seeds, allow_hyphen_values = true)]
     pub seeds: std::vec::Vec<u64>,
     /// Thresholds T to try, vehicles.
     #[arg(long, value_delimiter = ',', default_values_t = [10.0, 20.0, 30.0, 40.0, 50.0, 60.0, 75.0, 100.0, 150.0, 200.0, 300.0, 500.0])]
@@ -305,6 +407,9 @@ pub fn tune(args: &TuneArgs, rule: ThresholdRule) -> Result<()> {
     if let Some(t) = args.grid.iter().find(|t| !(t.is_finite() && **t > 0.0)) {
         anyhow::bail!("--grid: {t} is not a positive threshold");
     }
+    if let Some(p) = &args.out {
+        check_file(p)?;
+    }
     let bar = ProgressBar::new((args.grid.len() * args.seeds.len()) as u64).with_style(
         ProgressStyle::with_template("{msg} [{bar:40}] {pos}/{len} runs, ETA {eta}")
             .expect("valid template"),
@@ -327,39 +432,51 @@ pub fn tune(args: &TuneArgs, rule: ThresholdRule) -> Result<()> {
             mean_green_s: green,
         });
     }
-    println!(
+    outln!(
         "{} threshold search on {} ×{} ({} seeds, {} s)",
         rule.name(),
         inputs.day,
         inputs.scale,
         args.seeds.len(),
         inputs.horizon_s
-    );
-    println!(
+    )?;
+    outln!(
         "{:>8} {:>16} {:>10} {:>12}",
-        "T (veh)", "delay (s/veh)", "queue", "mean green"
-    );
+        "T (veh)",
+        "delay (s/veh)",
+        "queue",
+        "mean green"
+    )?;
     for r in &rows {
-        println!(
+        outln!(
             "{:>8} {:>9.2} ± {:<5.2} {:>10.2} {:>12.2}",
-            r.threshold_veh, r.delay_s_per_veh, r.delay_std, r.queue_veh, r.mean_green_s
-        );
+            r.threshold_veh,
+            r.delay_s_per_veh,
+            r.delay_std,
+            r.queue_veh,
+            r.mean_green_s
+        )?;
     }
     let best = rows
         .iter()
         .min_by(|a, b| a.delay_s_per_veh.total_cmp(&b.delay_s_per_veh))
         .expect("non-empty grid");
-    println!(
+    outln!(
         "best T = {} (delay {:.2} s/veh)",
-        best.threshold_veh, best.delay_s_per_veh
-    );
+        best.threshold_veh,
+        best.delay_s_per_veh
+    )?;
     if let Some(p) = &args.out {
-        let mut w =
-            csv::Writer::from_path(p).with_context(|| format!("cannot write {}", p.display()))?;
+        let mut w = csv::Writer::from_writer(Vec::new());
         for r in &rows {
             w.serialize(r)?;
         }
-        w.flush()?;
+        let provenance = provenance(
+            &format!("tune-{}", rule.name()),
+            Some(&inputs),
+            json!({"backend": Backend::Native, "seeds": args.seeds, "grid": args.grid}),
+        );
+        write_file(p, &w.into_inner()?, &provenance)?;
     }
     Ok(())
 }
@@ -378,34 +495,55 @@ pub struct SaturationArgs {
 
 /// `saturation-flow`: every lane's discharge rate from a standing queue, on one backend.
 pub fn saturation_flow(args: &SaturationArgs) -> Result<()> {
-    let scenario = match &args.scenario {
-        Some(p) => greentime_scenario::Scenario::from_file(p)?,
-        None => greentime_scenario::Scenario::default_scenario(),
-    };
+    let scenario = crate::inputs::load_scenario(args.scenario.as_deref())?;
+    if let Some(p) = &args.out {
+        check_file(p)?;
+    }
     let b = &args.backend;
     let (setup, table) =
         greentime_study::saturation::measure_on(&scenario, b.backend, b.sumo_bin.as_deref())?;
-    println!(
+    outln!(
         "saturation flow on the {} backend: {} veh/h per lane arriving, {} s greens, first {} s of each left out, {} s",
-        b.backend, setup.demand_veh_per_h, setup.green_s, setup.startup_s, setup.horizon_s
-    );
-    println!(
+        b.backend,
+        setup.demand_veh_per_h,
+        setup.green_s,
+        setup.startup_s,
+        setup.horizon_s
+    )?;
+    outln!(
         "{:>8} {:>14} {:>12} {:>10} {:>9}",
-        "lane", "veh/h green", "headway s", "vehicles", "seconds"
-    );
+        "lane",
+        "veh/h green",
+        "headway s",
+        "vehicles",
+        "seconds"
+    )?;
     for r in &table {
-        println!(
+        outln!(
             "{:>8} {:>14.0} {:>12.3} {:>10} {:>9}",
-            r.lane, r.veh_per_h, r.headway_s, r.vehicles, r.seconds
-        );
+            r.lane,
+            r.veh_per_h,
+            r.headway_s,
+            r.vehicles,
+            r.seconds
+        )?;
     }
     if let Some(p) = &args.out {
-        let mut w =
-            csv::Writer::from_path(p).with_context(|| format!("cannot write {}", p.display()))?;
+        let mut w = csv::Writer::from_writer(Vec::new());
         for r in &table {
             w.serialize(r)?;
         }
-        w.flush()?;
+        let provenance = provenance(
+            "saturation-flow",
+            None,
+            json!({
+                "backend": b.backend,
+                "scenario": scenario.name,
+                "scenario_net": scenario.net_origin,
+                "scenario_fingerprint": scenario.fingerprint(),
+            }),
+        );
+        write_file(p, &w.into_inner()?, &provenance)?;
     }
     Ok(())
 }

@@ -10,7 +10,10 @@ use greentime_simulator::Metrics;
 use indicatif::{ProgressBar, ProgressStyle};
 use rayon::prelude::*;
 
+use greentime_study::output::{OutputDir, provenance};
+
 use crate::inputs::{ScenarioArgs, parse_seeds};
+use crate::out;
 use crate::simulate::{Backend, ControllerArgs, ControllerKind, mean_std, run_on};
 
 #[derive(Debug, Clone, Args)]
@@ -19,10 +22,10 @@ pub struct ValidateArgs {
     #[arg(long)]
     pub quick: bool,
     /// Evaluation seeds (default 0-4; --quick: 0-1).
-    #[arg(long, value_parser = parse_seeds)]
+    #[arg(long, value_parser = parse_seeds, allow_hyphen_values = true)]
     pub seeds: Option<std::vec::Vec<u64>>,
     /// Simulated seconds per run (default 24 h; --quick: 6 h).
-    #[arg(long)]
+    #[arg(long, value_parser = crate::inputs::parse_horizon, allow_hyphen_values = true)]
     pub horizon: Option<u32>,
     /// Scenario file (default: the embedded intersection).
     #[arg(long)]
@@ -37,7 +40,7 @@ pub struct ValidateArgs {
     #[arg(long)]
     pub sumo_bin: Option<PathBuf>,
     /// Parallel runs (default: the number of cores).
-    #[arg(long)]
+    #[arg(long, value_parser = crate::inputs::parse_usize, allow_hyphen_values = true)]
     pub jobs: Option<usize>,
     /// Also validate the classical baselines (webster, max-pressure, gap-actuated) on every case.
     #[arg(long)]
@@ -159,10 +162,12 @@ pub fn validate(args: &ValidateArgs) -> Result<()> {
                 .flat_map(move |&s| [Backend::Sumo, Backend::Native].map(|b| (c, b, s)))
         })
         .collect();
+    if args.jobs == Some(0) {
+        anyhow::bail!("--jobs 0: expected at least one parallel run (default: one per core)");
+    }
     let threads = args
         .jobs
-        .unwrap_or_else(|| std::thread::available_parallelism().map_or(1, usize::from))
-        .max(1);
+        .unwrap_or_else(|| std::thread::available_parallelism().map_or(1, usize::from));
     let pool = rayon::ThreadPoolBuilder::new()
         .num_threads(threads)
         .build()?;
@@ -187,11 +192,19 @@ pub fn validate(args: &ValidateArgs) -> Result<()> {
             end: args.end,
             heavy_share: 0.0,
         }
-        .load()
+        .load_quiet()
     };
-    // fail early on bad inputs, before starting any simulator
-    for c in &cases {
-        inputs_for(c)?;
+    // fail early on bad inputs and an unwritable --out, before starting any simulator
+    let out_dir = OutputDir::prepare(&args.out, &["validation.md", "validation.csv"])?;
+    let mut first = None;
+    for (i, c) in cases.iter().enumerate() {
+        let inputs = inputs_for(c)?;
+        if i == 0 {
+            for w in &inputs.scenario.warnings {
+                out::warn(w);
+            }
+            first = Some(inputs);
+        }
         let _: DaySpec = c.day.parse()?;
     }
     let results: Vec<Result<(usize, Backend, u64, Metrics)>> = pool.install(|| {
@@ -239,7 +252,7 @@ pub fn validate(args: &ValidateArgs) -> Result<()> {
     ])?;
     let _ = writeln!(
         md,
-        "# Native engine vs SUMO {}\n\nSeeds {:?}, horizon {} s; {}; tolerances: 3% delay, queue, CO2, fuel; 0.3% throughput.\n",
+        "# Native engine vs SUMO {}\n\nSeeds {:?}, horizon {} s; {}; tolerances: 3% delay, queue, CO2, fuel; 0.3% throughput.\ngreentime {}; scenario `{}` (fingerprint {}), demand {} (fingerprint {}).\n",
         greentime_sumo::SUMO_VERSION,
         seeds,
         horizon,
@@ -247,7 +260,21 @@ pub fn validate(args: &ValidateArgs) -> Result<()> {
             "both simulators get the same vehicles per seed (greentime draws the route files' random flows and distributions from the seed and hands SUMO the result)"
         } else {
             "both simulators get the same arrival times per seed (common random numbers)"
-        }
+        },
+        env!("CARGO_PKG_VERSION"),
+        first.as_ref().map_or("", |i| i.scenario.name.as_str()),
+        first
+            .as_ref()
+            .map(|i| i.scenario.fingerprint())
+            .unwrap_or_default(),
+        first.as_ref().map_or(String::new(), |i| i.demand_label()),
+        first
+            .as_ref()
+            .map(|i| i
+                .routes
+                .as_ref()
+                .map_or(i.counts.fingerprint.clone(), |r| r.fingerprint.clone()))
+            .unwrap_or_default(),
     );
     let _ = writeln!(
         md,
@@ -303,16 +330,33 @@ pub fn validate(args: &ValidateArgs) -> Result<()> {
         CHECKS.len() * cases.len() - failures,
         CHECKS.len() * cases.len()
     );
-    std::fs::create_dir_all(&args.out)
-        .with_context(|| format!("cannot create {}", args.out.display()))?;
-    std::fs::write(args.out.join("validation.md"), &md)
-        .with_context(|| format!("cannot write into {}", args.out.display()))?;
-    std::fs::write(args.out.join("validation.csv"), csv.into_inner()?)?;
-    print!("{md}");
-    println!(
+    let mut provenance = provenance(
+        "validate",
+        first.as_ref(),
+        serde_json::json!({
+            "cases": cases.iter().map(|c| format!("{} {} ×{}", c.controller, c.day, c.scale)).collect::<Vec<_>>(),
+            "backends": [Backend::Native, Backend::Sumo],
+            "sumo_version": greentime_sumo::SUMO_VERSION,
+            "seeds": seeds,
+        }),
+    );
+    // the cases have their own days and scales
+    if let Some(p) = provenance.as_object_mut() {
+        p.remove("day");
+        p.remove("scale");
+    }
+    out_dir.write_all(
+        &[
+            ("validation.md", md.clone().into_bytes()),
+            ("validation.csv", csv.into_inner()?),
+        ],
+        &provenance,
+    )?;
+    out::print(&md)?;
+    outln!(
         "wrote {}/validation.md and validation.csv",
         args.out.display()
-    );
+    )?;
     if failures > 0 {
         anyhow::bail!("{failures} checks FAIL");
     }

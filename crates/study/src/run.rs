@@ -12,7 +12,7 @@ use std::sync::Arc;
 use greentime_scenario::routes::{Realisation, RouteSet};
 use greentime_scenario::support::{demand_refusals, refusal_message, signal_refusals};
 use greentime_scenario::{
-    ArrivalStream, Counts, DayProfile, DaySpec, Demand, Scenario, VehicleType,
+    ArrivalStream, Counts, Day, DayProfile, DaySpec, Demand, Scenario, VehicleType, check_horizon,
 };
 use greentime_simulator::Sensors;
 use greentime_sumo::{SumoOptions, SumoSim};
@@ -48,6 +48,9 @@ impl FromStr for Backend {
         }
     }
 }
+
+/// The longest run on route files, s (a week): a bound on time, whatever the files say.
+pub const MAX_ROUTE_SPAN_S: u32 = 7 * 86_400;
 
 /// A loaded scenario with its demand (counts for a day at a scale, or route files), and the
 /// run's time span.
@@ -177,7 +180,9 @@ impl Inputs {
         }
     }
 
-    /// The demand of one run; `seed` picks the day of a `weekdays` mix.
+    /// The demand of one run; `seed` picks the day of a `weekdays` mix. Refuses a horizon
+    /// past the counts' day and a demand of more than
+    /// [`greentime_scenario::MAX_VEHICLES_PER_RUN`] vehicles.
     pub fn demand(&self, seed: u64) -> Result<Demand> {
         if let Some(r) = &self.routes {
             anyhow::bail!(
@@ -185,8 +190,39 @@ impl Inputs {
                 r.origins.join(", ")
             );
         }
+        check_horizon(self.horizon_s, &self.counts.origin)?;
         let profile = self.counts.profile(self.day, || (seed % 5) as usize)?;
-        Ok(Demand::new(&self.scenario, &profile, self.scale)?)
+        let demand = Demand::new(&self.scenario, &profile, self.scale)?;
+        demand.check_size(self.horizon_s, &self.counts.origin)?;
+        Ok(demand)
+    }
+
+    /// Checks what [`Inputs::demand`] checks for every day a run may draw, before any run
+    /// (route files: the run's span; their vehicles are bounded as they are drawn).
+    pub fn check(&self) -> Result<()> {
+        if let Some(r) = &self.routes {
+            let span = self.horizon_s.saturating_sub(self.begin_s);
+            if span > MAX_ROUTE_SPAN_S {
+                anyhow::bail!(
+                    "the run [{}, {}) s is {span} s long; greentime runs route files over at most {MAX_ROUTE_SPAN_S} s (7 days); shorten it with --end ({})",
+                    self.begin_s,
+                    self.horizon_s,
+                    r.origins.join(", ")
+                );
+            }
+            return Ok(());
+        }
+        check_horizon(self.horizon_s, &self.counts.origin)?;
+        let days: Vec<DaySpec> = match self.day {
+            DaySpec::WeekdayMix => Day::WEEKDAYS.into_iter().map(DaySpec::One).collect(),
+            d => vec![d],
+        };
+        for day in days {
+            let profile = self.counts.profile(day, || 0)?;
+            Demand::new(&self.scenario, &profile, self.scale)?
+                .check_size(self.horizon_s, &self.counts.origin)?;
+        }
+        Ok(())
     }
 
     /// The same inputs on another day or scale.

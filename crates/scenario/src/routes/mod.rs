@@ -26,8 +26,8 @@ use flows::{FlowTiming, Repetition, departures_ms, to_ms};
 use vtypes::{RouteType, parse_vtype};
 
 /// Most vehicles one run may have (a busy intersection sees ~100,000 a day): a bound on memory
-/// whatever the files say.
-pub const MAX_VEHICLES: usize = 2_000_000;
+/// whatever the files say, the same as the counts' (SUMO holds them in ~1.7 GB).
+pub const MAX_VEHICLES: usize = 400_000;
 
 /// SUMO's default vehicle type id.
 pub const DEFAULT_VTYPE: &str = "DEFAULT_VEHTYPE";
