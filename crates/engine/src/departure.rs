@@ -493,7 +493,8 @@ impl Engine {
                     _ => false,
                 };
                 if must_stop {
-                    let stop = v_stop(seen, t.decel_mps2, 0.0).min2(t.max_speed_mps);
+                    // SUMO's insertionStopSpeed: the safe stop speed with the vehicle's headway
+                    let stop = v_stop(seen, t.decel_mps2, t.tau_s).min2(t.max_speed_mps);
                     if !apply(stop, &mut speed) {
                         return None;
                     }

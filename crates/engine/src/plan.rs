@@ -147,6 +147,20 @@ impl Engine {
                         }
                     }
                 }
+                if MIXED {
+                    // a vehicle longer than the short lane after this one (a bus past a
+                    // right-turn lane) can overhang this lane from two lanes ahead
+                    let s_len = self.lanes[s].length_m;
+                    for &s2 in &self.lanes[s].successors {
+                        if let Some(leader) = self.lanes[s2].vehicles.back() {
+                            let leader_len = self.length_of::<MIXED>(leader, t);
+                            if leader.pos_m - leader_len < -s_len {
+                                let gap = seen + s_len + leader.pos_m - leader_len - t.min_gap_m;
+                                v_pos = v_pos.min2(self.follow::<MIXED>(t, gap, v, leader));
+                            }
+                        }
+                    }
+                }
             }
         }
 

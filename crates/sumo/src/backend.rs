@@ -759,6 +759,22 @@ impl Simulator for SumoSim {
                 read_tail(&self.dir.path().join("sumo.stderr"))
             )));
         }
+        // SUMO deletes a vehicle it cannot insert at its given speed before a link that the
+        // one-state program greentime drives never shows green (standalone, with the whole
+        // program, it waits for the green): a run that lost vehicles so is an error, not a
+        // smaller count
+        let stderr = std::fs::read_to_string(self.dir.path().join("sumo.stderr")).unwrap_or_default();
+        let dropped: Vec<&str> = stderr
+            .lines()
+            .filter(|l| l.contains("will not be able to depart"))
+            .collect();
+        if let Some(first) = dropped.first() {
+            return Err(SimError(format!(
+                "SUMO removed {} vehicles it could not insert at their departSpeed ahead of a red light (first: {}); under TraCI it does not wait for the program's green as it does standalone. Give those vehicles a departSpeed SUMO may lower (max, avg, random) or a departPos farther from the stop line",
+                dropped.len(),
+                first.trim()
+            )));
+        }
         // tripinfo is complete only once SUMO has exited
         let (arrived, co2_mg, fuel_mg) =
             read_tripinfo_emissions(&self.dir.path().join("tripinfo.xml")).map_err(err)?;

@@ -229,8 +229,11 @@ impl RouteSet {
         end_s: u32,
     ) -> Result<Realisation, ScenarioError> {
         let (begin_ms, end_ms) = (u64::from(begin_s) * 1000, u64::from(end_s) * 1000);
-        let mut flow_rng = Pcg64Mcg::seed_from_u64(crate::mix_seed(seed, 4));
-        let mut draw_rng = Pcg64Mcg::seed_from_u64(crate::mix_seed(seed, 5));
+        // a stream per element, so that an element's vehicles do not depend on the others' nor
+        // on the run's end (a shorter run is the start of a longer one)
+        let stream = |kind: u64, order: usize| {
+            Pcg64Mcg::seed_from_u64(crate::mix_seed(crate::mix_seed(seed, kind), order as u64))
+        };
         // (due step, flows after file vehicles, item order, vehicle)
         let mut out: Vec<(u64, u8, usize, Departure)> = Vec::new();
         let too_many = || ScenarioError::Option {
@@ -248,12 +251,14 @@ impl RouteSet {
                     if out.len() >= MAX_VEHICLES {
                         return Err(too_many());
                     }
+                    let mut draw_rng = stream(5, order);
                     let d = self.draw(net, common, common.id.clone(), *depart_ms, &mut draw_rng);
                     out.push((depart_ms.div_ceil(1000), 0, order, d));
                 }
                 Item::Flow { common, timing } => {
                     let cap = MAX_VEHICLES - out.len();
-                    let times = departures_ms(timing, begin_ms, end_ms, cap, &mut flow_rng)
+                    let mut draw_rng = stream(5, order);
+                    let times = departures_ms(timing, begin_ms, end_ms, cap, &mut stream(4, order))
                         .ok_or_else(too_many)?;
                     for (k, ms) in times.into_iter().enumerate() {
                         let d =
