@@ -1,0 +1,12 @@
+<edges>
+  <edge id="N2C" from="N" to="C" numLanes="1" speed="13.89"/>
+  <edge id="C2N" from="C" to="N" numLanes="1" speed="13.89"/>
+  <edge id="E2C" from="E" to="C" numLanes="1" speed="13.89"/>
+  <edge id="C2E" from="C" to="E" numLanes="1" speed="13.89"/>
+  <edge id="SE2C" from="SE" to="C" numLanes="1" speed="13.89"/>
+  <edge id="C2SE" from="C" to="SE" numLanes="1" speed="13.89"/>
+  <edge id="SW2C" from="SW" to="C" numLanes="1" speed="13.89"/>
+  <edge id="C2SW" from="C" to="SW" numLanes="1" speed="13.89"/>
+  <edge id="W2C" from="W" to="C" numLanes="1" speed="13.89"/>
+  <edge id="C2W" from="C" to="W" numLanes="1" speed="13.89"/>
+</edges>
