@@ -64,6 +64,10 @@ pub struct ValidateArgs {
     /// End of the run on a user's files, s.
     #[arg(long)]
     pub end: Option<u32>,
+    /// Every case of a suite: the sub-folders of DIR that hold a `run.sumocfg` (e.g.
+    /// scenarios/suite), each validated as with `--sumocfg`.
+    #[arg(long, conflicts_with_all = ["net", "sumocfg"])]
+    pub suite: Option<PathBuf>,
     /// The controllers to validate on a user's files (default: the net's own program).
     #[arg(long, value_delimiter = ',')]
     pub controllers: Vec<ControllerKind>,
@@ -94,6 +98,25 @@ struct Case {
     controller: ControllerKind,
     day: String,
     scale: f64,
+    /// A suite case's configuration (else the command line's files).
+    sumocfg: Option<PathBuf>,
+}
+
+/// The `run.sumocfg` of every sub-folder of `dir`, sorted.
+fn suite_cases(dir: &std::path::Path) -> Result<Vec<PathBuf>> {
+    let mut out: Vec<PathBuf> = std::fs::read_dir(dir)
+        .with_context(|| format!("--suite: cannot read {}", dir.display()))?
+        .filter_map(|e| e.ok().map(|e| e.path().join("run.sumocfg")))
+        .filter(|p| p.is_file())
+        .collect();
+    out.sort();
+    if out.is_empty() {
+        anyhow::bail!(
+            "--suite: {} has no sub-folder with a run.sumocfg",
+            dir.display()
+        );
+    }
+    Ok(out)
 }
 
 pub fn validate(args: &ValidateArgs) -> Result<()> {
@@ -108,7 +131,14 @@ pub fn validate(args: &ValidateArgs) -> Result<()> {
         .horizon
         .unwrap_or(if args.quick { 6 * 3600 } else { 86_400 });
     let mut cases = Vec::new();
-    let user_files = args.net.is_some() || args.sumocfg.is_some() || !args.routes.is_empty();
+    let user_files = args.net.is_some()
+        || args.sumocfg.is_some()
+        || !args.routes.is_empty()
+        || args.suite.is_some();
+    let configs: Vec<Option<PathBuf>> = match &args.suite {
+        Some(dir) => suite_cases(dir)?.into_iter().map(Some).collect(),
+        None => vec![args.sumocfg.clone()],
+    };
     let controllers: &[ControllerKind] = if user_files {
         if args.controllers.is_empty() {
             &[ControllerKind::Program]
@@ -129,11 +159,14 @@ pub fn validate(args: &ValidateArgs) -> Result<()> {
     for &controller in controllers {
         if user_files {
             // (the day and scale of counts are not used with route files)
-            cases.push(Case {
-                controller,
-                day: "weekday".into(),
-                scale: 1.0,
-            });
+            for cfg in &configs {
+                cases.push(Case {
+                    controller,
+                    day: "weekday".into(),
+                    scale: 1.0,
+                    sumocfg: cfg.clone(),
+                });
+            }
             continue;
         }
         let days: &[(&str, f64)] = if args.quick {
@@ -152,6 +185,7 @@ pub fn validate(args: &ValidateArgs) -> Result<()> {
                 controller,
                 day: day.into(),
                 scale,
+                sumocfg: None,
             });
         }
     }
@@ -187,7 +221,7 @@ pub fn validate(args: &ValidateArgs) -> Result<()> {
             net: args.net.clone(),
             tls: args.tls.clone(),
             routes: args.routes.clone(),
-            sumocfg: args.sumocfg.clone(),
+            sumocfg: case.sumocfg.clone(),
             begin: args.begin,
             end: args.end,
             heavy_share: 0.0,

@@ -28,12 +28,16 @@ pub(crate) struct RouteLanes {
     paths: Vec<Option<u32>>,
     /// Whether the route has a next edge.
     continues: bool,
+    /// Bit `k`: lane `k` leads to the route's next edge.
+    leading: u64,
 }
 
 /// A route-file vehicle waiting to enter.
 #[derive(Debug, Clone)]
 pub(crate) struct RoutePending {
     route: u32,
+    /// Bit `k`: lane `k` of the first edge allows the vehicle's class.
+    allowed: u64,
     vt: u16,
     lane: DepartLane,
     pos: DepartPos,
@@ -60,6 +64,11 @@ impl RouteDepartures {
     pub(crate) fn waiting_count(&self) -> usize {
         self.waiting.len()
     }
+}
+
+/// The lane indices of a mask, rightmost first.
+fn lanes_of(mask: u64) -> impl Iterator<Item = usize> {
+    (0..64).filter(move |k| mask & (1 << k) != 0)
 }
 
 /// Draws a speed factor from a type's distribution: normal, redrawn into its bounds, rounded to
@@ -128,7 +137,7 @@ impl Engine {
                     let lanes_of =
                         |e: &str| net.edge(e).map(|e| e.lanes.clone()).unwrap_or_default();
                     let lanes = lanes_of(&key[0]);
-                    let paths = lanes
+                    let paths: Vec<Option<u32>> = lanes
                         .iter()
                         .map(|&l| {
                             let path = if key.len() >= 2 {
@@ -139,10 +148,16 @@ impl Engine {
                             Some(self.route_path(&mut path_ids, scenario, &path))
                         })
                         .collect();
+                    let leading = paths
+                        .iter()
+                        .enumerate()
+                        .filter(|(_, p)| p.is_some())
+                        .fold(0u64, |m, (k, _)| m | (1 << k));
                     routes.routes.push(RouteLanes {
                         lanes,
                         paths,
                         continues: key.len() >= 2,
+                        leading,
                     });
                     let r = (routes.routes.len() - 1) as u32;
                     route_ids.insert(key, r);
@@ -154,8 +169,18 @@ impl Engine {
                 .speed_factor
                 .unwrap_or_else(|| draw_factor(&params, &mut self.rng_speed));
             self.names.push(d.id.clone());
+            let vclass = &self.types[d.vtype].vclass;
+            let allowed = routes.routes[route as usize]
+                .lanes
+                .iter()
+                .enumerate()
+                .filter(|(k, l)| {
+                    *k < 64 && self.permissions.get(**l).is_none_or(|l| l.allows(vclass))
+                })
+                .fold(0u64, |m, (k, _)| m | (1 << k));
             routes.upcoming.push_back(RoutePending {
                 route,
+                allowed,
                 vt: if self.mixed { d.vtype as u16 } else { 0 },
                 lane: d.lane,
                 pos: d.pos,
@@ -260,50 +285,42 @@ impl Engine {
     /// The lane (an index into the route's first-edge lanes) `departLane` picks now.
     fn depart_lane(&self, p: &RoutePending, r: &RouteLanes) -> Option<usize> {
         let ty = self.pending_type(p);
-        let allowed: Vec<usize> = (0..r.lanes.len())
-            .filter(|&k| self.lane_allows(r.lanes[k], &ty.vclass))
-            .collect();
+        let allowed = p.allowed;
         let pos_bound = match p.pos {
             DepartPos::At(x) if x >= 0.0 => x,
             DepartPos::At(x) => x + self.lanes[r.lanes[0]].length_m,
             _ => 0.0,
         };
         match p.lane {
-            DepartLane::Index(i) => (i < r.lanes.len() && allowed.contains(&i)).then_some(i),
-            DepartLane::First | DepartLane::Random => allowed.first().copied(),
-            DepartLane::Free => self.free_lane(r, &allowed, pos_bound),
+            DepartLane::Index(i) => (i < 64 && allowed & (1 << i) != 0).then_some(i),
+            DepartLane::First | DepartLane::Random => {
+                (allowed != 0).then(|| allowed.trailing_zeros() as usize)
+            }
+            DepartLane::Free => self.free_lane(r, allowed, pos_bound),
             DepartLane::Allowed => {
-                let next: Vec<usize> = allowed
-                    .iter()
-                    .copied()
-                    .filter(|&k| !r.continues || r.paths[k].is_some())
-                    .collect();
-                self.free_lane(r, &next, pos_bound)
+                let next = if r.continues {
+                    allowed & r.leading
+                } else {
+                    allowed
+                };
+                self.free_lane(r, next, pos_bound)
             }
             DepartLane::Best | DepartLane::BestProb => {
                 // the lanes with the longest continuation: those that lead on (all of them for a
                 // one-edge route, or when none does)
-                let leading: Vec<usize> = allowed
-                    .iter()
-                    .copied()
-                    .filter(|&k| r.paths[k].is_some())
-                    .collect();
-                let best = if leading.is_empty() { allowed } else { leading };
+                let leading = allowed & r.leading;
+                let best = if leading == 0 { allowed } else { leading };
                 if p.lane == DepartLane::Best {
-                    self.free_lane(r, &best, pos_bound)
+                    self.free_lane(r, best, pos_bound)
                 } else {
                     let own_max = |k: usize| {
                         (self.lanes[r.lanes[k]].speed_mps * p.speed_factor)
                             .min2(ty.params.max_speed_mps)
                     };
-                    self.probable_lane(r, &best, pos_bound, own_max)
+                    self.probable_lane(r, best, pos_bound, own_max)
                 }
             }
         }
-    }
-
-    fn lane_allows(&self, lane: LaneId, vclass: &str) -> bool {
-        self.permissions.get(lane).is_none_or(|l| l.allows(vclass))
     }
 
     /// Brutto occupancy of a lane: (length + minGap) of its vehicles over its length.
@@ -329,10 +346,10 @@ impl Engine {
     }
 
     /// `MSEdge::getFreeLane`: the lane with the most room, else the least occupied.
-    fn free_lane(&self, r: &RouteLanes, cands: &[usize], pos_bound: f64) -> Option<usize> {
+    fn free_lane(&self, r: &RouteLanes, cands: u64, pos_bound: f64) -> Option<usize> {
         let (mut res, mut least) = (None, f64::MAX);
         let (mut by_gap, mut largest_gap) = (None, 0.0);
-        for &k in cands {
+        for k in lanes_of(cands) {
             let occ = self.occupancy(r.lanes[k]);
             if occ < least {
                 (res, least) = (Some(k), occ);
@@ -350,13 +367,13 @@ impl Engine {
     fn probable_lane(
         &self,
         r: &RouteLanes,
-        cands: &[usize],
+        cands: u64,
         pos_bound: f64,
         own_max: impl Fn(usize) -> f64,
     ) -> Option<usize> {
         let (mut res, mut least) = (None, f64::MAX);
         let (mut by_gap, mut largest_gap, mut largest_speed) = (None, 0.0, 0.0);
-        for &k in cands {
+        for k in lanes_of(cands) {
             let occ = self.occupancy(r.lanes[k]);
             if occ < least {
                 (res, least) = (Some(k), occ);
@@ -374,8 +391,7 @@ impl Engine {
 
     /// The vehicle `p` would be on `lane` now, if its insertion is safe.
     fn try_insert(&mut self, p: &RoutePending, lane: LaneId, path: u32) -> Option<Vehicle> {
-        let ty = self.pending_type(p).clone();
-        let t = ty.params;
+        let t = self.pending_type(p).params;
         let l = &self.lanes[lane];
         let len = l.length_m;
         let limit = (l.speed_mps * p.speed_factor).min2(t.max_speed_mps);
@@ -477,7 +493,7 @@ impl Engine {
             }
         }
         // the lanes ahead along the path, as far as stopping from the speed could reach
-        let lanes = self.paths[path as usize].lanes.clone();
+        let lanes = &self.paths[path as usize].lanes;
         let signal = self.paths[path as usize].signal;
         let mut seen = len - pos;
         for i in 0..lanes.len() - 1 {

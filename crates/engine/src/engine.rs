@@ -79,6 +79,8 @@ pub(crate) struct TypeData {
     pub(crate) emitter: Emitter,
     /// CO2 and fuel rates standing still, mg/s.
     pub(crate) standing_mg_per_s: (f64, f64),
+    /// 0.5 / the apparent deceleration (for followers' cheap bounds).
+    pub(crate) half_inv_apparent: f64,
     /// SUMO vehicle class (for lane permissions).
     pub(crate) vclass: String,
 }
@@ -90,6 +92,7 @@ impl TypeData {
             bounds: Bounds::new(params.decel_mps2, params.tau_s),
             emitter,
             standing_mg_per_s: emitter.rates_mg_per_s(0.0, 0.0),
+            half_inv_apparent: 0.5 / params.apparent_decel_mps2,
             vclass: vclass.to_string(),
         }
     }

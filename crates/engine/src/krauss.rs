@@ -109,6 +109,13 @@ impl Bounds {
     pub fn brake_gap_lower(&self, v: f64) -> f64 {
         (v * (v * self.half_inv_b - 0.5)).max2(0.0)
     }
+
+    /// [`Bounds::brake_gap_lower`] for a leader whose apparent deceleration `b_leader` enters
+    /// the brake gap as max(b, b_leader): `half_inv_leader` = 0.5 / b_leader.
+    #[inline]
+    pub fn brake_gap_lower_behind(&self, v: f64, half_inv_leader: f64) -> f64 {
+        (v * (v * self.half_inv_b.min2(half_inv_leader) - 0.5)).max2(0.0)
+    }
 }
 
 /// Deceleration needed to avoid a collision (`calculateEmergencyDeceleration`).

@@ -120,19 +120,24 @@ impl Engine {
         let v_min_comfort = (v - t.decel_mps2).max2(0.0);
         let b = t.decel_mps2;
         let bounds = self.bounds_of::<MIXED>(me);
-        // whether a leader at `gap` driving `v_leader` can lower the bound `bound`: a cheap test
-        // that skips the square root and divisions of the exact rule when it cannot (its lower
-        // bound on the leader's brake gap holds for the ego's own deceleration only, so with a
-        // type per vehicle every leader is taken exactly)
-        let binds = |gap: f64, v_leader: f64, bound: f64| {
-            MIXED | (gap < 0.0) | (gap + bounds.brake_gap_lower(v_leader) < bounds.stop_gap(bound))
+        // whether `leader` at `gap` can lower the bound `bound`: a cheap test that skips the
+        // square root and divisions of the exact rule when it cannot (with a type per vehicle,
+        // the leader's brake gap is bounded with the larger of the two decelerations)
+        let binds = |gap: f64, leader: &Vehicle, bound: f64| {
+            let lower = if MIXED {
+                let h = self.types[leader.vt as usize].half_inv_apparent;
+                bounds.brake_gap_lower_behind(leader.speed_mps, h)
+            } else {
+                bounds.brake_gap_lower(leader.speed_mps)
+            };
+            (gap < 0.0) | (gap + lower < bounds.stop_gap(bound))
         };
         let mut v_pos = max_v.min2(me.limit_mps.max2(v_min_comfort));
 
         let mut seen = here.length_m - me.pos_m;
         if let Some(leader) = leader {
             let gap = leader.pos_m - self.length_of::<MIXED>(leader, t) - me.pos_m - t.min_gap_m;
-            if binds(gap, leader.speed_mps, v_pos) {
+            if binds(gap, leader, v_pos) {
                 v_pos = v_pos.min2(self.follow::<MIXED>(t, gap, v, leader));
             }
         } else {
@@ -142,7 +147,7 @@ impl Engine {
                     let leader_len = self.length_of::<MIXED>(leader, t);
                     if leader.pos_m < leader_len {
                         let gap = seen + leader.pos_m - leader_len - t.min_gap_m;
-                        if binds(gap, leader.speed_mps, v_pos) {
+                        if binds(gap, leader, v_pos) {
                             v_pos = v_pos.min2(self.follow::<MIXED>(t, gap, v, leader));
                         }
                     }
@@ -217,7 +222,7 @@ impl Engine {
             let nl = &self.lanes[next];
             if let Some(leader) = nl.vehicles.back() {
                 let gap = seen + leader.pos_m - self.length_of::<MIXED>(leader, t) - t.min_gap_m;
-                if binds(gap, leader.speed_mps, v_pos) {
+                if binds(gap, leader, v_pos) {
                     v_pos = v_pos.min2(self.follow::<MIXED>(t, gap, v, leader));
                 }
             }

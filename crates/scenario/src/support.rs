@@ -149,11 +149,12 @@ pub fn demand_refusals(
     }
     let mut seen = std::collections::HashSet::new();
     for d in &real.departures {
+        // (one check per route, lane rule, type and kind of position)
         let key = (
-            d.edges.clone(),
-            format!("{}", d.lane),
+            std::sync::Arc::as_ptr(&d.edges) as usize,
+            d.lane,
             d.vtype,
-            format!("{}", d.pos),
+            std::mem::discriminant(&d.pos),
         );
         if !seen.insert(key) {
             continue;

@@ -160,11 +160,16 @@ impl Inputs {
 
     /// Why the native engine cannot run these inputs as SUMO would (nothing for the study).
     pub fn native_refusals(&self, seed: u64) -> Result<Vec<greentime_scenario::support::Refusal>> {
+        Ok(self.refusals_of(self.realisation(seed)?.as_ref()))
+    }
+
+    /// [`Inputs::native_refusals`] of a run's vehicles.
+    fn refusals_of(&self, real: Option<&Realisation>) -> Vec<greentime_scenario::support::Refusal> {
         let mut out = signal_refusals(&self.scenario);
-        if let (Some(set), Some(real)) = (&self.routes, self.realisation(seed)?) {
-            out.extend(demand_refusals(&self.scenario, set, &real));
+        if let (Some(set), Some(real)) = (&self.routes, real) {
+            out.extend(demand_refusals(&self.scenario, set, real));
         }
-        Ok(out)
+        out
     }
 
     /// A short description of the demand for tables and messages.
@@ -300,11 +305,12 @@ impl Inputs {
     /// The native engine for the run with `seed`, keeping the readings `sensors`; refused,
     /// with the reasons, when it would not run them as SUMO does.
     pub fn engine(&self, seed: u64, sensors: Sensors) -> Result<Engine> {
-        let refusals = self.native_refusals(seed)?;
+        let real = self.realisation(seed)?;
+        let refusals = self.refusals_of(real.as_ref());
         if !refusals.is_empty() {
             anyhow::bail!("{}", refusal_message(&refusals));
         }
-        let departures = match self.realisation(seed)? {
+        let departures = match real {
             Some(real) => Departures::Routes(real),
             None => Departures::Poisson(self.demand(seed)?),
         };

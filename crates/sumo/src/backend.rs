@@ -763,7 +763,8 @@ impl Simulator for SumoSim {
         // one-state program greentime drives never shows green (standalone, with the whole
         // program, it waits for the green): a run that lost vehicles so is an error, not a
         // smaller count
-        let stderr = std::fs::read_to_string(self.dir.path().join("sumo.stderr")).unwrap_or_default();
+        let stderr =
+            std::fs::read_to_string(self.dir.path().join("sumo.stderr")).unwrap_or_default();
         let dropped: Vec<&str> = stderr
             .lines()
             .filter(|l| l.contains("will not be able to depart"))

@@ -4,7 +4,7 @@
 use std::fmt;
 
 /// `departLane`.
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
 pub enum DepartLane {
     /// A lane index.
     Index(usize),
