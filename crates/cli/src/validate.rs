@@ -345,7 +345,11 @@ pub fn validate(args: &ValidateArgs) -> Result<()> {
             );
             csv.write_record([
                 case.controller.to_string(),
-                case.day.to_string(),
+                if user_files {
+                    day.clone()
+                } else {
+                    case.day.to_string()
+                },
                 case.scale.to_string(),
                 name.to_string(),
                 nm.to_string(),

@@ -455,7 +455,17 @@ impl Scenario {
                 .link_foes
                 .iter()
                 .filter(|(tl, a, b)| {
-                    *tl == file.traffic_light && green(&p.green, *a) && green(&p.green, *b)
+                    // a permissive green that yields to the other is SUMO's way of serving
+                    // both, not a crossing
+                    let yields = |x: usize, y: usize| {
+                        p.green.as_bytes().get(x) == Some(&b'g')
+                            && net.tl_link_conflicts(tl, x).1.contains(&y)
+                    };
+                    *tl == file.traffic_light
+                        && green(&p.green, *a)
+                        && green(&p.green, *b)
+                        && !yields(*a, *b)
+                        && !yields(*b, *a)
                 })
                 .map(|&(_, a, b)| format!("{} and {}", link_name(a), link_name(b)))
                 .collect();
