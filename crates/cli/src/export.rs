@@ -32,6 +32,35 @@ pub fn export_sumo(args: &ExportArgs) -> Result<()> {
     if !(lo..=hi).contains(&green) {
         anyhow::bail!("--green: {green} s lies outside the scenario's green bounds [{lo}, {hi}] s");
     }
+    if let Some(real) = inputs.realisation(args.seed)? {
+        // route files: the run's vehicles and the scenario's own program (or a fixed-time one)
+        let program = match args.green {
+            Some(g) => SignalProgram::fixed_time(plan, g),
+            None => SignalProgram::program(plan),
+        };
+        let out = greentime_sumo::export_scenario_span(
+            &args.out,
+            &inputs.scenario,
+            Routes::Realisation(&real),
+            &VehicleType::default(),
+            Some(&program),
+            inputs.begin_s,
+            inputs.horizon_s,
+        )?;
+        return outln!(
+            "wrote {} ({}, seed {}: {} vehicles, {} program); run: sumo-gui -c {}",
+            out.dir.display(),
+            inputs.demand_label(),
+            args.seed,
+            real.departures.len(),
+            if args.green.is_some() {
+                "fixed-time"
+            } else {
+                "the scenario's"
+            },
+            out.config.display()
+        );
+    }
     let demand = inputs.demand(args.seed)?;
     let program = SignalProgram::fixed_time(plan, green);
     let out = export_scenario(

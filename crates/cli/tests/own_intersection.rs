@@ -44,8 +44,19 @@ fn the_suite_agrees_with_sumo_within_the_tolerances() {
     ]);
     assert_eq!(code, 0, "{stdout}\n{err}");
     assert!(stdout.contains("35 of 35 checks pass"), "{stdout}");
-    for case in ["all-red", "cross-1lane", "cross-2lane", "cross-3lane", "five-leg", "heavy-vehicles", "t-junction"] {
-        assert!(stdout.contains(&format!("scenarios/suite/{case}/demand.rou.xml")), "{case}");
+    for case in [
+        "all-red",
+        "cross-1lane",
+        "cross-2lane",
+        "cross-3lane",
+        "five-leg",
+        "heavy-vehicles",
+        "t-junction",
+    ] {
+        assert!(
+            stdout.contains(&format!("scenarios/suite/{case}/demand.rou.xml")),
+            "{case}"
+        );
     }
     let csv = std::fs::read_to_string(out.path().join("validation.csv")).unwrap();
     assert_eq!(csv.lines().filter(|l| l.ends_with(",PASS")).count(), 35);
@@ -57,7 +68,14 @@ fn init_show_and_simulate_a_user_net_on_both_simulators() {
     let toml = dir.path().join("mine.toml");
     let net = repo("tests/fixtures/routes-t/net.net.xml");
     let (code, _, err) = greentime(&[
-        "scenario", "init", "--net", net.to_str().unwrap(), "--tls", "C", "--out", toml.to_str().unwrap(),
+        "scenario",
+        "init",
+        "--net",
+        net.to_str().unwrap(),
+        "--tls",
+        "C",
+        "--out",
+        toml.to_str().unwrap(),
     ]);
     assert_eq!(code, 0, "{err}");
     let text = std::fs::read_to_string(&toml).unwrap();
@@ -65,19 +83,65 @@ fn init_show_and_simulate_a_user_net_on_both_simulators() {
     assert!(text.contains(r#"transitions = [{ state = "yyyrrrrr", duration_s = 2 }, { state = "rrrrrrrr", duration_s = 2 }]"#), "{text}");
     let (code, shown, err) = greentime(&["scenario", "show", toml.to_str().unwrap()]);
     assert_eq!(code, 0, "{err}");
-    assert!(shown.contains("native engine: supports this scenario's signal plan"), "{shown}");
-    assert!(shown.contains("    2: E2C_1 > C2S_0 (l), via :C_2_0; foes 4 5 6 7; yields to 5 6 7"), "{shown}");
+    assert!(
+        shown.contains("native engine: supports this scenario's signal plan"),
+        "{shown}"
+    );
+    assert!(
+        shown.contains("    2: E2C_1 > C2S_0 (l), via :C_2_0; foes 4 5 6 7; yields to 5 6 7"),
+        "{shown}"
+    );
     // the written file and --net give the same run; both simulators the same vehicles
     let routes = repo("tests/fixtures/routes-t/demand.rou.xml");
-    let common = ["--routes", routes.to_str().unwrap(), "--begin", "100", "--end", "700", "--controller", "program", "--format", "json"];
-    let from_file = json(&[&["simulate", "--scenario", toml.to_str().unwrap()], &common[..]].concat());
-    let from_net = json(&[&["simulate", "--net", net.to_str().unwrap(), "--tls", "C"], &common[..]].concat());
-    let on_sumo = json(&[&["simulate", "--net", net.to_str().unwrap(), "--tls", "C", "--backend", "sumo"], &common[..]].concat());
+    let common = [
+        "--routes",
+        routes.to_str().unwrap(),
+        "--begin",
+        "100",
+        "--end",
+        "700",
+        "--controller",
+        "program",
+        "--format",
+        "json",
+    ];
+    let from_file = json(
+        &[
+            &["simulate", "--scenario", toml.to_str().unwrap()],
+            &common[..],
+        ]
+        .concat(),
+    );
+    let from_net = json(
+        &[
+            &["simulate", "--net", net.to_str().unwrap(), "--tls", "C"],
+            &common[..],
+        ]
+        .concat(),
+    );
+    let on_sumo = json(
+        &[
+            &[
+                "simulate",
+                "--net",
+                net.to_str().unwrap(),
+                "--tls",
+                "C",
+                "--backend",
+                "sumo",
+            ],
+            &common[..],
+        ]
+        .concat(),
+    );
     assert_eq!(from_file["delay_s_per_veh"], from_net["delay_s_per_veh"]);
     assert_eq!(from_net["throughput_veh"], on_sumo["throughput_veh"]);
     // deterministic vehicle types: the two simulators agree exactly
     assert_eq!(from_net["delay_s_per_veh"], on_sumo["delay_s_per_veh"]);
-    let (n, s) = (from_net["co2_g_per_veh"].as_f64().unwrap(), on_sumo["co2_g_per_veh"].as_f64().unwrap());
+    let (n, s) = (
+        from_net["co2_g_per_veh"].as_f64().unwrap(),
+        on_sumo["co2_g_per_veh"].as_f64().unwrap(),
+    );
     assert!((n / s - 1.0).abs() < 1e-5, "CO2 {n} vs {s}");
 }
 
@@ -86,7 +150,21 @@ fn a_permissive_left_is_refused_natively_and_long_ids_run_on_sumo() {
     let net = repo("tests/fixtures/long-ids/net.net.xml");
     let routes = repo("tests/fixtures/long-ids/demand.rou.xml");
     let tls = "cluster_junction_cut_from_a_city_scale_scenario_by_netconvert_000000001";
-    let args = ["simulate", "--net", net.to_str().unwrap(), "--tls", tls, "--routes", routes.to_str().unwrap(), "--end", "600", "--controller", "program", "--format", "json"];
+    let args = [
+        "simulate",
+        "--net",
+        net.to_str().unwrap(),
+        "--tls",
+        tls,
+        "--routes",
+        routes.to_str().unwrap(),
+        "--end",
+        "600",
+        "--controller",
+        "program",
+        "--format",
+        "json",
+    ];
     let (code, _, err) = greentime(&args);
     assert_eq!(code, 2, "{err}");
     assert!(
@@ -100,6 +178,9 @@ fn a_permissive_left_is_refused_natively_and_long_ids_run_on_sumo() {
         a[10] = controller;
         a.extend(["--backend", "sumo"]);
         let m = json(&a);
-        assert!(m["throughput_veh"].as_f64().unwrap() > 100.0, "{controller}: {m}");
+        assert!(
+            m["throughput_veh"].as_f64().unwrap() > 100.0,
+            "{controller}: {m}"
+        );
     }
 }

@@ -161,3 +161,34 @@ fn routes_beyond_the_light_types_and_elements_are_refused() {
     );
     assert_eq!(r[0].element, "<person id=\"p\"> at my.rou.xml, line 1");
 }
+
+#[test]
+fn signal_letters_the_native_engine_does_not_model_are_refused() {
+    let dir = tempfile::tempdir().unwrap();
+    let src = repo("scenarios/second-ring-road");
+    std::fs::copy(
+        src.join("intersection.net.xml"),
+        dir.path().join("intersection.net.xml"),
+    )
+    .unwrap();
+    let text = std::fs::read_to_string(src.join("scenario.toml")).unwrap().replace(
+        "green = \"rrrGGGrrrrGGGr\"",
+        "green = \"rrrGGGrrrrGGGr\"\ntransitions = [{ state = \"rrryyyrrrryyyr\", duration_s = 3 }, { state = \"uuurrrrrrrrrrr\", duration_s = 1 }]",
+    );
+    let path = dir.path().join("my.toml");
+    std::fs::write(&path, text).unwrap();
+    let s = Scenario::from_file(&path).unwrap();
+    let r = signal_refusals(&s);
+    assert_eq!(r.len(), 1, "{r:?}");
+    assert_eq!(r[0].feature, "signal state red-yellow (`u`)");
+    assert_eq!(
+        r[0].element,
+        "phase `east-west through + right` state \"uuurrrrrrrrrrr\""
+    );
+    assert_eq!(
+        r[0].fix,
+        "run it with `--backend sumo`, or use only G, g, y and r"
+    );
+    // the study's plan has none
+    assert!(signal_refusals(&Scenario::default_scenario()).is_empty());
+}

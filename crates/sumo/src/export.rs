@@ -337,6 +337,19 @@ pub fn export_scenario(
     program: Option<&SignalProgram>,
     end_s: u32,
 ) -> Result<ExportedScenario, SumoError> {
+    export_scenario_span(dir, scenario, routes, vtype, program, 0, end_s)
+}
+
+/// As [`export_scenario`], for a run over [`begin_s`, `end_s`).
+pub fn export_scenario_span(
+    dir: &Path,
+    scenario: &Scenario,
+    routes: Routes<'_>,
+    vtype: &VehicleType,
+    program: Option<&SignalProgram>,
+    begin_s: u32,
+    end_s: u32,
+) -> Result<ExportedScenario, SumoError> {
     std::fs::create_dir_all(dir).map_err(|e| SumoError::Io {
         path: dir.display().to_string(),
         message: format!("cannot create the directory: {e}"),
@@ -354,7 +367,7 @@ pub fn export_scenario(
         ""
     };
     let config_text = format!(
-        "<?xml version=\"1.0\" encoding=\"UTF-8\"?>\n<configuration>\n    <input>\n        <net-file value=\"net.net.xml\"/>\n        <route-files value=\"routes.rou.xml\"/>\n{additional}    </input>\n    <time>\n        <begin value=\"0\"/>\n        <end value=\"{end_s}\"/>\n        <step-length value=\"1\"/>\n    </time>\n</configuration>\n"
+        "<?xml version=\"1.0\" encoding=\"UTF-8\"?>\n<configuration>\n    <input>\n        <net-file value=\"net.net.xml\"/>\n        <route-files value=\"routes.rou.xml\"/>\n{additional}    </input>\n    <time>\n        <begin value=\"{begin_s}\"/>\n        <end value=\"{end_s}\"/>\n        <step-length value=\"1\"/>\n    </time>\n</configuration>\n"
     );
     let mut files: Vec<(&Path, &str)> = vec![
         (&net, &scenario.net_xml),

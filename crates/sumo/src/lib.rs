@@ -16,8 +16,8 @@ pub use backend::{
     CoreSharing, DEFAULT_START_TIMEOUT, SUMO_VERSION, SumoArrivals, SumoOptions, SumoSim,
 };
 pub use export::{
-    ExportedScenario, RouteVehicle, Routes, SignalProgram, export_scenario, realisation_xml,
-    xml_escape,
+    ExportedScenario, RouteVehicle, Routes, SignalProgram, export_scenario, export_scenario_span,
+    realisation_xml, xml_escape,
 };
 pub use locate::{SumoError, find_checked_sumo, find_sumo};
 pub use standalone::{read_fcd, read_tripinfo_emissions};
