@@ -48,14 +48,13 @@ pub struct InitArgs {
 /// `scenario show`.
 #[derive(Debug, Clone, Args)]
 pub struct ShowArgs {
-    /// The scenario file (TOML); default: the embedded Second Ring Road intersection.
-    pub scenario: Option<PathBuf>,
-    /// Or a SUMO net with `--tls`, shown as `scenario init` would write it.
-    #[arg(long, requires = "tls", conflicts_with = "scenario")]
-    pub net: Option<PathBuf>,
-    /// The traffic light, with `--net`.
-    #[arg(long)]
-    pub tls: Option<String>,
+    /// The scenario file (TOML); default: the embedded Second Ring Road intersection (or
+    /// `--net`/`--sumocfg`, shown as `scenario init` would write it).
+    pub file: Option<PathBuf>,
+    /// The scenario and, with route files, their demand: what the native engine would refuse
+    /// of those vehicles is listed too.
+    #[command(flatten)]
+    pub inputs: crate::inputs::ScenarioArgs,
 }
 
 /// Runs `scenario init|show`.
@@ -118,12 +117,37 @@ fn init(a: &InitArgs) -> Result<()> {
 }
 
 fn show(a: &ShowArgs) -> Result<()> {
-    let scenario = match (&a.scenario, &a.net, &a.tls) {
-        (Some(p), _, _) => Scenario::from_file(p)?,
-        (None, Some(net), Some(tls)) => Scenario::from_net(net, tls)?.0,
-        _ => Scenario::default_scenario(),
-    };
-    crate::out::print(&describe(&scenario))
+    let mut args = a.inputs.clone();
+    if a.file.is_some() {
+        args.scenario = a.file.clone();
+    }
+    let inputs = args.load()?;
+    let mut text = describe(&inputs.scenario);
+    if inputs.routes.is_some() {
+        let signal = greentime_scenario::support::signal_refusals(&inputs.scenario).len();
+        let demand: Vec<_> = inputs
+            .native_refusals(0)?
+            .into_iter()
+            .skip(signal)
+            .collect();
+        let _ = writeln!(
+            text,
+            "\ndemand: {}: native engine {}",
+            inputs.demand_label(),
+            if demand.is_empty() {
+                "supports its vehicles (seed 0)".to_string()
+            } else {
+                format!(
+                    "refuses {} of its kinds of vehicles (seed 0):",
+                    demand.len()
+                )
+            }
+        );
+        for r in &demand {
+            let _ = writeln!(text, "  - {r}");
+        }
+    }
+    crate::out::print(&text)
 }
 
 /// The text of `scenario show`.
