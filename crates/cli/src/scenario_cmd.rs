@@ -121,6 +121,20 @@ fn show(a: &ShowArgs) -> Result<()> {
     if a.file.is_some() {
         args.scenario = a.file.clone();
     }
+    if args.routes.is_empty() && args.sumocfg.is_none() {
+        // the scenario alone: no demand needed
+        let scenario = match (&args.scenario, &args.net) {
+            (Some(p), _) => crate::inputs::load_scenario(Some(p))?,
+            (None, Some(net)) => {
+                let tls = args.tls.as_deref().ok_or_else(|| {
+                    anyhow::anyhow!("--net needs --tls (the traffic light to show)")
+                })?;
+                Scenario::from_net(net, tls)?.0
+            }
+            (None, None) => crate::inputs::load_scenario(None)?,
+        };
+        return crate::out::print(&describe(&scenario));
+    }
     let inputs = args.load()?;
     let mut text = describe(&inputs.scenario);
     if inputs.routes.is_some() {
