@@ -460,25 +460,21 @@ impl Engine {
             }
             true
         };
+        // a leader whose front lies `to_front` ahead: room for the ego, and a safe speed
+        let behind = |leader: &Vehicle, to_front: f64, speed: &mut f64| -> bool {
+            let lt = &self.types[leader.vt as usize].params;
+            let gap = to_front - lt.length_m - t.min_gap_m;
+            gap >= 0.0
+                && apply(
+                    t.insertion_follow_behind(gap, leader.speed_mps, lt.apparent_decel_mps2),
+                    speed,
+                )
+        };
         // the leader ahead on the lane, and the follower behind
         let ahead = vehicles.iter().rposition(|v| v.pos_m >= pos);
         if let Some(i) = ahead {
             let leader = &vehicles[i];
-            let lt = &self.types[leader.vt as usize].params;
-            let gap = leader.pos_m - lt.length_m - pos - t.min_gap_m;
-            if gap < 0.0 {
-                return None;
-            }
-            let safe = v_stop(
-                gap + brake_gap(
-                    leader.speed_mps,
-                    t.decel_mps2.max2(lt.apparent_decel_mps2),
-                    0.0,
-                ),
-                t.decel_mps2,
-                t.tau_s,
-            );
-            if !apply(safe, &mut speed) {
+            if !behind(leader, leader.pos_m - pos, &mut speed) {
                 return None;
             }
         }
@@ -524,24 +520,10 @@ impl Engine {
                     speed = speed.min2(t.free_speed(seen, next_limit));
                 }
             }
-            if let Some(leader) = next.vehicles.back() {
-                let lt = &self.types[leader.vt as usize].params;
-                let gap = seen + leader.pos_m - lt.length_m - t.min_gap_m;
-                if gap < 0.0 {
-                    return None;
-                }
-                let safe = v_stop(
-                    gap + brake_gap(
-                        leader.speed_mps,
-                        t.decel_mps2.max2(lt.apparent_decel_mps2),
-                        0.0,
-                    ),
-                    t.decel_mps2,
-                    t.tau_s,
-                );
-                if !apply(safe, &mut speed) {
-                    return None;
-                }
+            if let Some(leader) = next.vehicles.back()
+                && !behind(leader, seen + leader.pos_m, &mut speed)
+            {
+                return None;
             }
             seen += next.length_m;
         }

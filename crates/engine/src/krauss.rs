@@ -144,8 +144,10 @@ pub trait Krauss {
     fn max_next_speed(&self, v: f64) -> f64;
     /// `freeSpeed`: the speed that reaches `target` after `dist` metres braking with `b`.
     fn free_speed(&self, dist: f64, target: f64) -> f64;
-    /// Safe insertion speed behind a leader at `gap` driving `v_leader`.
+    /// Safe insertion speed behind a leader of this type at `gap` driving `v_leader`.
     fn insertion_follow(&self, gap: f64, v_leader: f64) -> f64;
+    /// [`Krauss::insertion_follow`] behind a leader of apparent deceleration `b_leader`.
+    fn insertion_follow_behind(&self, gap: f64, v_leader: f64, b_leader: f64) -> f64;
     /// `finalizeSpeed` + Krauss dawdling: from the safe upper bound `v_pos` to the next speed.
     /// `r` is a uniform draw in [0, 1).
     fn finalize(&self, v: f64, v_pos: f64, r: f64) -> f64;
@@ -216,9 +218,14 @@ impl Krauss for VehicleType {
 
     #[inline]
     fn insertion_follow(&self, gap: f64, v_leader: f64) -> f64 {
+        self.insertion_follow_behind(gap, v_leader, self.apparent_decel_mps2)
+    }
+
+    #[inline]
+    fn insertion_follow_behind(&self, gap: f64, v_leader: f64, b_leader: f64) -> f64 {
         let b = self.decel_mps2;
         v_stop(
-            gap + brake_gap(v_leader, b.max2(self.apparent_decel_mps2), 0.0),
+            gap + brake_gap(v_leader, b.max2(b_leader), 0.0),
             b,
             self.tau_s,
         )

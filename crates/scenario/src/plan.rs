@@ -64,11 +64,6 @@ impl Phase {
     pub fn yellow(&self) -> &str {
         self.transition.first().map_or(&self.green, |s| &s.state)
     }
-
-    /// Clamps a wanted green to the phase's bounds.
-    pub fn clamp_green_s(&self, wanted_s: f64) -> f64 {
-        wanted_s.clamp(f64::from(self.min_green_s), f64::from(self.max_green_s))
-    }
 }
 
 /// Where the signal program stands when a run begins (SUMO's offset applied to the begin
