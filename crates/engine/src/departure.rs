@@ -59,13 +59,6 @@ pub(crate) struct RouteDepartures {
     failed: Vec<LaneId>,
 }
 
-impl RouteDepartures {
-    /// Vehicles due and not yet inserted.
-    pub(crate) fn waiting_count(&self) -> usize {
-        self.waiting.len()
-    }
-}
-
 /// The lane indices of a mask, rightmost first.
 fn lanes_of(mask: u64) -> impl Iterator<Item = usize> {
     (0..64).filter(move |k| mask & (1 << k) != 0)

@@ -24,7 +24,7 @@ pub(crate) fn has_x86_64_v3() -> bool {
 
 impl Engine {
     /// [`Engine::advance`] compiled for x86-64-v3 (AVX2, FMA, BMI) when the CPU has it, which
-    /// takes 12% fewer instructions (three-operand forms; Rust never fuses a multiply and an add
+    /// takes fewer instructions (three-operand forms; Rust never fuses a multiply and an add
     /// on its own, so the results are the same bits either way), and as built otherwise.
     pub(crate) fn advance_fastest(&mut self) -> StepStats {
         #[cfg(target_arch = "x86_64")]
@@ -43,8 +43,8 @@ impl Engine {
         self.advance()
     }
 
-    /// Whether steps run the code compiled for x86-64-v3 (AVX2, FMA, BMI), which takes 12%
-    /// fewer instructions: when the CPU has it, unless [`Engine::use_portable_code`] was called.
+    /// Whether steps run the code compiled for x86-64-v3 (AVX2, FMA, BMI), which takes fewer
+    /// instructions (docs/engine.md, "Speed"): when the CPU has it, unless [`Engine::use_portable_code`] was called.
     pub fn uses_x86_64_v3(&self) -> bool {
         self.x86_64_v3
     }

@@ -47,7 +47,7 @@ pub fn co2_fuel_mg_per_s(v: f64, a: f64) -> (f64, f64) {
     let cut_off = v > 0.5 && a < coast_accel(v);
     // no branches: whether a vehicle stands, coasts or pulls away changes from one
     // vehicle-step to the next, and mispredicted branches cost more here than the arithmetic
-    // they would skip (measured: 13% of the day's wall time, for 2% more instructions)
+    // they would skip (docs/engine.md, "Speed")
     let keep = f64::from(u8::from(!cut_off));
     (co2 * keep, fuel * keep)
 }

@@ -26,8 +26,8 @@ pub struct EngineConfig {
     pub vtype: VehicleType,
     /// Seeds the run's independent streams: arrivals, speed factors, dawdling.
     pub seed: u64,
-    /// The readings to keep: waiting times and the upstream detectors cost ~7% of a day's
-    /// time, so a run whose controller reads neither leaves them out (the counts and the
+    /// The readings to keep: waiting times and the upstream detectors cost a measurable share
+    /// of a day's time, so a run whose controller reads neither leaves them out (the counts and the
     /// downstream occupancies are kept whatever is asked, as they cost nothing). Every
     /// reading by default.
     pub sensors: Sensors,
@@ -270,12 +270,6 @@ impl Engine {
             }
         }
         out
-    }
-
-    /// Vehicles waiting in the insertion backlogs now.
-    pub fn backlog_count(&self) -> usize {
-        self.lanes.iter().map(|l| l.backlog.len()).sum::<usize>()
-            + self.routes.as_ref().map_or(0, |r| r.waiting_count())
     }
 }
 

@@ -1,5 +1,5 @@
 //! SUMO's Krauss car-following model with the semi-implicit Euler update and dt = 1 s
-//! (`MSCFModel.cpp`, `MSCFModel_Krauss.cpp`); see `specs/sumo-model.md` §2.
+//! (`MSCFModel.cpp`, `MSCFModel_Krauss.cpp`); the formulas are written out in `docs/sumo-model.md`.
 
 pub use greentime_scenario::VehicleType;
 

@@ -1,7 +1,8 @@
 //! Exact dynamics: with sigma = 0, speed factor 1 and explicit departures, the native engine's
 //! positions and speeds equal those of real SUMO (`--fcd-output`) within 1e-6 at every
 //! vehicle-step, through free flow, queues at red, discharge, yellow decisions, turns through
-//! internal lanes and blocked insertion. Needs `sumo` (the project's setup installs it).
+//! internal lanes and blocked insertion; and the arrived vehicles' CO2 and fuel equal SUMO's
+//! tripinfo emissions (HBEFA4) within 1e-6. Needs `sumo` (the project's setup installs it).
 
 use std::collections::HashMap;
 use std::path::Path;
@@ -9,7 +10,7 @@ use std::path::Path;
 use greentime_engine::{Departures, Engine, EngineConfig, ExplicitDeparture};
 use greentime_scenario::{Scenario, VehicleType};
 use greentime_simulator::Simulator;
-use greentime_sumo::standalone::{RunOptions, read_fcd, run};
+use greentime_sumo::standalone::{RunOptions, read_fcd, read_tripinfo_emissions, run};
 use greentime_sumo::{RouteVehicle, Routes, SignalProgram, export_scenario, find_sumo};
 
 const END_S: u32 = 420;
@@ -130,7 +131,7 @@ fn native_matches_sumo_fcd_exactly() {
             seed: 0,
             end_s: END_S,
             fcd: true,
-            tripinfo: false,
+            tripinfo: true,
         },
     )
     .unwrap();
@@ -321,6 +322,23 @@ fn native_matches_sumo_fcd_exactly() {
             .take(15)
             .map(|(_, m)| m)
             .collect::<Vec<_>>()
+    );
+    // emissions of the arrived vehicles (HBEFA4 of the default passenger car): a wrong
+    // coefficient, or an emission step counted twice or missed, shows here
+    let totals = engine.finish().unwrap();
+    let (arrived, co2_mg, fuel_mg) =
+        read_tripinfo_emissions(out.tripinfo.as_deref().unwrap()).unwrap();
+    assert!(arrived > 100, "only {arrived} vehicles arrived");
+    assert_eq!(totals.arrived, arrived, "arrived vehicles");
+    assert!(
+        (totals.co2_mg / co2_mg - 1.0).abs() < 1e-6,
+        "CO2 {} mg vs SUMO {co2_mg} mg",
+        totals.co2_mg
+    );
+    assert!(
+        (totals.fuel_mg / fuel_mg - 1.0).abs() < 1e-6,
+        "fuel {} mg vs SUMO {fuel_mg} mg",
+        totals.fuel_mg
     );
     eprintln!(
         "{} vehicle-steps agree; largest difference {:.2e} ({})",
