@@ -44,6 +44,9 @@ pub struct Interval {
     /// Sums over the interval's seconds of the controlled lanes' halting count and waiting time.
     pub halting_sum: f64,
     pub waiting_sum_s: f64,
+    /// Sum over the interval's seconds of the network's halting count (the delay metric's
+    /// numerator), vehicle-seconds.
+    pub network_halting_veh_s: f64,
 }
 
 /// The decision process over a simulator.
@@ -125,6 +128,40 @@ impl<S: Simulator> DecisionLoop<S> {
         Ok(())
     }
 
+    /// A copy of the process as it stands — the simulator's whole state, the phase due next and
+    /// when each phase last ended — that runs until `horizon_s`, with metrics and green records
+    /// of its own from now on. A lookahead controller tries its candidates on forks.
+    pub fn fork(&self, horizon_s: u32) -> DecisionLoop<S>
+    where
+        S: Clone,
+    {
+        DecisionLoop {
+            sim: self.sim.clone(),
+            plan: self.plan.clone(),
+            horizon_s,
+            phase: self.phase,
+            last_green_end: self.last_green_end.clone(),
+            recorder: MetricsRecorder::new(),
+            greens: Vec::new(),
+            started: Instant::now(),
+        }
+    }
+
+    /// The time at which the process ends, s.
+    pub fn horizon_s(&self) -> u32 {
+        self.horizon_s
+    }
+
+    /// The simulator.
+    pub fn simulator(&self) -> &S {
+        &self.sim
+    }
+
+    /// The simulator, to change it between decisions (e.g. resample a fork's future).
+    pub fn simulator_mut(&mut self) -> &mut S {
+        &mut self.sim
+    }
+
     /// Whether the horizon has been reached.
     pub fn done(&self) -> bool {
         self.sim.time_s() >= self.horizon_s
@@ -158,6 +195,7 @@ impl<S: Simulator> DecisionLoop<S> {
         let t = self.sim.time_s();
         let stats = self.sim.step()?;
         self.recorder.record_step(t, &stats, self.sim.readings());
+        interval.network_halting_veh_s += f64::from(stats.halting);
         let (h, w, _) = totals(self.sim.readings());
         interval.duration_s += 1;
         interval.halting_sum += f64::from(h);

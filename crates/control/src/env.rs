@@ -252,6 +252,7 @@ mod tests {
             waiting_end_s: 600.0,
             halting_sum: 33.0 * 20.0,
             waiting_sum_s: 33.0 * 500.0,
+            network_halting_veh_s: 0.0,
         }
     }
 

@@ -111,7 +111,10 @@ pub struct VehicleState {
     pub speed_mps: f64,
 }
 
-/// The native engine.
+/// The native engine. Cloning it copies its whole state — vehicles, backlogs, pending
+/// arrivals, random streams, detectors, emission totals — so a clone continues exactly as the
+/// original would (see [`Engine::snapshot`]).
+#[derive(Clone)]
 pub struct Engine {
     /// The vehicle type of a run with one (every vehicle's, when not `mixed`).
     pub(crate) vtype: VehicleType,

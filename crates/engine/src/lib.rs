@@ -17,6 +17,7 @@
 //! - `insertion`: departures into the lane backlogs, and from them into the network;
 //! - `readings`: what the controllers read after the step;
 //! - `dispatch`: running the step as compiled for the CPU at hand;
+//! - `snapshot`: the whole state at one moment, to return to (lookahead control);
 //! - [`krauss`], [`emissions`], [`junction`]: the models and geometry the mechanisms use.
 
 #![warn(missing_docs)]
@@ -32,7 +33,9 @@ mod lane;
 mod movement;
 mod plan;
 mod readings;
+mod snapshot;
 mod vehicle;
 
 pub use engine::{Departures, Engine, EngineConfig, ExplicitDeparture, VehicleState};
 pub use krauss::VehicleType;
+pub use snapshot::Snapshot;

@@ -117,6 +117,37 @@ impl ArrivalStream {
             .fold(f64::INFINITY, f64::min);
     }
 
+    /// Redraws every arrival after `now_s` from a stream seeded by `seed`, at the same rates:
+    /// each flow's pending arrival is replaced by a fresh exponential gap from `now_s` (or from
+    /// its interval's start, if that is later) — exact for a Poisson process, which has no
+    /// memory. The arrivals at or before `now_s` stay as they were.
+    pub fn resample_after(&mut self, now_s: f64, seed: u64) {
+        self.rng = Pcg64Mcg::seed_from_u64(crate::mix_seed(seed, 1));
+        for f in 0..self.clocks.len() {
+            let iv = self.clocks[f].interval;
+            let Some(interval) = self.demand.intervals.get(iv) else {
+                continue;
+            };
+            let from_s = now_s.max(f64::from(interval.start_s));
+            let rate = interval.rate_vps[f];
+            let t = if rate > 0.0 {
+                from_s + Exp::new(rate).expect("positive rate").sample(&mut self.rng)
+            } else {
+                f64::INFINITY
+            };
+            if t < f64::from(interval.end_s) {
+                self.clocks[f].next_s = t;
+            } else {
+                self.start_interval(f, iv + 1);
+            }
+        }
+        self.next_s = self
+            .clocks
+            .iter()
+            .map(|c| c.next_s)
+            .fold(f64::INFINITY, f64::min);
+    }
+
     /// Every arrival departing before `horizon_s`.
     pub fn collect(mut self, horizon_s: u32) -> Vec<Arrival> {
         let mut out = Vec::new();
