@@ -49,6 +49,29 @@ pub struct Interval {
     pub network_halting_veh_s: f64,
 }
 
+/// A green being run ([`DecisionLoop::start_green`]).
+#[derive(Debug, Clone)]
+pub struct GreenRun {
+    started_s: u32,
+    planned_s: u32,
+    max_green_s: u32,
+    green_s: u32,
+    crossed_before: u64,
+    interval: Interval,
+}
+
+impl GreenRun {
+    /// Seconds of green run so far.
+    pub fn green_s(&self) -> u32 {
+        self.green_s
+    }
+
+    /// The interval so far (its sums over the seconds run).
+    pub fn interval(&self) -> &Interval {
+        &self.interval
+    }
+}
+
 /// The decision process over a simulator.
 pub struct DecisionLoop<S: Simulator> {
     sim: S,
@@ -219,51 +242,90 @@ impl<S: Simulator> DecisionLoop<S> {
         who: &str,
         mut extend: impl FnMut(&Decision<'_>) -> bool,
     ) -> Result<Interval, SimError> {
+        let mut green = self.start_green(wanted_s, who)?;
+        while self.may_extend(&green) && extend(&self.decision_in(&green)) {
+            self.hold_green(&mut green)?;
+        }
+        self.end_green(green)
+    }
+
+    /// Starts the current phase's green and runs its planned part, `wanted_s` clamped to the
+    /// plan's bounds and rounded to whole steps (or until the horizon). The green then goes on
+    /// second by second with [`DecisionLoop::hold_green`] and ends with
+    /// [`DecisionLoop::end_green`].
+    pub fn start_green(&mut self, wanted_s: f64, who: &str) -> Result<GreenRun, SimError> {
         let now = self.sim.time_s();
         if !wanted_s.is_finite() {
             return Err(SimError(format!(
                 "{who} chose a green of {wanted_s} s at t = {now} s; expected a finite duration"
             )));
         }
-        let (green, transition, min_green_s, max_green_s) = {
-            let p = &self.plan.phases[self.phase];
-            (
-                p.green.clone(),
-                p.transition.clone(),
-                p.min_green_s,
-                p.max_green_s,
-            )
-        };
+        let p = &self.plan.phases[self.phase];
+        let (min_green_s, max_green_s) = (p.min_green_s, p.max_green_s);
         let planned_s =
             (wanted_s.round() as i64).clamp(i64::from(min_green_s), i64::from(max_green_s)) as u32;
+        let green = p.green.clone();
         let (_, _, crossed_before) = totals(self.sim.readings());
-        let mut interval = Interval::default();
-        let left = |sim: &S, horizon: u32| horizon.saturating_sub(sim.time_s());
+        let mut run = GreenRun {
+            started_s: now,
+            planned_s,
+            max_green_s,
+            green_s: 0,
+            crossed_before,
+            interval: Interval::default(),
+        };
         self.sim.set_signal(&green)?;
-        self.sim
-            .hold_signal(planned_s.min(left(&self.sim, self.horizon_s)));
-        let mut green_s = 0;
-        while green_s < planned_s && !self.done() {
-            self.step(&mut interval)?;
-            green_s += 1;
+        let left = self.horizon_s.saturating_sub(self.sim.time_s());
+        self.sim.hold_signal(planned_s.min(left));
+        while run.green_s < planned_s && !self.done() {
+            self.step(&mut run.interval)?;
+            run.green_s += 1;
         }
-        if green_s == planned_s {
-            while green_s < max_green_s && !self.done() && extend(&self.decision_at(green_s)) {
-                self.sim.hold_signal(1);
-                self.step(&mut interval)?;
-                green_s += 1;
-            }
-        }
+        Ok(run)
+    }
+
+    /// Whether `green` may go on one more second: it has run all it planned, is below the
+    /// plan's maximum, and the horizon is not reached.
+    pub fn may_extend(&self, green: &GreenRun) -> bool {
+        green.green_s >= green.planned_s
+            && green.green_s < green.max_green_s
+            && !self.done()
+    }
+
+    /// What a controller sees now, into `green`.
+    pub fn decision_in(&self, green: &GreenRun) -> Decision<'_> {
+        self.decision_at(green.green_s)
+    }
+
+    /// Holds `green` one more second (check [`DecisionLoop::may_extend`] first).
+    pub fn hold_green(&mut self, green: &mut GreenRun) -> Result<(), SimError> {
+        self.sim.hold_signal(1);
+        self.step(&mut green.interval)?;
+        green.green_s += 1;
+        Ok(())
+    }
+
+    /// Ends `green`: records it, runs the phase's transition and moves on to the next phase.
+    pub fn end_green(&mut self, green: GreenRun) -> Result<Interval, SimError> {
+        let GreenRun {
+            started_s,
+            planned_s,
+            green_s,
+            crossed_before,
+            mut interval,
+            ..
+        } = green;
         // a green cut by the horizon counts as planned
         let green_s = green_s.max(planned_s);
         interval.green_s = green_s;
-        self.recorder.record_green(now, f64::from(green_s));
+        self.recorder.record_green(started_s, f64::from(green_s));
         self.greens.push(GreenRecord {
-            time_s: now,
+            time_s: started_s,
             phase: self.phase,
             green_s,
         });
         self.last_green_end[self.phase] = Some(self.sim.time_s());
+        let transition = self.plan.phases[self.phase].transition.clone();
         self.run_transition(&transition, &mut interval)?;
         let (h, w, crossed) = totals(self.sim.readings());
         interval.crossed = crossed - crossed_before;

@@ -8,12 +8,13 @@
 mod controllers;
 mod decision_loop;
 pub mod env;
+pub mod extend_mdp;
 mod gap;
 mod pressure;
 pub mod webster;
 
 pub use controllers::{Actuated, Controller, Decision, FixedTime, Program};
-pub use decision_loop::{DayRun, DecisionLoop, GreenRecord, Interval, run_day};
+pub use decision_loop::{DayRun, DecisionLoop, GreenRecord, GreenRun, Interval, run_day};
 pub use gap::GapActuated;
 pub use pressure::MaxPressure;
 pub use webster::Webster;

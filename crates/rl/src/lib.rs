@@ -39,6 +39,7 @@ pub mod callbacks;
 pub mod checkpoint;
 pub mod config;
 pub mod env;
+mod imitation;
 mod error;
 pub mod loss;
 pub mod normalize;

@@ -6,6 +6,7 @@
 //! ([`evaluate`]).
 
 pub mod evaluate;
+pub mod extend;
 pub mod figures;
 pub mod output;
 pub mod policy_controller;

@@ -1,0 +1,213 @@
+//! The extend task as an MDP over any [`Simulator`] (`--action extend`): each green runs its
+//! minimum, then every `decision_interval_s` seconds the policy holds it or ends it, up to the
+//! maximum; the phase order and the transitions are the plan's, untouched.
+//!
+//! Observation, from what field detectors give (the readings a gap-actuated controller uses
+//! and more): per controlled lane the halting vehicles, the moving vehicles (those approaching
+//! the stop line), and the seconds since its upstream detector last saw a vehicle (capped);
+//! then over the served lanes their halting and moving vehicles and the shortest of their
+//! detector gaps, over the other lanes their halting vehicles; the phase one-hot; the seconds
+//! into the green. Action: one value, hold when positive. Reward: minus the network's halting
+//! vehicle-seconds over the step (the delay metric's numerator), per controlled lane; the
+//! discount is per second.
+
+use greentime_simulator::{Sensors, SimError, Simulator};
+
+use crate::controllers::Decision;
+use crate::decision_loop::{DayRun, DecisionLoop, GreenRun};
+use crate::env::SimFactory;
+use greentime_scenario::SignalPlan;
+
+/// Detector gaps above this are reported as this, s (a lane with no traffic for a minute is
+/// as empty as one without for an hour).
+pub const GAP_CAP_S: f64 = 30.0;
+
+/// The readings the extend task observes.
+pub const EXTEND_SENSORS: Sensors = Sensors {
+    waiting: false,
+    counts: true,
+    detectors: true,
+    outgoing: false,
+};
+
+/// Observation size for `lanes` controlled lanes and `phases` phases.
+pub fn extend_observation_dim(lanes: usize, phases: usize) -> usize {
+    3 * lanes + 4 + phases + 1
+}
+
+/// The observation of a decision inside a green (see the module's doc).
+pub fn extend_observation(d: &Decision<'_>) -> Vec<f32> {
+    let lanes = d.readings.len();
+    let gap = |s: f64| if s.is_finite() { s.min(GAP_CAP_S) } else { GAP_CAP_S };
+    let mut obs = Vec::with_capacity(extend_observation_dim(lanes, d.plan.phases.len()));
+    for r in d.readings {
+        obs.push(r.halting as f32);
+        obs.push(r.vehicles.saturating_sub(r.halting) as f32);
+        obs.push(gap(r.since_detection_s) as f32);
+    }
+    let served = &d.phase_plan().served_lanes;
+    let (mut halting, mut moving, mut shortest_gap) = (0u32, 0u32, GAP_CAP_S);
+    for &l in served {
+        let r = &d.readings[l];
+        halting += r.halting;
+        moving += r.vehicles.saturating_sub(r.halting);
+        shortest_gap = shortest_gap.min(gap(r.since_detection_s));
+    }
+    let all_halting: u32 = d.readings.iter().map(|r| r.halting).sum();
+    obs.extend([
+        halting as f32,
+        moving as f32,
+        shortest_gap as f32,
+        all_halting.saturating_sub(halting) as f32,
+    ]);
+    for p in 0..d.plan.phases.len() {
+        obs.push(if p == d.phase { 1.0 } else { 0.0 });
+    }
+    obs.push(d.green_elapsed_s as f32);
+    obs
+}
+
+/// One step of the extend task.
+#[derive(Debug, Clone)]
+pub struct ExtendStep {
+    /// The observation at the next decision (or at the horizon).
+    pub obs: Vec<f32>,
+    /// Minus the network's halting vehicle-seconds over the step, per controlled lane.
+    pub reward: f64,
+    /// Seconds simulated by the step (the discount exponent).
+    pub dt: f64,
+    /// The horizon was reached (a time limit: bootstrap, do not treat as terminal).
+    pub truncated: bool,
+    /// The finished day's metrics, on the last step of an episode.
+    pub episode: Option<DayRun>,
+    /// Whether the step ended a green.
+    pub ended_green: bool,
+}
+
+/// The extend task.
+pub struct ExtendMdp<S: Simulator> {
+    factory: SimFactory<S>,
+    plan: SignalPlan,
+    horizon_s: u32,
+    decision_interval_s: u32,
+    lanes: usize,
+    day: Option<(DecisionLoop<S>, GreenRun)>,
+}
+
+impl<S: Simulator> ExtendMdp<S> {
+    /// The task over simulators from `factory`, under `plan`, for `horizon_s`, deciding every
+    /// `decision_interval_s` seconds (at least 1).
+    pub fn new(
+        factory: SimFactory<S>,
+        plan: &SignalPlan,
+        lanes: usize,
+        horizon_s: u32,
+        decision_interval_s: u32,
+    ) -> Self {
+        ExtendMdp {
+            factory,
+            plan: plan.clone(),
+            horizon_s,
+            decision_interval_s: decision_interval_s.max(1),
+            lanes,
+            day: None,
+        }
+    }
+
+    /// Observation size.
+    pub fn obs_dim(&self) -> usize {
+        extend_observation_dim(self.lanes, self.plan.phases.len())
+    }
+
+    /// Starts a new episode on a fresh simulation with `seed`: runs to the first decision.
+    pub fn reset(&mut self, seed: u64) -> Result<Vec<f32>, SimError> {
+        let sim = (self.factory)(seed)?;
+        if !sim.sensors().covers(EXTEND_SENSORS) {
+            return Err(SimError(format!(
+                "the extend task observes vehicle counts and detector gaps, which the simulator was started without (it has {:?}); start it with {EXTEND_SENSORS:?}",
+                sim.sensors()
+            )));
+        }
+        let mut day = DecisionLoop::new(sim, &self.plan, self.horizon_s);
+        day.join_program()?;
+        let (green, _) = next_decision(&mut day, None)?;
+        let obs = extend_observation(&day.decision_in(&green));
+        self.day = Some((day, green));
+        Ok(obs)
+    }
+
+    /// Holds the green (`action` > 0) for the decision interval, or ends it and runs to the
+    /// next decision.
+    pub fn step(&mut self, action: f64) -> Result<ExtendStep, SimError> {
+        let (mut day, mut green) = self
+            .day
+            .take()
+            .ok_or_else(|| SimError("step before reset".into()))?;
+        let start_s = day.simulator().time_s();
+        let mut halting = green.interval().network_halting_veh_s;
+        let hold = action > 0.0;
+        if hold {
+            for _ in 0..self.decision_interval_s {
+                if !day.may_extend(&green) {
+                    break;
+                }
+                day.hold_green(&mut green)?;
+            }
+        }
+        let mut ended_green = false;
+        if !hold || !day.may_extend(&green) {
+            let (next, ended_halting) = next_decision(&mut day, Some(green))?;
+            ended_green = true;
+            // the ended green's seconds not yet counted, then the next green's so far
+            halting = -(ended_halting - halting) - next.interval().network_halting_veh_s;
+            green = next;
+        } else {
+            halting -= green.interval().network_halting_veh_s;
+        }
+        // `halting` now holds minus the halting vehicle-seconds of the step
+        let reward = halting / self.lanes.max(1) as f64;
+        let dt = f64::from((day.simulator().time_s() - start_s).max(1));
+        let obs = extend_observation(&day.decision_in(&green));
+        if day.done() {
+            let run = day.finish()?;
+            return Ok(ExtendStep {
+                obs,
+                reward,
+                dt,
+                truncated: true,
+                episode: Some(run),
+                ended_green,
+            });
+        }
+        self.day = Some((day, green));
+        Ok(ExtendStep {
+            obs,
+            reward,
+            dt,
+            truncated: false,
+            episode: None,
+            ended_green,
+        })
+    }
+}
+
+/// Ends `ending` (if any) and starts greens at their minimum until one may be extended (or the
+/// horizon is reached); returns that green and the ended green's halting vehicle-seconds
+/// (with those of any green that ran straight to its end).
+fn next_decision<S: Simulator>(
+    day: &mut DecisionLoop<S>,
+    mut ending: Option<GreenRun>,
+) -> Result<(GreenRun, f64), SimError> {
+    let mut ended_halting = 0.0;
+    loop {
+        if let Some(g) = ending.take() {
+            ended_halting += day.end_green(g)?.network_halting_veh_s;
+        }
+        let min_s = f64::from(day.decision().phase_plan().min_green_s);
+        let green = day.start_green(min_s, "the extend task")?;
+        if day.may_extend(&green) || day.done() {
+            return Ok((green, ended_halting));
+        }
+        ending = Some(green);
+    }
+}
