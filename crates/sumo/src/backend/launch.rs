@@ -1,0 +1,165 @@
+//! Starting a run: the scenario's files, the `sumo` process and its TraCI connection.
+
+use std::process::Stdio;
+use std::time::Instant;
+
+use greentime_scenario::routes::Realisation;
+use greentime_scenario::{ArrivalStream, Demand, Scenario};
+use greentime_simulator::SimError;
+use greentime_traci::{connect_with_retry, free_port};
+
+use super::failure::read_tail;
+use super::{CoreSharing, DEFAULT_START_TIMEOUT, SumoArrivals, SumoOptions, SumoSim, WorkDir, err};
+use crate::core_share::SharedCore;
+use crate::export::{Routes, export_scenario};
+use crate::locate::find_checked_sumo;
+use crate::reaper::{SumoChild, TempFolder, sumo_command};
+
+impl SumoSim {
+    /// Writes the scenario for `demand`, starts `sumo`, connects and subscribes.
+    pub fn launch(
+        scenario: &Scenario,
+        demand: &Demand,
+        opts: &SumoOptions,
+    ) -> Result<SumoSim, SimError> {
+        Self::launch_with(scenario, Some(demand), None, opts)
+    }
+
+    /// As [`SumoSim::launch`], with one run's vehicles of route files.
+    pub fn launch_vehicles(
+        scenario: &Scenario,
+        real: &Realisation,
+        opts: &SumoOptions,
+    ) -> Result<SumoSim, SimError> {
+        if opts.sensors.counts {
+            return Err(SimError(
+                "the stop-line counts (Sensors::counts) come from the study's flow ids on the SUMO backend; with route files they are not available there (run the native engine, or a controller without counts)".into(),
+            ));
+        }
+        Self::launch_with(scenario, None, Some(real), opts)
+    }
+
+    fn launch_with(
+        scenario: &Scenario,
+        demand: Option<&Demand>,
+        real: Option<&Realisation>,
+        opts: &SumoOptions,
+    ) -> Result<SumoSim, SimError> {
+        let bin = find_checked_sumo(opts.sumo_bin.as_deref()).map_err(err)?;
+        let dir = match &opts.keep_dir {
+            Some(p) => WorkDir::Kept(p.clone()),
+            None => WorkDir::Temp(
+                TempFolder::new()
+                    .map_err(|e| SimError(format!("cannot create a temporary directory: {e}")))?,
+            ),
+        };
+        let arrivals;
+        let routes = match (demand, real) {
+            (_, Some(real)) => Routes::Realisation(real),
+            (Some(demand), None) => match opts.arrivals {
+                SumoArrivals::Flows => Routes::Demand(demand),
+                SumoArrivals::Shared => {
+                    arrivals =
+                        ArrivalStream::new(demand.clone(), opts.seed).collect(opts.horizon_s);
+                    Routes::Arrivals(demand, &arrivals)
+                }
+            },
+            (None, None) => return Err(SimError("no demand for SUMO".into())),
+        };
+        let exported = export_scenario(
+            dir.path(),
+            scenario,
+            routes,
+            &opts.vtype,
+            None,
+            opts.horizon_s,
+        )
+        .map_err(err)?;
+        let stderr_path = dir.path().join("sumo.stderr");
+        let timeout = opts.start_timeout.unwrap_or(DEFAULT_START_TIMEOUT);
+        let started = Instant::now();
+        let mut last_error = None;
+        // the port may be taken between picking and SUMO binding it: SUMO exits, and is
+        // started again on a new port, within the one start-up deadline
+        for _attempt in 0..3 {
+            let left = timeout.saturating_sub(started.elapsed());
+            if left.is_zero() {
+                break;
+            }
+            let port = free_port().map_err(err)?;
+            let stderr = std::fs::File::create(&stderr_path)
+                .map_err(|e| SimError(format!("{}: {e}", stderr_path.display())))?;
+            let mut cmd = sumo_command(&bin);
+            cmd.arg("-n")
+                .arg(&exported.net)
+                .arg("-r")
+                .arg(&exported.routes)
+                .args([
+                    "--remote-port",
+                    &port.to_string(),
+                    "--num-clients",
+                    "1",
+                    "--seed",
+                    &opts.seed.to_string(),
+                ])
+                .args(["--begin", &opts.begin_s.to_string()])
+                .args([
+                    "--step-length",
+                    "1",
+                    "--no-step-log",
+                    "true",
+                    "--duration-log.disable",
+                    "true",
+                    "--no-warnings",
+                    "true",
+                ])
+                .arg("--tripinfo-output")
+                .arg(dir.path().join("tripinfo.xml"))
+                .args(["--device.emissions.probability", "1"])
+                .args(
+                    opts.sensors
+                        .detectors
+                        .then(|| ["-a".into(), exported.detectors.clone().into_os_string()])
+                        .into_iter()
+                        .flatten(),
+                )
+                .stdin(Stdio::null())
+                .stdout(Stdio::null())
+                .stderr(stderr);
+            let mut child = SumoChild::spawn(&mut cmd)
+                .map_err(|e| SimError(format!("cannot start {}: {e}", bin.display())))?;
+            match connect_with_retry(port, child.child_mut(), left) {
+                Ok(conn) => {
+                    let core = (opts.cores == CoreSharing::OneCore)
+                        .then(|| SharedCore::pin(child.id()))
+                        .flatten();
+                    return Self::start(child, core, conn, dir, scenario, demand, opts);
+                }
+                Err(e) => {
+                    let _ = child.kill();
+                    let _ = child.wait();
+                    let said = read_tail(&stderr_path);
+                    let said = if said.is_empty() {
+                        String::new()
+                    } else {
+                        format!("; sumo said: {said}")
+                    };
+                    if matches!(e, greentime_traci::TraciError::Timeout(_)) {
+                        return Err(SimError(format!(
+                            "{} did not accept a TraCI connection within {:.1} s of its start (the start-up limit is {} s: it is still loading its inputs, or hung), so it was stopped{said}",
+                            bin.display(),
+                            started.elapsed().as_secs_f64(),
+                            timeout.as_secs_f64()
+                        )));
+                    }
+                    last_error = Some(format!("{e}{said}"));
+                }
+            }
+        }
+        Err(SimError(format!(
+            "could not connect to sumo within {} s: {}",
+            timeout.as_secs_f64(),
+            last_error.unwrap_or_else(|| "no time left to start it".into())
+        )))
+    }
+}
