@@ -183,7 +183,7 @@ impl<S: Simulator> DecisionLoop<S> {
     ) -> Result<Interval, SimError> {
         let now = self.sim.time_s();
         if !wanted_s.is_finite() {
-            return Err(SimError(format!(
+            return Err(SimError::Invalid(format!(
                 "{who} chose a green of {wanted_s} s at t = {now} s; expected a finite duration"
             )));
         }
@@ -279,7 +279,7 @@ pub fn run_day(
 ) -> Result<DayRun, SimError> {
     let (needs, has) = (controller.sensors(), sim.sensors());
     if !has.covers(needs) {
-        return Err(SimError(format!(
+        return Err(SimError::Invalid(format!(
             "controller `{}` needs readings the simulator was started without ({needs:?}; it has {has:?}); start it with those sensors (SumoOptions::sensors, EngineConfig::sensors)",
             controller.name()
         )));

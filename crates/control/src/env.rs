@@ -159,7 +159,7 @@ impl<S: Simulator> SignalEnv<S> {
     pub fn reset(&mut self, seed: u64) -> Result<Vec<f32>, SimError> {
         let sim = (self.factory)(seed)?;
         if !sim.sensors().covers(ENV_SENSORS) {
-            return Err(SimError(format!(
+            return Err(SimError::Invalid(format!(
                 "the environment observes waiting times and rewards stop-line crossings, which the simulator was started without (it has {:?}); start it with {ENV_SENSORS:?}",
                 sim.sensors()
             )));
@@ -176,7 +176,7 @@ impl<S: Simulator> SignalEnv<S> {
         let day = self
             .day
             .as_mut()
-            .ok_or_else(|| SimError("step before reset".into()))?;
+            .ok_or_else(|| SimError::Invalid("step before reset".into()))?;
         let green = action_to_green(action, &self.plan.phases[day.decision().phase]);
         let iv = day.run_green(green, "the policy")?;
         let (reward, dt) = self.reward.reward(&iv, self.lanes);

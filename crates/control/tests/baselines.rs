@@ -379,9 +379,9 @@ fn the_loop_refuses_a_controller_whose_readings_the_simulator_lacks() {
     };
     let e = run_day(&mut sim, &s.signal, &mut GapActuated::default(), 100).unwrap_err();
     assert!(
-        e.0.contains("gap-actuated") && e.0.contains("detectors"),
+        e.to_string().contains("gap-actuated") && e.to_string().contains("detectors"),
         "{}",
-        e.0
+        e
     );
     assert_eq!(sim.time_s, 0, "nothing ran");
     // max-pressure needs only the outgoing lanes, which this simulator has
@@ -450,9 +450,9 @@ fn the_environment_refuses_a_simulator_without_waiting_times_or_crossings() {
     ] {
         let e = env_on(lacking).unwrap_err();
         assert!(
-            e.0.contains("waiting times") && e.0.contains("crossings"),
+            e.to_string().contains("waiting times") && e.to_string().contains("crossings"),
             "{}",
-            e.0
+            e
         );
     }
     assert!(env_on(ENV_SENSORS).is_ok());
@@ -511,7 +511,7 @@ fn controllers_read_nothing_they_did_not_declare() {
             let mut c = make();
             let mut sim = frozen(c.sensors(), poison);
             let run = run_day(&mut sim, &s.signal, c.as_mut(), 900)
-                .unwrap_or_else(|e| panic!("{}: {}", c.name(), e.0));
+                .unwrap_or_else(|e| panic!("{}: {}", c.name(), e));
             run.greens.iter().map(|g| g.green_s).collect::<Vec<_>>()
         };
         let (plausible, poisoned) = (greens(false), greens(true));

@@ -289,7 +289,7 @@ impl Simulator for Engine {
 
     fn set_signal(&mut self, state: &str) -> Result<(), SimError> {
         if state.len() != self.signal.len() || !state.bytes().all(|c| b"Ggyr".contains(&c)) {
-            return Err(SimError(format!(
+            return Err(SimError::Invalid(format!(
                 "signal state \"{state}\" must have {} characters from G, g, y, r",
                 self.signal.len()
             )));

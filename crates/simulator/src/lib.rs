@@ -82,10 +82,57 @@ pub struct RunTotals {
     pub fuel_mg: f64,
 }
 
+/// An error a simulator's own failure is wrapped in (a TraCI or SUMO error).
+pub type BoxedError = Box<dyn std::error::Error + Send + Sync>;
+
 /// A simulator failure: the message says what happened and, where it can, how to fix it.
+///
+/// Each message is said once along the error's chain (`a: b: c`, as the command line prints
+/// it): a variant that wraps an error either shows it through [`std::error::Error::source`] or
+/// includes its text, never both.
 #[derive(Debug, thiserror::Error)]
-#[error("{0}")]
-pub struct SimError(pub String);
+pub enum SimError {
+    /// The inputs or the calls cannot be simulated as given: a bad argument (a signal state
+    /// of the wrong length, a green that is not finite), a call out of order (a step before a
+    /// reset or after the end), or a simulator started without what the caller needs.
+    #[error("{0}")]
+    Invalid(String),
+    /// The connection to the simulator failed (it closed the connection, exited, or did not
+    /// answer in time): the simulator is gone. Wraps the client's error.
+    #[error(transparent)]
+    Connection(BoxedError),
+    /// The simulator refused one request (a TraCI command answered with an error, or one the
+    /// client refused to send); the connection itself still works. Wraps the client's error.
+    #[error(transparent)]
+    Command(BoxedError),
+    /// The simulator's program or files: not found or of the wrong release, not started, an
+    /// input not written or an output not read. Wraps that error.
+    #[error(transparent)]
+    Process(BoxedError),
+    /// A run that the simulator ended: `message` says when, what failed (the text of `cause`,
+    /// which is why `cause` is not also its source) and what the simulator said before it
+    /// stopped.
+    #[error("{message}")]
+    Stopped {
+        /// The whole story, as users see it.
+        message: String,
+        /// The failure that ended the run, when there was one (not only a bad exit).
+        cause: Option<Box<SimError>>,
+    },
+}
+
+/// An error's message followed by its sources' (`a: b: c`), as the command line prints an
+/// error chain.
+pub fn with_sources(e: &dyn std::error::Error) -> String {
+    let mut out = e.to_string();
+    let mut source = e.source();
+    while let Some(s) = source {
+        out.push_str(": ");
+        out.push_str(&s.to_string());
+        source = s.source();
+    }
+    out
+}
 
 /// A traffic simulation with one signalised junction, stepped one second at a time.
 pub trait Simulator {

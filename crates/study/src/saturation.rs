@@ -95,13 +95,13 @@ pub fn measure(
 ) -> Result<Vec<LaneSaturation>, SimError> {
     let plan = &scenario.signal;
     if !sim.sensors().covers(SATURATION_SENSORS) {
-        return Err(SimError(format!(
+        return Err(SimError::Invalid(format!(
             "saturation flow: the discharge is counted at the stop lines, which the simulator was started without (it has {:?}); start it with {SATURATION_SENSORS:?}",
             sim.sensors()
         )));
     }
     if setup.startup_s >= setup.green_s {
-        return Err(SimError(format!(
+        return Err(SimError::Invalid(format!(
             "saturation flow: the {} s start-up left out leaves nothing of a {} s green; expected a green longer than the start-up",
             setup.startup_s, setup.green_s
         )));
@@ -156,7 +156,7 @@ pub fn measure(
     sim.finish()?;
     let ids = scenario.controlled_lane_ids();
     if let Some(l) = (0..lanes).find(|&l| seconds[l] == 0) {
-        return Err(SimError(format!(
+        return Err(SimError::Invalid(format!(
             "saturation flow: lane {} never had a saturated green in {} s (no green started with more vehicles queued than it served); expected a lane served by a phase, with a longer horizon or more demand",
             ids[l], setup.horizon_s
         )));

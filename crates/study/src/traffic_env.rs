@@ -23,7 +23,7 @@ impl TrafficEnv {
         let factory = Box::new(move |seed: u64| -> Result<Engine, SimError> {
             factory_inputs
                 .engine(seed, ENV_SENSORS)
-                .map_err(|e| SimError(format!("{e:#}")))
+                .map_err(|e| SimError::Invalid(format!("{e:#}")))
         });
         let s = &inputs.scenario;
         TrafficEnv {

@@ -156,7 +156,7 @@ fn saturation_flows_agree_between_the_engine_and_sumo() {
     // without the crossings the measurement refuses to run rather than read zeros
     let mut blind = SumoSim::launch(&s, &demand, &opts).unwrap();
     let e = measure(&mut blind, &s, &setup).unwrap_err();
-    assert!(e.0.contains("stop lines"), "{}", e.0);
+    assert!(e.to_string().contains("stop lines"), "{e}");
     drop(blind);
     let opts = SumoOptions {
         sensors: greentime_study::saturation::SATURATION_SENSORS,

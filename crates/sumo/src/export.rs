@@ -305,10 +305,7 @@ pub fn detectors_xml(scenario: &Scenario) -> String {
 /// Writes every `(path, text)` under a temporary name first, then renames them into place: a
 /// failure (a full disk) leaves no half-written scenario behind.
 fn write_all(files: &[(&Path, &str)]) -> Result<(), SumoError> {
-    let io = |path: &Path, e: std::io::Error| SumoError::Io {
-        path: path.display().to_string(),
-        message: format!("cannot write: {e}"),
-    };
+    let io = |path: &Path, e| SumoError::io(format!("{}: cannot write", path.display()), e);
     let mut staged: Vec<(PathBuf, &Path)> = Vec::new();
     for &(path, text) in files {
         let name = path.file_name().unwrap_or_default().to_string_lossy();
@@ -350,10 +347,8 @@ pub fn export_scenario_span(
     begin_s: u32,
     end_s: u32,
 ) -> Result<ExportedScenario, SumoError> {
-    std::fs::create_dir_all(dir).map_err(|e| SumoError::Io {
-        path: dir.display().to_string(),
-        message: format!("cannot create the directory: {e}"),
-    })?;
+    std::fs::create_dir_all(dir)
+        .map_err(|e| SumoError::io(format!("{}: cannot create the directory", dir.display()), e))?;
     let net = dir.join("net.net.xml");
     let routes_path = dir.join("routes.rou.xml");
     let routes_text = routes_xml(scenario, routes, vtype);
@@ -388,4 +383,36 @@ pub fn export_scenario_span(
         detectors,
         config,
     })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_failed_write_keeps_the_io_error_as_its_source() {
+        let dir = tempfile::tempdir().unwrap();
+        let file = dir.path().join("f");
+        std::fs::write(&file, "").unwrap();
+        let under_a_file = file.join("scenario");
+        let s = Scenario::default_scenario();
+        let e = export_scenario(
+            &under_a_file,
+            &s,
+            Routes::Vehicles(&[]),
+            &VehicleType::default(),
+            None,
+            10,
+        )
+        .unwrap_err();
+        assert_eq!(
+            e.to_string(),
+            format!("{}: cannot create the directory", under_a_file.display())
+        );
+        let io = std::error::Error::source(&e)
+            .and_then(|s| s.downcast_ref::<std::io::Error>())
+            .expect("the I/O error is the source");
+        // said once along the chain, as the command line prints it
+        assert_eq!(greentime_simulator::with_sources(&e), format!("{e}: {io}"));
+    }
 }

@@ -9,14 +9,40 @@ use crate::reaper::{die_with_parent, sumo_command};
 /// Errors from locating or running SUMO.
 #[derive(Debug, thiserror::Error)]
 pub enum SumoError {
+    /// No runnable `sumo` of the validated release; the message says where it looked and how
+    /// to install one.
     #[error("{0}")]
     NotFound(String),
-    #[error("{path}: {message}")]
-    Io { path: String, message: String },
+    /// A file or process operation failed: `context` names the file or process and what was
+    /// being done, `source` says why.
+    #[error("{context}")]
+    Io {
+        /// The path or process, and the operation (`net.net.xml: cannot write`).
+        context: String,
+        /// Why it failed.
+        source: std::io::Error,
+    },
+    /// `sumo` ran and exited with an error; the message holds what it printed.
     #[error("sumo failed: {0}")]
     Failed(String),
+    /// An output file of `sumo` that greentime cannot read.
     #[error("{path}: {message}")]
-    Output { path: String, message: String },
+    Output {
+        /// The file.
+        path: String,
+        /// What is wrong with it.
+        message: String,
+    },
+}
+
+impl SumoError {
+    /// A [`SumoError::Io`] about `context` (a path, a process, an operation).
+    pub fn io(context: impl Into<String>, source: std::io::Error) -> SumoError {
+        SumoError::Io {
+            context: context.into(),
+            source,
+        }
+    }
 }
 
 /// How to get SUMO, for error messages.
@@ -118,10 +144,7 @@ pub fn sumo_version(bin: &Path) -> Result<String, SumoError> {
     let out = sumo_command(bin)
         .arg("--version")
         .output()
-        .map_err(|e| SumoError::Io {
-            path: bin.display().to_string(),
-            message: e.to_string(),
-        })?;
+        .map_err(|e| SumoError::io(bin.display().to_string(), e))?;
     Ok(String::from_utf8_lossy(&out.stdout)
         .lines()
         .next()

@@ -64,10 +64,7 @@ pub fn run(
         .stdout(Stdio::null())
         .stderr(Stdio::piped());
     let start = Instant::now();
-    let io = |e: std::io::Error| SumoError::Io {
-        path: sumo.display().to_string(),
-        message: format!("cannot run sumo: {e}"),
-    };
+    let io = |e| SumoError::io(format!("{}: cannot run sumo", sumo.display()), e);
     let mut child = SumoChild::spawn(&mut cmd).map_err(io)?;
     let (status, stderr) = child.wait_with_stderr().map_err(io)?;
     let wall_seconds = start.elapsed().as_secs_f64();
@@ -96,10 +93,7 @@ pub struct FcdRecord {
 }
 
 fn read(path: &Path) -> Result<String, SumoError> {
-    std::fs::read_to_string(path).map_err(|e| SumoError::Io {
-        path: path.display().to_string(),
-        message: e.to_string(),
-    })
+    std::fs::read_to_string(path).map_err(|e| SumoError::io(path.display().to_string(), e))
 }
 
 fn num(path: &Path, n: roxmltree::Node, attr: &str) -> Result<f64, SumoError> {

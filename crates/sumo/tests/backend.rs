@@ -169,6 +169,13 @@ fn killed_sumo_gives_an_error_and_no_leftover_process() {
         m.to_lowercase().contains("closed") || m.contains("signal: 9"),
         "{m}"
     );
+    // the cause is kept: the connection is gone (not a command SUMO refused)
+    match &e {
+        SimError::Stopped {
+            cause: Some(cause), ..
+        } => assert!(matches!(**cause, SimError::Connection(_)), "{cause:?}"),
+        other => panic!("{other:?}"),
+    }
     drop(sim);
     // the killed child was reaped: no zombie or live sumo with this pid
     let alive = Path::new(&format!("/proc/{pid}")).exists();

@@ -5,8 +5,9 @@ use std::time::Duration;
 /// Everything that can go wrong while talking to SUMO.
 #[derive(Debug, thiserror::Error)]
 pub enum TraciError {
-    /// An I/O error that is neither a closed connection nor a timeout.
-    #[error("TraCI I/O error: {0}")]
+    /// An I/O error that is neither a closed connection nor a timeout (the message says
+    /// that much; the error itself is the source).
+    #[error("TraCI I/O error")]
     Io(#[from] std::io::Error),
     /// SUMO closed the connection (end of stream, reset, broken pipe) or exited.
     /// Fatal: SUMO has stopped; its own output says why.
@@ -40,6 +41,18 @@ impl TraciError {
     /// Builds a [`TraciError::Protocol`].
     pub(crate) fn protocol(msg: impl Into<String>) -> Self {
         TraciError::Protocol(msg.into())
+    }
+
+    /// The message followed by its sources' (`TraCI I/O error: broken pipe`).
+    pub(crate) fn with_sources(&self) -> String {
+        let mut out = self.to_string();
+        let mut source = std::error::Error::source(self);
+        while let Some(e) = source {
+            out.push_str(": ");
+            out.push_str(&e.to_string());
+            source = e.source();
+        }
+        out
     }
 
     /// True for errors after which the connection cannot be used any more

@@ -3,7 +3,7 @@
 
 use std::path::Path;
 
-use greentime_simulator::SimError;
+use greentime_simulator::{SimError, with_sources};
 
 use super::SumoSim;
 
@@ -14,16 +14,20 @@ impl SumoSim {
         let _ = self.child.kill();
         let status = self.child.wait().map(|s| s.to_string()).unwrap_or_default();
         let text = std::fs::read_to_string(self.dir.path().join("sumo.stderr")).unwrap_or_default();
-        let said = tail_of(&beyond(&text, &e.0));
+        let what = with_sources(&e);
+        let said = tail_of(&beyond(&text, &what));
         let said = if said.is_empty() {
             String::new()
         } else {
             format!("; sumo said: {said}")
         };
-        SimError(format!(
-            "SUMO backend at t = {} s: {} (sumo {status}){said}",
-            self.time_s, e.0
-        ))
+        SimError::Stopped {
+            message: format!(
+                "SUMO backend at t = {} s: {what} (sumo {status}){said}",
+                self.time_s
+            ),
+            cause: Some(Box::new(e)),
+        }
     }
 }
 

@@ -5,13 +5,16 @@ use std::time::Instant;
 
 use greentime_scenario::routes::Realisation;
 use greentime_scenario::{ArrivalStream, Demand, Scenario};
-use greentime_simulator::SimError;
-use greentime_traci::{connect_with_retry, free_port};
+use greentime_simulator::{SimError, with_sources};
+use greentime_traci::{TraciError, connect_with_retry, free_port};
 
 use super::failure::read_tail;
-use super::{CoreSharing, DEFAULT_START_TIMEOUT, SumoArrivals, SumoOptions, SumoSim, WorkDir, err};
+use super::{
+    CoreSharing, DEFAULT_START_TIMEOUT, SumoArrivals, SumoOptions, SumoSim, WorkDir, traci,
+};
 use crate::core_share::SharedCore;
 use crate::export::{Routes, export_scenario};
+use crate::locate::SumoError;
 use crate::locate::find_checked_sumo;
 use crate::reaper::{SumoChild, TempFolder, sumo_command};
 
@@ -32,7 +35,7 @@ impl SumoSim {
         opts: &SumoOptions,
     ) -> Result<SumoSim, SimError> {
         if opts.sensors.counts {
-            return Err(SimError(
+            return Err(SimError::Invalid(
                 "the stop-line counts (Sensors::counts) come from the study's flow ids on the SUMO backend; with route files they are not available there (run the native engine, or a controller without counts)".into(),
             ));
         }
@@ -45,12 +48,12 @@ impl SumoSim {
         real: Option<&Realisation>,
         opts: &SumoOptions,
     ) -> Result<SumoSim, SimError> {
-        let bin = find_checked_sumo(opts.sumo_bin.as_deref()).map_err(err)?;
+        let bin = find_checked_sumo(opts.sumo_bin.as_deref())?;
         let dir = match &opts.keep_dir {
             Some(p) => WorkDir::Kept(p.clone()),
             None => WorkDir::Temp(
                 TempFolder::new()
-                    .map_err(|e| SimError(format!("cannot create a temporary directory: {e}")))?,
+                    .map_err(|e| SumoError::io("cannot create a temporary directory", e))?,
             ),
         };
         let arrivals;
@@ -64,7 +67,7 @@ impl SumoSim {
                     Routes::Arrivals(demand, &arrivals)
                 }
             },
-            (None, None) => return Err(SimError("no demand for SUMO".into())),
+            (None, None) => return Err(SimError::Invalid("no demand for SUMO".into())),
         };
         let exported = export_scenario(
             dir.path(),
@@ -73,8 +76,7 @@ impl SumoSim {
             &opts.vtype,
             None,
             opts.horizon_s,
-        )
-        .map_err(err)?;
+        )?;
         let stderr_path = dir.path().join("sumo.stderr");
         let timeout = opts.start_timeout.unwrap_or(DEFAULT_START_TIMEOUT);
         let started = Instant::now();
@@ -86,9 +88,9 @@ impl SumoSim {
             if left.is_zero() {
                 break;
             }
-            let port = free_port().map_err(err)?;
+            let port = free_port().map_err(traci)?;
             let stderr = std::fs::File::create(&stderr_path)
-                .map_err(|e| SimError(format!("{}: {e}", stderr_path.display())))?;
+                .map_err(|e| SumoError::io(stderr_path.display().to_string(), e))?;
             let mut cmd = sumo_command(&bin);
             cmd.arg("-n")
                 .arg(&exported.net)
@@ -127,7 +129,7 @@ impl SumoSim {
                 .stdout(Stdio::null())
                 .stderr(stderr);
             let mut child = SumoChild::spawn(&mut cmd)
-                .map_err(|e| SimError(format!("cannot start {}: {e}", bin.display())))?;
+                .map_err(|e| SumoError::io(format!("cannot start {}", bin.display()), e))?;
             match connect_with_retry(port, child.child_mut(), left) {
                 Ok(conn) => {
                     let core = (opts.cores == CoreSharing::OneCore)
@@ -144,22 +146,31 @@ impl SumoSim {
                     } else {
                         format!("; sumo said: {said}")
                     };
-                    if matches!(e, greentime_traci::TraciError::Timeout(_)) {
-                        return Err(SimError(format!(
-                            "{} did not accept a TraCI connection within {:.1} s of its start (the start-up limit is {} s: it is still loading its inputs, or hung), so it was stopped{said}",
-                            bin.display(),
-                            started.elapsed().as_secs_f64(),
-                            timeout.as_secs_f64()
-                        )));
+                    if matches!(e, TraciError::Timeout(_)) {
+                        return Err(SimError::Stopped {
+                            message: format!(
+                                "{} did not accept a TraCI connection within {:.1} s of its start (the start-up limit is {} s: it is still loading its inputs, or hung), so it was stopped{said}",
+                                bin.display(),
+                                started.elapsed().as_secs_f64(),
+                                timeout.as_secs_f64()
+                            ),
+                            cause: Some(Box::new(traci(e))),
+                        });
                     }
-                    last_error = Some(format!("{e}{said}"));
+                    last_error = Some((format!("{}{said}", with_sources(&e)), traci(e)));
                 }
             }
         }
-        Err(SimError(format!(
-            "could not connect to sumo within {} s: {}",
-            timeout.as_secs_f64(),
-            last_error.unwrap_or_else(|| "no time left to start it".into())
-        )))
+        let (what, cause) = match last_error {
+            Some((what, cause)) => (what, Some(Box::new(cause))),
+            None => ("no time left to start it".to_string(), None),
+        };
+        Err(SimError::Stopped {
+            message: format!(
+                "could not connect to sumo within {} s: {what}",
+                timeout.as_secs_f64()
+            ),
+            cause,
+        })
     }
 }

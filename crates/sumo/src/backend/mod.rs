@@ -15,9 +15,10 @@ use std::time::Duration;
 
 use greentime_scenario::VehicleType;
 use greentime_simulator::{LaneReading, RunTotals, Sensors, SimError, Simulator, StepStats};
-use greentime_traci::{Connection, InFlight};
+use greentime_traci::{Connection, InFlight, TraciError};
 
 use crate::core_share::SharedCore;
+use crate::locate::SumoError;
 use crate::reaper::{SumoChild, TempFolder};
 
 mod failure;
@@ -130,8 +131,19 @@ pub struct SumoSim {
     time_s: u32,
 }
 
-fn err(e: impl std::fmt::Display) -> SimError {
-    SimError(e.to_string())
+/// A TraCI failure as a simulator failure: fatal when the connection is gone.
+fn traci(e: TraciError) -> SimError {
+    if e.is_fatal() {
+        SimError::Connection(Box::new(e))
+    } else {
+        SimError::Command(Box::new(e))
+    }
+}
+
+impl From<SumoError> for SimError {
+    fn from(e: SumoError) -> SimError {
+        SimError::Process(Box::new(e))
+    }
 }
 
 impl SumoSim {

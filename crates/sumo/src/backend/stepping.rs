@@ -5,7 +5,8 @@ use greentime_traci::constants::{CMD_SET_TL_VARIABLE, TL_RED_YELLOW_GREEN_STATE}
 use greentime_traci::{Batch, Value};
 
 use super::failure::read_tail;
-use super::{SumoSim, err};
+use super::{SumoSim, traci};
+use crate::locate::SumoError;
 use crate::standalone::read_tripinfo_emissions;
 
 /// Most step requests in flight at once.
@@ -15,7 +16,7 @@ impl SumoSim {
     /// step's read, the readings taken from its subscription results.
     pub(super) fn advance(&mut self) -> Result<StepStats, SimError> {
         if self.conn.is_none() {
-            return Err(SimError("the SUMO connection is closed".into()));
+            return Err(SimError::Invalid("the SUMO connection is closed".into()));
         }
         match self.exchange_step() {
             Ok(()) => {
@@ -39,7 +40,7 @@ impl SumoSim {
                 &self.traffic_light,
                 &Value::String(state),
             );
-            self.in_flight.push_back(conn.send(&set).map_err(err)?);
+            self.in_flight.push_back(conn.send(&set).map_err(traci)?);
         }
         // pipeline the steps the signal is known to hold for, so that SUMO never waits for
         // a round trip in the middle of a green (see `Connection::send`)
@@ -47,7 +48,7 @@ impl SumoSim {
         while self.steps_in_flight < wanted {
             let mut step = Batch::with_known_ids(self.known.clone());
             step.step(0.0);
-            self.in_flight.push_back(conn.send(&step).map_err(err)?);
+            self.in_flight.push_back(conn.send(&step).map_err(traci)?);
             self.steps_in_flight += 1;
         }
         self.held = self.held.saturating_sub(1);
@@ -55,8 +56,8 @@ impl SumoSim {
         loop {
             let in_flight = self.in_flight.pop_front().expect("a step was sent");
             let is_step = in_flight.is_step();
-            for reply in conn.receive(in_flight).map_err(err)? {
-                reply.map_err(err)?;
+            for reply in conn.receive(in_flight).map_err(traci)? {
+                reply.map_err(traci)?;
             }
             if is_step {
                 self.steps_in_flight -= 1;
@@ -70,28 +71,33 @@ impl SumoSim {
     /// waited for; the emission totals from its tripinfo.
     pub(super) fn finish_run(&mut self) -> Result<RunTotals, SimError> {
         let Some(mut conn) = self.conn.take() else {
-            return Err(SimError("the SUMO connection is already closed".into()));
+            return Err(SimError::Invalid(
+                "the SUMO connection is already closed".into(),
+            ));
         };
         // steps sent ahead on a promise the caller did not use up: read their replies first
         while let Some(in_flight) = self.in_flight.pop_front() {
             if let Err(e) = conn.receive(in_flight) {
-                return Err(self.fail(err(e)));
+                return Err(self.fail(traci(e)));
             }
         }
         self.steps_in_flight = 0;
         if let Err(e) = conn.close() {
-            return Err(self.fail(err(e)));
+            return Err(self.fail(traci(e)));
         }
         let status = self
             .child
             .wait()
-            .map_err(|e| SimError(format!("waiting for sumo: {e}")))?;
+            .map_err(|e| SumoError::io("waiting for sumo", e))?;
         self.core = None; // the thread's CPUs back
         if !status.success() {
-            return Err(SimError(format!(
-                "sumo exited with {status}: {}",
-                read_tail(&self.dir.path().join("sumo.stderr"))
-            )));
+            return Err(SimError::Stopped {
+                message: format!(
+                    "sumo exited with {status}: {}",
+                    read_tail(&self.dir.path().join("sumo.stderr"))
+                ),
+                cause: None,
+            });
         }
         // SUMO deletes a vehicle it cannot insert at its given speed before a link that the
         // one-state program greentime drives never shows green (standalone, with the whole
@@ -104,7 +110,7 @@ impl SumoSim {
             .filter(|l| l.contains("will not be able to depart"))
             .collect();
         if let Some(first) = dropped.first() {
-            return Err(SimError(format!(
+            return Err(SimError::Invalid(format!(
                 "SUMO removed {} vehicles it could not insert at their departSpeed ahead of a red light (first: {}); under TraCI it does not wait for the program's green as it does standalone. Give those vehicles a departSpeed SUMO may lower (max, avg, random) or a departPos farther from the stop line",
                 dropped.len(),
                 first.trim()
@@ -112,7 +118,7 @@ impl SumoSim {
         }
         // tripinfo is complete only once SUMO has exited
         let (arrived, co2_mg, fuel_mg) =
-            read_tripinfo_emissions(&self.dir.path().join("tripinfo.xml")).map_err(err)?;
+            read_tripinfo_emissions(&self.dir.path().join("tripinfo.xml"))?;
         Ok(RunTotals {
             arrived,
             co2_mg,

@@ -13,9 +13,10 @@ use greentime_traci::constants::{
 };
 use greentime_traci::{Batch, Connection};
 
-use super::{SUMO_VERSION, SumoOptions, SumoSim, WorkDir, err};
+use super::{SUMO_VERSION, SumoOptions, SumoSim, WorkDir, traci};
 use crate::core_share::SharedCore;
 use crate::export::DETECTOR_PREFIX;
+use crate::locate::SumoError;
 use crate::reaper::SumoChild;
 
 impl SumoSim {
@@ -100,11 +101,12 @@ impl SumoSim {
             time_s: opts.begin_s,
         };
         let result = (|| -> Result<(), SimError> {
-            let (api, software) = conn.get_version().map_err(err)?;
+            let (api, software) = conn.get_version().map_err(traci)?;
             if !software.contains(SUMO_VERSION) {
-                return Err(SimError(format!(
+                return Err(SumoError::NotFound(format!(
                     "TraCI server is `{software}` (API {api}); expected SUMO {SUMO_VERSION}"
-                )));
+                ))
+                .into());
             }
             if let Some(lane) = sim
                 .outgoing
@@ -112,7 +114,7 @@ impl SumoSim {
                 .find(|l| sim.lane_index.contains_key(*l))
             {
                 // SUMO keeps one subscription per lane: the second would replace the first
-                return Err(SimError(format!(
+                return Err(SimError::Invalid(format!(
                     "lane {lane} is both a controlled and an outgoing lane of the scenario; the SUMO backend reads each lane once, so the downstream readings cannot be combined with this net"
                 )));
             }
@@ -187,8 +189,8 @@ impl SumoSim {
                     end,
                 );
             }
-            for reply in conn.send_batch(&batch).map_err(err)? {
-                reply.map_err(err)?;
+            for reply in conn.send_batch(&batch).map_err(traci)? {
+                reply.map_err(traci)?;
             }
             Ok(())
         })();

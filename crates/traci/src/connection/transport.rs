@@ -10,7 +10,7 @@ impl Connection {
     pub(super) fn transport(&mut self, op: impl FnOnce(&mut Self) -> Result<()>) -> Result<()> {
         let result = op(self);
         if let Err(e) = &result {
-            self.broken = Some(e.to_string());
+            self.broken = Some(e.with_sources());
         }
         result
     }
