@@ -51,6 +51,17 @@ fn with_registry<T>(f: impl FnOnce(&mut Registry) -> T) -> T {
     f(guard.get_or_insert_with(Registry::default))
 }
 
+/// The options that keep `sumo` quiet: no line per step, no duration report, no warnings (its
+/// errors still go to stderr). Every `sumo` greentime runs gets them.
+pub const QUIET_ARGS: [&str; 6] = [
+    "--no-step-log",
+    "true",
+    "--duration-log.disable",
+    "true",
+    "--no-warnings",
+    "true",
+];
+
 /// A command for the `sumo` binary `bin` that dies with greentime (see the module docs).
 pub fn sumo_command(bin: &Path) -> Command {
     let mut cmd = Command::new(bin);

@@ -6,7 +6,7 @@ use std::time::Instant;
 
 use crate::export::ExportedScenario;
 use crate::locate::SumoError;
-use crate::reaper::{SumoChild, sumo_command};
+use crate::reaper::{QUIET_ARGS, SumoChild, sumo_command};
 
 /// Options of a standalone run.
 #[derive(Debug, Clone, Default)]
@@ -42,14 +42,7 @@ pub fn run(
             "--end",
             &opts.end_s.to_string(),
         ])
-        .args([
-            "--no-step-log",
-            "true",
-            "--duration-log.disable",
-            "true",
-            "--no-warnings",
-            "true",
-        ]);
+        .args(QUIET_ARGS);
     let fcd = opts.fcd.then(|| scenario.dir.join("fcd.xml"));
     if let Some(f) = &fcd {
         cmd.arg("--fcd-output").arg(f).args(["--precision", "10"]);

@@ -6,6 +6,7 @@ use std::process::Command;
 
 use greentime_scenario::{ArrivalStream, Counts, DaySpec, Demand, Scenario, VehicleType};
 use greentime_simulator::{SimError, Simulator};
+use greentime_sumo::reaper::QUIET_ARGS;
 use greentime_sumo::standalone::{RunOptions, run};
 use greentime_sumo::{Routes, SignalProgram, SumoOptions, SumoSim, export_scenario, find_sumo};
 
@@ -88,16 +89,8 @@ fn backend_equals_sumo_standalone() {
     let status = Command::new(&sumo)
         .arg("-c")
         .arg(&exported.config)
-        .args([
-            "--seed",
-            &seed.to_string(),
-            "--end",
-            &HORIZON_S.to_string(),
-            "--no-step-log",
-            "true",
-            "--no-warnings",
-            "true",
-        ])
+        .args(["--seed", &seed.to_string(), "--end", &HORIZON_S.to_string()])
+        .args(QUIET_ARGS)
         .arg("--summary-output")
         .arg(&summary)
         .status()

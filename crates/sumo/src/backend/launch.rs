@@ -16,7 +16,7 @@ use crate::core_share::SharedCore;
 use crate::export::{Routes, export_scenario};
 use crate::locate::SumoError;
 use crate::locate::find_checked_sumo;
-use crate::reaper::{SumoChild, TempFolder, sumo_command};
+use crate::reaper::{QUIET_ARGS, SumoChild, TempFolder, sumo_command};
 
 impl SumoSim {
     /// Writes the scenario for `demand`, starts `sumo`, connects and subscribes.
@@ -105,16 +105,8 @@ impl SumoSim {
                     &opts.seed.to_string(),
                 ])
                 .args(["--begin", &opts.begin_s.to_string()])
-                .args([
-                    "--step-length",
-                    "1",
-                    "--no-step-log",
-                    "true",
-                    "--duration-log.disable",
-                    "true",
-                    "--no-warnings",
-                    "true",
-                ])
+                .args(["--step-length", "1"])
+                .args(QUIET_ARGS)
                 .arg("--tripinfo-output")
                 .arg(dir.path().join("tripinfo.xml"))
                 .args(["--device.emissions.probability", "1"])
