@@ -192,6 +192,7 @@ pub fn vtype_xml(id: &str, t: &VehicleType) -> String {
         // `speedFactor="1"` alone keeps SUMO's default deviation of 0.1
         "speedFactor=\"1\" speedDev=\"0\"".to_string()
     };
+    let id = xml_escape(id);
     format!(
         r#"    <vType id="{id}" vClass="passenger" length="{}" minGap="{}" accel="{}" decel="{}" emergencyDecel="{}" apparentDecel="{}" sigma="{}" tau="{}" maxSpeed="{}" {speed_factor} carFollowModel="Krauss" emissionClass="HBEFA4/PC_petrol_Euro-4" lcSpeedGain="0" lcKeepRight="0" lcCooperative="0"/>
 "#,
@@ -220,7 +221,9 @@ pub fn routes_xml(scenario: &Scenario, routes: Routes<'_>, t: &VehicleType) -> S
         let _ = writeln!(
             s,
             "    <route id=\"{}\" edges=\"{} {}\"/>",
-            m.name, m.from_edge, m.to_edge
+            xml_escape(&m.name),
+            xml_escape(&m.from_edge),
+            xml_escape(&m.to_edge)
         );
     }
     match routes {
@@ -231,11 +234,11 @@ pub fn routes_xml(scenario: &Scenario, routes: Routes<'_>, t: &VehicleType) -> S
                     if rate <= 0.0 {
                         continue;
                     }
-                    let m = &scenario.movements[flow.movement];
+                    let name = xml_escape(&scenario.movements[flow.movement].name);
                     let _ = writeln!(
                         s,
-                        "    <flow id=\"{}_{}_{iv_ix}\" type=\"greentime\" route=\"{}\" begin=\"{}\" end=\"{}\" period=\"exp({rate})\" departLane=\"{}\" departSpeed=\"max\" departPos=\"base\"/>",
-                        m.name, flow.depart_lane, m.name, iv.start_s, iv.end_s, flow.depart_lane
+                        "    <flow id=\"{name}_{}_{iv_ix}\" type=\"greentime\" route=\"{name}\" begin=\"{}\" end=\"{}\" period=\"exp({rate})\" departLane=\"{}\" departSpeed=\"max\" departPos=\"base\"/>",
+                        flow.depart_lane, iv.start_s, iv.end_s, flow.depart_lane
                     );
                 }
             }
@@ -243,11 +246,11 @@ pub fn routes_xml(scenario: &Scenario, routes: Routes<'_>, t: &VehicleType) -> S
         Routes::Arrivals(demand, arrivals) => {
             for (n, a) in arrivals.iter().enumerate() {
                 let flow = &demand.flows[a.flow];
-                let m = &scenario.movements[flow.movement];
+                let name = xml_escape(&scenario.movements[flow.movement].name);
                 let _ = writeln!(
                     s,
-                    "    <vehicle id=\"{}_{}.{n}\" type=\"greentime\" route=\"{}\" depart=\"{}\" departLane=\"{}\" departSpeed=\"max\" departPos=\"base\"/>",
-                    m.name, flow.depart_lane, m.name, a.time_s, flow.depart_lane
+                    "    <vehicle id=\"{name}_{}.{n}\" type=\"greentime\" route=\"{name}\" depart=\"{}\" departLane=\"{}\" departSpeed=\"max\" departPos=\"base\"/>",
+                    flow.depart_lane, a.time_s, flow.depart_lane
                 );
             }
         }
@@ -259,7 +262,11 @@ pub fn routes_xml(scenario: &Scenario, routes: Routes<'_>, t: &VehicleType) -> S
                 let _ = writeln!(
                     s,
                     "    <vehicle id=\"{}\" type=\"greentime\" depart=\"{}\" departLane=\"{}\" departSpeed=\"max\" departPos=\"base\"><route edges=\"{} {}\"/></vehicle>",
-                    v.id, v.depart_s, v.depart_lane, v.from_edge, v.to_edge
+                    xml_escape(&v.id),
+                    v.depart_s,
+                    v.depart_lane,
+                    xml_escape(&v.from_edge),
+                    xml_escape(&v.to_edge)
                 );
             }
         }
@@ -272,10 +279,15 @@ pub fn routes_xml(scenario: &Scenario, routes: Routes<'_>, t: &VehicleType) -> S
 pub fn signal_xml(scenario: &Scenario, program: &SignalProgram) -> String {
     let mut s = format!(
         "<?xml version=\"1.0\" encoding=\"UTF-8\"?>\n<additional>\n    <tlLogic id=\"{}\" type=\"static\" programID=\"greentime\" offset=\"{}\">\n",
-        scenario.traffic_light, program.offset_s
+        xml_escape(&scenario.traffic_light),
+        program.offset_s
     );
     for (state, d) in &program.phases {
-        let _ = writeln!(s, "        <phase duration=\"{d}\" state=\"{state}\"/>");
+        let _ = writeln!(
+            s,
+            "        <phase duration=\"{d}\" state=\"{}\"/>",
+            xml_escape(state)
+        );
     }
     s += "    </tlLogic>\n</additional>\n";
     s
@@ -293,6 +305,7 @@ pub fn detectors_xml(scenario: &Scenario) -> String {
         .into_iter()
         .zip(&scenario.detector_pos_m)
     {
+        let lane = xml_escape(lane);
         let _ = writeln!(
             s,
             "    <inductionLoop id=\"{DETECTOR_PREFIX}{lane}\" lane=\"{lane}\" pos=\"{pos_m}\" period=\"86400\" file=\"NUL\"/>"
@@ -388,6 +401,43 @@ pub fn export_scenario_span(
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    const AWKWARD: &str = "a&b<c\"d'e>f";
+
+    fn parse_attr(xml: &str, tag: &str, attr: &str) -> Vec<String> {
+        let doc = roxmltree::Document::parse(xml).unwrap_or_else(|e| panic!("{e}:\n{xml}"));
+        doc.descendants()
+            .filter(|n| n.has_tag_name(tag))
+            .filter_map(|n| n.attribute(attr).map(str::to_string))
+            .collect()
+    }
+
+    #[test]
+    fn ids_with_markup_characters_round_trip_through_the_written_xml() {
+        let mut s = Scenario::default_scenario();
+        s.traffic_light = AWKWARD.to_string();
+        let vehicles = [RouteVehicle {
+            id: AWKWARD.to_string(),
+            depart_s: 0,
+            from_edge: format!("{AWKWARD}1"),
+            to_edge: format!("{AWKWARD}2"),
+            depart_lane: 0,
+        }];
+        let routes = routes_xml(&s, Routes::Vehicles(&vehicles), &VehicleType::default());
+        assert_eq!(parse_attr(&routes, "vehicle", "id"), [AWKWARD]);
+        assert_eq!(
+            parse_attr(&routes, "route", "edges").last().unwrap(),
+            &format!("{AWKWARD}1 {AWKWARD}2")
+        );
+        let vtype = format!(
+            "<routes>{}</routes>",
+            vtype_xml(AWKWARD, &VehicleType::default())
+        );
+        assert_eq!(parse_attr(&vtype, "vType", "id"), [AWKWARD]);
+        let program = SignalProgram::fixed_time(&s.signal, 30);
+        let signal = signal_xml(&s, &program);
+        assert_eq!(parse_attr(&signal, "tlLogic", "id"), [AWKWARD]);
+    }
 
     #[test]
     fn a_failed_write_keeps_the_io_error_as_its_source() {
