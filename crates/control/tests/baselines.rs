@@ -154,9 +154,6 @@ impl Scripted {
 }
 
 impl Simulator for Scripted {
-    fn lane_ids(&self) -> Vec<String> {
-        (0..12).map(|i| format!("l{i}")).collect()
-    }
     fn set_signal(&mut self, state: &str) -> Result<(), SimError> {
         self.states.push((self.time_s, state.to_string()));
         Ok(())

@@ -280,13 +280,6 @@ impl Engine {
 }
 
 impl Simulator for Engine {
-    fn lane_ids(&self) -> Vec<String> {
-        self.controlled
-            .iter()
-            .map(|l| format!("lane#{l}"))
-            .collect()
-    }
-
     fn set_signal(&mut self, state: &str) -> Result<(), SimError> {
         if state.len() != self.signal.len() || !state.bytes().all(|c| b"Ggyr".contains(&c)) {
             return Err(SimError::Invalid(format!(

@@ -136,8 +136,6 @@ pub fn with_sources(e: &dyn std::error::Error) -> String {
 
 /// A traffic simulation with one signalised junction, stepped one second at a time.
 pub trait Simulator {
-    /// SUMO ids of the lanes [`Simulator::readings`] reports on (the controlled incoming lanes).
-    fn lane_ids(&self) -> Vec<String>;
     /// Sets the junction's signal state, one SUMO character (`G g y r`) per link index.
     fn set_signal(&mut self, state: &str) -> Result<(), SimError>;
     /// A promise that the signal state just set stays for the next `steps` steps, so that the
@@ -148,7 +146,8 @@ pub trait Simulator {
     fn step(&mut self) -> Result<StepStats, SimError>;
     /// Seconds simulated so far (steps executed).
     fn time_s(&self) -> u32;
-    /// Per-lane detector readings after the last step, in [`Simulator::lane_ids`] order.
+    /// Per-lane detector readings after the last step, one per controlled lane in the
+    /// scenario's order (`Scenario::controlled_lane_ids`).
     fn readings(&self) -> &[LaneReading];
     /// Readings of the lanes the junction's links lead to (the scenario's outgoing lanes, in
     /// its order): `vehicles` only, the other fields are 0. Empty without
@@ -165,9 +164,6 @@ pub trait Simulator {
 macro_rules! forward_simulator {
     ($($ptr:ty),*) => {$(
         impl<T: Simulator + ?Sized> Simulator for $ptr {
-            fn lane_ids(&self) -> Vec<String> {
-                (**self).lane_ids()
-            }
             fn set_signal(&mut self, state: &str) -> Result<(), SimError> {
                 (**self).set_signal(state)
             }

@@ -12,9 +12,7 @@ pub mod locate;
 pub mod reaper;
 pub mod standalone;
 
-pub use backend::{
-    CoreSharing, DEFAULT_START_TIMEOUT, SUMO_VERSION, SumoArrivals, SumoOptions, SumoSim,
-};
+pub use backend::{CoreSharing, DEFAULT_START_TIMEOUT, SUMO_VERSION, SumoOptions, SumoSim};
 pub use export::{
     ExportedScenario, RouteVehicle, Routes, SignalProgram, export_scenario, export_scenario_span,
     realisation_xml, xml_escape,

@@ -9,9 +9,7 @@ use greentime_simulator::{SimError, with_sources};
 use greentime_traci::{TraciError, connect_with_retry, free_port};
 
 use super::failure::read_tail;
-use super::{
-    CoreSharing, DEFAULT_START_TIMEOUT, SumoArrivals, SumoOptions, SumoSim, WorkDir, traci,
-};
+use super::{CoreSharing, DEFAULT_START_TIMEOUT, SumoOptions, SumoSim, WorkDir, traci};
 use crate::core_share::SharedCore;
 use crate::export::{Routes, export_scenario};
 use crate::locate::SumoError;
@@ -59,14 +57,12 @@ impl SumoSim {
         let arrivals;
         let routes = match (demand, real) {
             (_, Some(real)) => Routes::Realisation(real),
-            (Some(demand), None) => match opts.arrivals {
-                SumoArrivals::Flows => Routes::Demand(demand),
-                SumoArrivals::Shared => {
-                    arrivals =
-                        ArrivalStream::new(demand.clone(), opts.seed).collect(opts.horizon_s);
-                    Routes::Arrivals(demand, &arrivals)
-                }
-            },
+            // the arrival times the native engine draws for the same seed (common random
+            // numbers: the two simulators differ only in their models)
+            (Some(demand), None) => {
+                arrivals = ArrivalStream::new(demand.clone(), opts.seed).collect(opts.horizon_s);
+                Routes::Arrivals(demand, &arrivals)
+            }
             (None, None) => return Err(SimError::Invalid("no demand for SUMO".into())),
         };
         let exported = export_scenario(

@@ -30,17 +30,6 @@ mod subscribe;
 /// The SUMO release the backend is validated against.
 pub const SUMO_VERSION: &str = "1.28.0";
 
-/// Where SUMO's vehicles come from.
-#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
-pub enum SumoArrivals {
-    /// The arrival times greentime draws for the run's seed, the same the native engine uses
-    /// (common random numbers: the two simulators differ only in their models).
-    #[default]
-    Shared,
-    /// SUMO's own Poisson flows (`period="exp(rate)"`), drawn by SUMO from its seed.
-    Flows,
-}
-
 /// Where SUMO runs relative to the thread that drives it.
 #[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
 pub enum CoreSharing {
@@ -58,7 +47,6 @@ pub enum CoreSharing {
 /// How to run SUMO.
 #[derive(Debug, Clone, Default)]
 pub struct SumoOptions {
-    pub arrivals: SumoArrivals,
     /// Path of the `sumo` binary (default: found by [`find_sumo`]).
     pub sumo_bin: Option<PathBuf>,
     pub seed: u64,
@@ -157,18 +145,9 @@ impl SumoSim {
     pub fn pid(&self) -> u32 {
         self.child.id()
     }
-
-    /// The directory holding SUMO's files.
-    pub fn dir(&self) -> &Path {
-        self.dir.path()
-    }
 }
 
 impl Simulator for SumoSim {
-    fn lane_ids(&self) -> Vec<String> {
-        self.controlled.clone()
-    }
-
     fn set_signal(&mut self, state: &str) -> Result<(), SimError> {
         if state != self.signal {
             self.signal = state.to_string();

@@ -202,7 +202,8 @@ impl SumoSim {
     }
 }
 
-/// The controlled-lane index of every flow id prefix the route file uses.
+/// The controlled-lane index of every vehicle id prefix the route file uses (`{movement}_{lane}`,
+/// see `routes_xml`).
 fn flow_lanes(
     scenario: &Scenario,
     demand: &Demand,
@@ -214,9 +215,6 @@ fn flow_lanes(
         let lane = format!("{}_{}", m.from_edge, flow.depart_lane);
         if let Some(i) = controlled.iter().position(|c| *c == lane) {
             out.insert(format!("{}_{}", m.name, flow.depart_lane), i);
-            for iv in 0..demand.intervals.len() {
-                out.insert(format!("{}_{}_{iv}", m.name, flow.depart_lane), i);
-            }
         }
     }
     out

@@ -20,11 +20,6 @@ impl<'a> Reader<'a> {
         Reader { data, pos: 0 }
     }
 
-    /// Offset of the next byte.
-    pub fn position(&self) -> usize {
-        self.pos
-    }
-
     /// Bytes left.
     pub fn remaining(&self) -> usize {
         self.data.len() - self.pos
@@ -33,11 +28,6 @@ impl<'a> Reader<'a> {
     /// True when everything was read.
     pub fn is_empty(&self) -> bool {
         self.remaining() == 0
-    }
-
-    /// The next byte, without consuming it.
-    pub fn peek_ubyte(&self) -> Option<u8> {
-        self.data.get(self.pos).copied()
     }
 
     /// The id of the next command (either form), without consuming it.
@@ -134,11 +124,6 @@ impl<'a> Reader<'a> {
     /// A typed value: a tag, then the value.
     pub fn value(&mut self) -> Result<Value> {
         self.value_at_depth(0)
-    }
-
-    /// A value of the given type (the tag was already read).
-    pub fn value_of_type(&mut self, tag: u8) -> Result<Value> {
-        self.value_of_type_at_depth(tag, 0)
     }
 
     fn value_at_depth(&mut self, depth: usize) -> Result<Value> {

@@ -89,22 +89,6 @@ impl Value {
             _ => None,
         }
     }
-
-    /// Consumes a `String`.
-    pub fn into_string(self) -> Option<String> {
-        match self {
-            Value::String(s) => Some(s),
-            _ => None,
-        }
-    }
-
-    /// Consumes a `StringList`.
-    pub fn into_string_list(self) -> Option<Vec<String>> {
-        match self {
-            Value::StringList(v) => Some(v),
-            _ => None,
-        }
-    }
 }
 
 impl From<f64> for Value {

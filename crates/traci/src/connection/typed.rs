@@ -41,16 +41,6 @@ impl Connection {
         Ok(t)
     }
 
-    /// Vehicles departed in the last step (0x73; per step, accumulate yourself).
-    pub fn departed_number(&mut self) -> Result<i32> {
-        self.get_i32(CMD_GET_SIM_VARIABLE, VAR_DEPARTED_VEHICLES_NUMBER, "")
-    }
-
-    /// Vehicles arrived in the last step (0x79; per step, accumulate yourself).
-    pub fn arrived_number(&mut self) -> Result<i32> {
-        self.get_i32(CMD_GET_SIM_VARIABLE, VAR_ARRIVED_VEHICLES_NUMBER, "")
-    }
-
     /// Vehicles running or still to be inserted (0x7D).
     pub fn min_expected_number(&mut self) -> Result<i32> {
         self.get_i32(CMD_GET_SIM_VARIABLE, VAR_MIN_EXPECTED_VEHICLES, "")
@@ -116,11 +106,6 @@ impl Connection {
     /// The lanes controlled by a traffic light, one per signal index (0xA2/0x26).
     pub fn controlled_lanes(&mut self, tls: &str) -> Result<Vec<String>> {
         self.get_string_list(CMD_GET_TL_VARIABLE, TL_CONTROLLED_LANES, tls)
-    }
-
-    /// Ids of all vehicles in the network (0xA4/0x00).
-    pub fn vehicle_ids(&mut self) -> Result<Vec<String>> {
-        self.get_string_list(CMD_GET_VEHICLE_VARIABLE, ID_LIST, "")
     }
 
     /// Speed of a vehicle, m/s (0xA4/0x40).
