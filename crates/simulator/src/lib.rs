@@ -5,6 +5,10 @@
 //! backend alike, and [`MetricsRecorder`], the single implementation of the study's metrics that
 //! both backends feed.
 
+#![warn(missing_docs)]
+
+// the metrics' public items still lack docs: lift this once they have them
+#[allow(missing_docs)]
 mod metrics;
 
 pub use metrics::{HourMetrics, Metrics, MetricsRecorder};
@@ -29,9 +33,10 @@ pub struct LaneReading {
 }
 
 /// Readings beyond the halting count of each controlled lane (which every simulator gives),
-/// that a simulator may provide only on request: SUMO evaluates each subscribed variable every
-/// step, ~0.8 µs per variable and lane, so the backend subscribes only what is asked for, and the
-/// native engine leaves out the waiting times and detectors (~7% of its day) unless asked.
+/// that a simulator may provide only on request: SUMO evaluates each subscribed variable of each
+/// lane every step, so the backend subscribes only what is asked for, and the native engine
+/// leaves out the waiting times and detectors unless asked (their costs are in `docs/engine.md`,
+/// "Speed").
 #[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
 pub struct Sensors {
     /// [`LaneReading::waiting_s`].
@@ -77,8 +82,11 @@ pub struct StepStats {
 /// arrived within the horizon.
 #[derive(Debug, Clone, Default, PartialEq)]
 pub struct RunTotals {
+    /// Vehicles that reached the end of their route.
     pub arrived: u64,
+    /// Their CO2 emissions, mg.
     pub co2_mg: f64,
+    /// Their fuel consumption, mg.
     pub fuel_mg: f64,
 }
 

@@ -69,10 +69,15 @@ impl SignalProgram {
 /// One vehicle with a fixed departure (for replays and tests).
 #[derive(Debug, Clone, PartialEq)]
 pub struct RouteVehicle {
+    /// The vehicle's id.
     pub id: String,
+    /// Its departure time, s.
     pub depart_s: u32,
+    /// The edge it starts on.
     pub from_edge: String,
+    /// The edge it leaves the network by.
     pub to_edge: String,
+    /// The lane index it departs on.
     pub depart_lane: usize,
 }
 
@@ -173,18 +178,24 @@ pub fn realisation_xml(real: &Realisation) -> String {
 /// Paths of an exported scenario.
 #[derive(Debug, Clone, PartialEq)]
 pub struct ExportedScenario {
+    /// The folder holding every file.
     pub dir: PathBuf,
+    /// The network (`net.net.xml`).
     pub net: PathBuf,
+    /// The route file (`routes.rou.xml`).
     pub routes: PathBuf,
+    /// The static signal program (`signal.add.xml`), when one was given.
     pub signal: Option<PathBuf>,
     /// Induction loops at the scenario's upstream detector positions (not in the `.sumocfg`:
     /// add it with `-a` where a controller needs them, as the TraCI backend does).
     pub detectors: PathBuf,
+    /// The `.sumocfg` tying net, routes and program together.
     pub config: PathBuf,
 }
 
 /// The vehicle type element: every parameter explicit, lane changing off (both simulators keep
-/// vehicles on their lane; see `specs/sumo-model.md` §6).
+/// vehicles on their lane, as `docs/engine.md` says under "What the native engine reproduces";
+/// `lc*="0"` turns off the gains of SUMO's LC2013 model, `MSLCM_LC2013`).
 pub fn vtype_xml(id: &str, t: &VehicleType) -> String {
     let speed_factor = if t.speed_dev > 0.0 {
         format!("speedFactor=\"normc(1,{},0.2,2)\"", t.speed_dev)

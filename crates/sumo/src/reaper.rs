@@ -172,6 +172,7 @@ impl SumoChild {
         })
     }
 
+    /// The child's process id.
     pub fn id(&self) -> u32 {
         self.child.id()
     }
@@ -181,6 +182,7 @@ impl SumoChild {
         &mut self.child
     }
 
+    /// The exit status, if the child has exited (it stays registered until waited for).
     pub fn try_wait(&mut self) -> io::Result<Option<ExitStatus>> {
         self.child.try_wait()
     }
@@ -245,6 +247,7 @@ impl TempFolder {
         Ok(TempFolder { dir: Some(dir) })
     }
 
+    /// The folder's path.
     pub fn path(&self) -> &Path {
         self.dir.as_ref().expect("present until dropped").path()
     }

@@ -11,7 +11,9 @@ use crate::reaper::{QUIET_ARGS, SumoChild, sumo_command};
 /// Options of a standalone run.
 #[derive(Debug, Clone, Default)]
 pub struct RunOptions {
+    /// SUMO's `--seed`.
     pub seed: u64,
+    /// SUMO's `--end`, s.
     pub end_s: u32,
     /// Write `--fcd-output` (positions and speeds every step) with full precision.
     pub fcd: bool,
@@ -22,8 +24,11 @@ pub struct RunOptions {
 /// What a run produced.
 #[derive(Debug, Clone)]
 pub struct RunOutput {
+    /// How long `sumo` ran, wall-clock seconds.
     pub wall_seconds: f64,
+    /// The FCD file, when asked for.
     pub fcd: Option<PathBuf>,
+    /// The tripinfo file, when asked for.
     pub tripinfo: Option<PathBuf>,
 }
 
@@ -78,10 +83,15 @@ pub fn run(
 /// One vehicle at one step of an FCD file.
 #[derive(Debug, Clone, PartialEq)]
 pub struct FcdRecord {
+    /// The step's time, s.
     pub time_s: f64,
+    /// The vehicle's id.
     pub id: String,
+    /// The lane it is on.
     pub lane: String,
+    /// Its front's position along the lane, m.
     pub pos_m: f64,
+    /// Its speed, m/s.
     pub speed_mps: f64,
 }
 

@@ -6,7 +6,7 @@
 //!   [`Batch`]es (several commands in one message, the simulation step last).
 //! * [`connect_with_retry`] / [`free_port`]: connecting to a freshly launched `sumo`.
 //!
-//! Client-side guards for SUMO's traps (see `shared/specs/traci.md`):
+//! Client-side guards for traps of SUMO 1.28's TraCI server:
 //! 1. ids and string parameters over [`MAX_ID_LEN`] bytes are refused: SUMO aborts when an
 //!    error description exceeds 248 bytes; traffic-light states are checked for their letters
 //!    and (via [`Connection::set_red_yellow_green_state`]) their length, as SUMO aborts on a
@@ -37,6 +37,8 @@
 //! child.wait()?;
 //! # Ok(()) }
 //! ```
+
+#![warn(missing_docs)]
 
 pub mod batch;
 pub mod codec;

@@ -1,6 +1,7 @@
 //! The SUMO backend: `sumo` driven over TraCI behind the same [`Simulator`] trait as the native
-//! engine. The route file comes from the same demand; the signal is set per decision; per-lane
-//! readings arrive by subscription in one round trip per step; CO2 and fuel come from tripinfo.
+//! engine. The route file comes from the same demand; the signal is set per decision; the steps
+//! are pipelined and per-lane readings arrive by subscription with each step's reply; CO2 and
+//! fuel come from tripinfo.
 //!
 //! * `launch`: writing the scenario, starting `sumo`, connecting (with retries on a new port);
 //! * `subscribe`: the backend's state and the subscriptions it reads its readings from;
@@ -47,11 +48,13 @@ pub enum CoreSharing {
 /// How to run SUMO.
 #[derive(Debug, Clone, Default)]
 pub struct SumoOptions {
-    /// Path of the `sumo` binary (default: found by [`find_sumo`]).
+    /// Path of the `sumo` binary (default: found by [`find_checked_sumo`](crate::find_checked_sumo)).
     pub sumo_bin: Option<PathBuf>,
+    /// The run's seed: greentime's arrival times and SUMO's `--seed`.
     pub seed: u64,
     /// Arrivals are generated up to this time, s.
     pub horizon_s: u32,
+    /// The vehicle type of the demand's vehicles.
     pub vtype: VehicleType,
     /// Keep SUMO's files (routes, tripinfo, stderr) here instead of a temporary directory.
     pub keep_dir: Option<PathBuf>,
