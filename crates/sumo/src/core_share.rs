@@ -2,15 +2,14 @@
 //!
 //! The backend pipelines its step commands, so SUMO seldom waits for the client, yet every
 //! reply still wakes the client. With the two on different cores each wake-up is a cross-core
-//! interrupt and the pair keeps migrating: measured on this 2-core VM, a 24-h day costs SUMO
-//! ~3 s more user and system time than with both on one core, where a reply is a direct
-//! hand-over (docs/engine.md, "Speed"). The client's own work is small, so one core suffices.
+//! interrupt and the pair keeps migrating; on one core a reply is a direct hand-over. The
+//! client's own work is small, so one core suffices.
 //!
 //! On one core each reply would still wake the client and preempt SUMO, and each command wake
 //! SUMO and preempt the client: two context switches a step. Both run under `SCHED_BATCH`
 //! while they share the core, which turns off wake-up preemption: SUMO works through the
 //! pipelined steps until it waits for a command, then the client reads the replies that have
-//! piled up (measured: 175,000 context switches a day become 18,000).
+//! piled up. The measurements are in `docs/engine.md`, "Speed".
 //!
 //! The pin is per thread: a run stays on the thread that launched it ([`SharedCore`] is not
 //! `Send`), and a second run launched from a thread that is already pinned is not pinned (its

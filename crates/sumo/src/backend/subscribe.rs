@@ -156,7 +156,7 @@ impl SumoSim {
                 );
             }
             // the rest of the network's halting vehicles: SUMO evaluates every subscribed
-            // variable every step (~0.8 µs each), so whole edges where it can
+            // variable every step (see `docs/engine.md`, "Speed"), so whole edges where it can
             let (edges, mut lanes) = uncontrolled_halting_sources(scenario, &sim.controlled);
             for edge in &edges {
                 batch.subscribe(
