@@ -277,16 +277,9 @@ impl Engine {
 }
 
 impl Simulator for Engine {
-    fn lane_ids(&self) -> Vec<String> {
-        self.controlled
-            .iter()
-            .map(|l| format!("lane#{l}"))
-            .collect()
-    }
-
     fn set_signal(&mut self, state: &str) -> Result<(), SimError> {
         if state.len() != self.signal.len() || !state.bytes().all(|c| b"Ggyr".contains(&c)) {
-            return Err(SimError(format!(
+            return Err(SimError::Invalid(format!(
                 "signal state \"{state}\" must have {} characters from G, g, y, r",
                 self.signal.len()
             )));

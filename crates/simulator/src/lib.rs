@@ -5,6 +5,10 @@
 //! backend alike, and [`MetricsRecorder`], the single implementation of the study's metrics that
 //! both backends feed.
 
+#![warn(missing_docs)]
+
+// the metrics' public items still lack docs: lift this once they have them
+#[allow(missing_docs)]
 mod metrics;
 
 pub use metrics::{HourMetrics, Metrics, MetricsRecorder};
@@ -29,9 +33,10 @@ pub struct LaneReading {
 }
 
 /// Readings beyond the halting count of each controlled lane (which every simulator gives),
-/// that a simulator may provide only on request: SUMO evaluates each subscribed variable every
-/// step, ~0.8 µs per variable and lane, so the backend subscribes only what is asked for, and the
-/// native engine leaves out the waiting times and detectors (~7% of its day) unless asked.
+/// that a simulator may provide only on request: SUMO evaluates each subscribed variable of each
+/// lane every step, so the backend subscribes only what is asked for, and the native engine
+/// leaves out the waiting times and detectors unless asked (their costs are in `docs/engine.md`,
+/// "Speed").
 #[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
 pub struct Sensors {
     /// [`LaneReading::waiting_s`].
@@ -77,20 +82,68 @@ pub struct StepStats {
 /// arrived within the horizon.
 #[derive(Debug, Clone, Default, PartialEq)]
 pub struct RunTotals {
+    /// Vehicles that reached the end of their route.
     pub arrived: u64,
+    /// Their CO2 emissions, mg.
     pub co2_mg: f64,
+    /// Their fuel consumption, mg.
     pub fuel_mg: f64,
 }
 
+/// An error a simulator's own failure is wrapped in (a TraCI or SUMO error).
+pub type BoxedError = Box<dyn std::error::Error + Send + Sync>;
+
 /// A simulator failure: the message says what happened and, where it can, how to fix it.
+///
+/// Each message is said once along the error's chain (`a: b: c`, as the command line prints
+/// it): a variant that wraps an error either shows it through [`std::error::Error::source`] or
+/// includes its text, never both.
 #[derive(Debug, thiserror::Error)]
-#[error("{0}")]
-pub struct SimError(pub String);
+pub enum SimError {
+    /// The inputs or the calls cannot be simulated as given: a bad argument (a signal state
+    /// of the wrong length, a green that is not finite), a call out of order (a step before a
+    /// reset or after the end), or a simulator started without what the caller needs.
+    #[error("{0}")]
+    Invalid(String),
+    /// The connection to the simulator failed (it closed the connection, exited, or did not
+    /// answer in time): the simulator is gone. Wraps the client's error.
+    #[error(transparent)]
+    Connection(BoxedError),
+    /// The simulator refused one request (a TraCI command answered with an error, or one the
+    /// client refused to send); the connection itself still works. Wraps the client's error.
+    #[error(transparent)]
+    Command(BoxedError),
+    /// The simulator's program or files: not found or of the wrong release, not started, an
+    /// input not written or an output not read. Wraps that error.
+    #[error(transparent)]
+    Process(BoxedError),
+    /// A run that the simulator ended: `message` says when, what failed (the text of `cause`,
+    /// which is why `cause` is not also its source) and what the simulator said before it
+    /// stopped.
+    #[error("{message}")]
+    Stopped {
+        /// The whole story, as users see it.
+        message: String,
+        /// The failure that ended the run, when there was one (not only a bad exit).
+        cause: Option<Box<SimError>>,
+    },
+}
+
+/// An error's message followed by its sources' (`a: b: c`), as the command line prints an
+/// error chain.
+pub fn with_sources(e: &dyn std::error::Error) -> String {
+    let mut out = e.to_string();
+    let mut source = e.source();
+    while let Some(s) = source {
+        out.push_str(": ");
+        out.push_str(&s.to_string());
+        source = s.source();
+    }
+    out
+}
 
 /// A traffic simulation with one signalised junction, stepped one second at a time.
 pub trait Simulator {
-    /// SUMO ids of the lanes [`Simulator::readings`] reports on (the controlled incoming lanes).
-    fn lane_ids(&self) -> Vec<String>;
     /// Sets the junction's signal state, one SUMO character (`G g y r`) per link index.
     fn set_signal(&mut self, state: &str) -> Result<(), SimError>;
     /// A promise that the signal state just set stays for the next `steps` steps, so that the
@@ -101,7 +154,8 @@ pub trait Simulator {
     fn step(&mut self) -> Result<StepStats, SimError>;
     /// Seconds simulated so far (steps executed).
     fn time_s(&self) -> u32;
-    /// Per-lane detector readings after the last step, in [`Simulator::lane_ids`] order.
+    /// Per-lane detector readings after the last step, one per controlled lane in the
+    /// scenario's order (`Scenario::controlled_lane_ids`).
     fn readings(&self) -> &[LaneReading];
     /// Readings of the lanes the junction's links lead to (the scenario's outgoing lanes, in
     /// its order): `vehicles` only, the other fields are 0. Empty without
@@ -118,9 +172,6 @@ pub trait Simulator {
 macro_rules! forward_simulator {
     ($($ptr:ty),*) => {$(
         impl<T: Simulator + ?Sized> Simulator for $ptr {
-            fn lane_ids(&self) -> Vec<String> {
-                (**self).lane_ids()
-            }
             fn set_signal(&mut self, state: &str) -> Result<(), SimError> {
                 (**self).set_signal(state)
             }

@@ -51,6 +51,17 @@ fn with_registry<T>(f: impl FnOnce(&mut Registry) -> T) -> T {
     f(guard.get_or_insert_with(Registry::default))
 }
 
+/// The options that keep `sumo` quiet: no line per step, no duration report, no warnings (its
+/// errors still go to stderr). Every `sumo` greentime runs gets them.
+pub const QUIET_ARGS: [&str; 6] = [
+    "--no-step-log",
+    "true",
+    "--duration-log.disable",
+    "true",
+    "--no-warnings",
+    "true",
+];
+
 /// A command for the `sumo` binary `bin` that dies with greentime (see the module docs).
 pub fn sumo_command(bin: &Path) -> Command {
     let mut cmd = Command::new(bin);
@@ -161,6 +172,7 @@ impl SumoChild {
         })
     }
 
+    /// The child's process id.
     pub fn id(&self) -> u32 {
         self.child.id()
     }
@@ -170,6 +182,7 @@ impl SumoChild {
         &mut self.child
     }
 
+    /// The exit status, if the child has exited (it stays registered until waited for).
     pub fn try_wait(&mut self) -> io::Result<Option<ExitStatus>> {
         self.child.try_wait()
     }
@@ -234,6 +247,7 @@ impl TempFolder {
         Ok(TempFolder { dir: Some(dir) })
     }
 
+    /// The folder's path.
     pub fn path(&self) -> &Path {
         self.dir.as_ref().expect("present until dropped").path()
     }

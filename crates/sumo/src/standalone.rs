@@ -6,12 +6,14 @@ use std::time::Instant;
 
 use crate::export::ExportedScenario;
 use crate::locate::SumoError;
-use crate::reaper::{SumoChild, sumo_command};
+use crate::reaper::{QUIET_ARGS, SumoChild, sumo_command};
 
 /// Options of a standalone run.
 #[derive(Debug, Clone, Default)]
 pub struct RunOptions {
+    /// SUMO's `--seed`.
     pub seed: u64,
+    /// SUMO's `--end`, s.
     pub end_s: u32,
     /// Write `--fcd-output` (positions and speeds every step) with full precision.
     pub fcd: bool,
@@ -22,8 +24,11 @@ pub struct RunOptions {
 /// What a run produced.
 #[derive(Debug, Clone)]
 pub struct RunOutput {
+    /// How long `sumo` ran, wall-clock seconds.
     pub wall_seconds: f64,
+    /// The FCD file, when asked for.
     pub fcd: Option<PathBuf>,
+    /// The tripinfo file, when asked for.
     pub tripinfo: Option<PathBuf>,
 }
 
@@ -42,14 +47,7 @@ pub fn run(
             "--end",
             &opts.end_s.to_string(),
         ])
-        .args([
-            "--no-step-log",
-            "true",
-            "--duration-log.disable",
-            "true",
-            "--no-warnings",
-            "true",
-        ]);
+        .args(QUIET_ARGS);
     let fcd = opts.fcd.then(|| scenario.dir.join("fcd.xml"));
     if let Some(f) = &fcd {
         cmd.arg("--fcd-output").arg(f).args(["--precision", "10"]);
@@ -64,10 +62,7 @@ pub fn run(
         .stdout(Stdio::null())
         .stderr(Stdio::piped());
     let start = Instant::now();
-    let io = |e: std::io::Error| SumoError::Io {
-        path: sumo.display().to_string(),
-        message: format!("cannot run sumo: {e}"),
-    };
+    let io = |e| SumoError::io(format!("{}: cannot run sumo", sumo.display()), e);
     let mut child = SumoChild::spawn(&mut cmd).map_err(io)?;
     let (status, stderr) = child.wait_with_stderr().map_err(io)?;
     let wall_seconds = start.elapsed().as_secs_f64();
@@ -88,18 +83,20 @@ pub fn run(
 /// One vehicle at one step of an FCD file.
 #[derive(Debug, Clone, PartialEq)]
 pub struct FcdRecord {
+    /// The step's time, s.
     pub time_s: f64,
+    /// The vehicle's id.
     pub id: String,
+    /// The lane it is on.
     pub lane: String,
+    /// Its front's position along the lane, m.
     pub pos_m: f64,
+    /// Its speed, m/s.
     pub speed_mps: f64,
 }
 
 fn read(path: &Path) -> Result<String, SumoError> {
-    std::fs::read_to_string(path).map_err(|e| SumoError::Io {
-        path: path.display().to_string(),
-        message: e.to_string(),
-    })
+    std::fs::read_to_string(path).map_err(|e| SumoError::io(path.display().to_string(), e))
 }
 
 fn num(path: &Path, n: roxmltree::Node, attr: &str) -> Result<f64, SumoError> {

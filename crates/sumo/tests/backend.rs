@@ -6,6 +6,7 @@ use std::process::Command;
 
 use greentime_scenario::{ArrivalStream, Counts, DaySpec, Demand, Scenario, VehicleType};
 use greentime_simulator::{SimError, Simulator};
+use greentime_sumo::reaper::QUIET_ARGS;
 use greentime_sumo::standalone::{RunOptions, run};
 use greentime_sumo::{Routes, SignalProgram, SumoOptions, SumoSim, export_scenario, find_sumo};
 
@@ -88,16 +89,8 @@ fn backend_equals_sumo_standalone() {
     let status = Command::new(&sumo)
         .arg("-c")
         .arg(&exported.config)
-        .args([
-            "--seed",
-            &seed.to_string(),
-            "--end",
-            &HORIZON_S.to_string(),
-            "--no-step-log",
-            "true",
-            "--no-warnings",
-            "true",
-        ])
+        .args(["--seed", &seed.to_string(), "--end", &HORIZON_S.to_string()])
+        .args(QUIET_ARGS)
         .arg("--summary-output")
         .arg(&summary)
         .status()
@@ -169,6 +162,13 @@ fn killed_sumo_gives_an_error_and_no_leftover_process() {
         m.to_lowercase().contains("closed") || m.contains("signal: 9"),
         "{m}"
     );
+    // the cause is kept: the connection is gone (not a command SUMO refused)
+    match &e {
+        SimError::Stopped {
+            cause: Some(cause), ..
+        } => assert!(matches!(**cause, SimError::Connection(_)), "{cause:?}"),
+        other => panic!("{other:?}"),
+    }
     drop(sim);
     // the killed child was reaped: no zombie or live sumo with this pid
     let alive = Path::new(&format!("/proc/{pid}")).exists();
