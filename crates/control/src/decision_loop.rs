@@ -287,9 +287,7 @@ impl<S: Simulator> DecisionLoop<S> {
     /// Whether `green` may go on one more second: it has run all it planned, is below the
     /// plan's maximum, and the horizon is not reached.
     pub fn may_extend(&self, green: &GreenRun) -> bool {
-        green.green_s >= green.planned_s
-            && green.green_s < green.max_green_s
-            && !self.done()
+        green.green_s >= green.planned_s && green.green_s < green.max_green_s && !self.done()
     }
 
     /// What a controller sees now, into `green`.

@@ -38,7 +38,13 @@ pub fn extend_observation_dim(lanes: usize, phases: usize) -> usize {
 /// The observation of a decision inside a green (see the module's doc).
 pub fn extend_observation(d: &Decision<'_>) -> Vec<f32> {
     let lanes = d.readings.len();
-    let gap = |s: f64| if s.is_finite() { s.min(GAP_CAP_S) } else { GAP_CAP_S };
+    let gap = |s: f64| {
+        if s.is_finite() {
+            s.min(GAP_CAP_S)
+        } else {
+            GAP_CAP_S
+        }
+    };
     let mut obs = Vec::with_capacity(extend_observation_dim(lanes, d.plan.phases.len()));
     for r in d.readings {
         obs.push(r.halting as f32);
@@ -123,7 +129,7 @@ impl<S: Simulator> ExtendMdp<S> {
     pub fn reset(&mut self, seed: u64) -> Result<Vec<f32>, SimError> {
         let sim = (self.factory)(seed)?;
         if !sim.sensors().covers(EXTEND_SENSORS) {
-            return Err(SimError(format!(
+            return Err(SimError::Invalid(format!(
                 "the extend task observes vehicle counts and detector gaps, which the simulator was started without (it has {:?}); start it with {EXTEND_SENSORS:?}",
                 sim.sensors()
             )));
@@ -142,7 +148,7 @@ impl<S: Simulator> ExtendMdp<S> {
         let (mut day, mut green) = self
             .day
             .take()
-            .ok_or_else(|| SimError("step before reset".into()))?;
+            .ok_or_else(|| SimError::Invalid("step before reset".into()))?;
         let start_s = day.simulator().time_s();
         let mut halting = green.interval().network_halting_veh_s;
         let hold = action > 0.0;

@@ -23,7 +23,7 @@ impl ExtendEnv {
         let factory = Box::new(move |seed: u64| -> Result<Engine, SimError> {
             factory_inputs
                 .engine(seed, EXTEND_SENSORS)
-                .map_err(|e| SimError(format!("{e:#}")))
+                .map_err(|e| SimError::Invalid(format!("{e:#}")))
         });
         let s = &inputs.scenario;
         ExtendEnv {
@@ -105,7 +105,7 @@ impl Controller for ExtendPolicyController {
 
     fn extend(&mut self, now: &Decision<'_>) -> bool {
         let into = now.green_elapsed_s - now.phase_plan().min_green_s;
-        if into % self.decision_interval_s.max(1) != 0 {
+        if !into.is_multiple_of(self.decision_interval_s.max(1)) {
             // inside an interval the policy chose to hold
             return true;
         }
