@@ -5,6 +5,7 @@
 //! Everything here is shared by the native engine and the SUMO backend.
 
 pub mod arrivals;
+pub mod counts;
 pub mod demand;
 pub mod error;
 pub mod file;

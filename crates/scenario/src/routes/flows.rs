@@ -1,10 +1,13 @@
 //! When a `<flow>`'s vehicles depart, as SUMO 1.28 generates them (`MSInsertionControl::
 //! determineCandidates`, `SUMOVehicleParameter::incrementFlow`): times in whole milliseconds
 //! as SUMO keeps them, equidistant flows from `begin`, Poisson flows from `begin` plus a first
-//! gap, Bernoulli flows one draw per step.
+//! gap, Bernoulli flows one draw per step; and a `<flow>`'s timing attributes, read with SUMO's
+//! rules for which of them go together.
 
 use rand::RngExt;
 use rand_pcg::Pcg64Mcg;
+
+use crate::error::ScenarioError;
 
 /// How a flow repeats.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -110,6 +113,127 @@ pub fn departures_ms(
         }
     }
     Some(out)
+}
+
+/// A flow's timing, with SUMO's rules for which attributes go together.
+pub(super) fn timing(
+    n: roxmltree::Node<'_, '_>,
+    interval: Option<(u64, u64)>,
+    run_begin_ms: u64,
+    err: &dyn Fn(String) -> ScenarioError,
+) -> Result<FlowTiming, ScenarioError> {
+    let id = n.attribute("id").unwrap_or("");
+    let secs = |name: &str| -> Result<Option<f64>, ScenarioError> {
+        n.attribute(name)
+            .map(|v| {
+                v.trim()
+                    .parse::<f64>()
+                    .ok()
+                    .filter(|x| x.is_finite() && *x >= 0.0)
+                    .ok_or_else(|| err(format!("flow `{id}`: {name}=\"{v}\" is not a number >= 0")))
+            })
+            .transpose()
+    };
+    // SUMO: a flow without `begin` begins with the run
+    let begin_ms = secs("begin")?
+        .map(to_ms)
+        .or(interval.map(|i| i.0))
+        .unwrap_or(run_begin_ms);
+    let end_ms = secs("end")?
+        .map(to_ms)
+        .or(interval.map(|i| i.1).filter(|e| *e != u64::MAX));
+    let number = n
+        .attribute("number")
+        .map(|v| {
+            v.trim()
+                .parse::<u64>()
+                .map_err(|_| err(format!("flow `{id}`: number=\"{v}\" is not a count")))
+        })
+        .transpose()?;
+    let period = n.attribute("period");
+    let vph = secs("vehsPerHour")?.or(secs("perHour")?);
+    let prob = secs("probability")?;
+    let given = [period.is_some(), vph.is_some(), prob.is_some()]
+        .iter()
+        .filter(|x| **x)
+        .count();
+    if given > 1 {
+        return Err(err(format!(
+            "flow `{id}` gives more than one of period, vehsPerHour and probability; SUMO allows one"
+        )));
+    }
+    if given == 1 && end_ms.is_some() && number.is_some() && n.attribute("end").is_some() {
+        return Err(err(format!(
+            "flow `{id}` gives both `end` and `number` with a rate; SUMO allows at most one of them"
+        )));
+    }
+    let repetition = if let Some(p) = period {
+        if let Some(rate) = p
+            .trim()
+            .strip_prefix("exp(")
+            .and_then(|r| r.strip_suffix(')'))
+        {
+            let rate: f64 = rate
+                .trim()
+                .parse()
+                .ok()
+                .filter(|r: &f64| r.is_finite() && *r > 0.0)
+                .ok_or_else(|| {
+                    err(format!(
+                        "flow `{id}`: period=\"{p}\": expected exp(rate) with a rate > 0"
+                    ))
+                })?;
+            Repetition::Exp { rate_vps: rate }
+        } else {
+            let s: f64 = p
+                .trim()
+                .parse()
+                .ok()
+                .filter(|s: &f64| s.is_finite() && *s > 0.0)
+                .ok_or_else(|| err(format!("flow `{id}`: period=\"{p}\" is not a time > 0")))?;
+            Repetition::Period {
+                offset_ms: to_ms(s),
+            }
+        }
+    } else if let Some(v) = vph {
+        if v <= 0.0 {
+            return Err(err(format!("flow `{id}`: vehsPerHour must be > 0")));
+        }
+        Repetition::Period {
+            offset_ms: to_ms(3600.0 / v),
+        }
+    } else if let Some(p) = prob {
+        if !(p > 0.0 && p <= 1.0) {
+            return Err(err(format!(
+                "flow `{id}`: probability {p} lies outside (0, 1]"
+            )));
+        }
+        Repetition::Probability(p)
+    } else {
+        let (Some(n_veh), Some(end)) = (number, end_ms) else {
+            return Err(err(format!(
+                "flow `{id}` needs a rate (period, vehsPerHour or probability) or `number` with `end`"
+            )));
+        };
+        // `number` over begin–end: SUMO divides in whole milliseconds (truncating)
+        let offset_ms = end
+            .saturating_sub(begin_ms)
+            .checked_div(n_veh)
+            .map_or(u64::MAX / 4, |o| o.max(1));
+        Repetition::Period { offset_ms }
+    };
+    let end_ms = match (end_ms, number, repetition) {
+        (Some(e), _, _) => e,
+        (None, Some(k), Repetition::Period { offset_ms }) => begin_ms + k.saturating_mul(offset_ms),
+        // no end: SUMO takes the run's end, or 24 h after begin
+        _ => u64::MAX,
+    };
+    Ok(FlowTiming {
+        begin_ms,
+        end_ms,
+        number,
+        repetition,
+    })
 }
 
 #[cfg(test)]

@@ -1,11 +1,24 @@
-//! The scenario file (TOML): which net, which traffic light, the signal plan and the movements.
+//! The scenario file (TOML): which net, which traffic light, the signal plan and the movements,
+//! validated against the net into a [`Scenario`]. The phases, the movements and the warnings
+//! each have their own module.
+
+mod movements;
+mod phases;
+mod warnings;
 
 use std::path::{Path, PathBuf};
 
 use crate::error::ScenarioError;
-use crate::file::{MovementFile, PhaseFile, ScenarioFile};
+use crate::file::ScenarioFile;
 use crate::net::{LaneId, Net};
-use crate::plan::{Phase, SignalPlan, Stage};
+use crate::plan::SignalPlan;
+pub(crate) use movements::derive_movements;
+
+/// A traffic-light link: (link index, incoming lane, outgoing lane).
+type Link = (usize, LaneId, LaneId);
+
+/// Builds the error of a scenario-file field from its name and the message.
+type FieldErr<'a> = &'a dyn Fn(&str, String) -> ScenarioError;
 
 /// How far an upstream detector must lie from either end of its lane, m.
 pub const MIN_DETECTOR_CLEARANCE_M: f64 = 10.0;
@@ -49,10 +62,10 @@ pub struct Scenario {
 
 /// The default scenario file, embedded.
 pub const DEFAULT_SCENARIO_TOML: &str =
-    include_str!("../../../scenarios/second-ring-road/scenario.toml");
+    include_str!("../../../../scenarios/second-ring-road/scenario.toml");
 /// The default network, built by netconvert from the plain XML files next to it.
 pub const DEFAULT_NET_XML: &str =
-    include_str!("../../../scenarios/second-ring-road/intersection.net.xml");
+    include_str!("../../../../scenarios/second-ring-road/intersection.net.xml");
 
 impl Scenario {
     /// The study's intersection, embedded in the binary.
@@ -221,7 +234,7 @@ impl Scenario {
         }
 
         // controlled incoming lanes in link-index order
-        let mut links: Vec<(usize, LaneId, LaneId)> = net
+        let mut links: Vec<Link> = net
             .connections
             .iter()
             .filter_map(|c| match &c.tl {
@@ -269,240 +282,17 @@ impl Scenario {
             detector_pos_m.push(lane.length_m - from_stop_m);
         }
 
-        let check_state = |field: String, state: &str| -> Result<(), ScenarioError> {
-            if state.chars().count() != n_links {
-                return Err(field_err(
-                    &field,
-                    format!(
-                        "state \"{state}\" has {} characters but traffic light `{}` controls {n_links} links; expected one signal letter (G g y r ...) per link",
-                        state.chars().count(),
-                        file.traffic_light
-                    ),
-                ));
-            }
-            if let Some(c) = state.chars().find(|c| !"GgyrusoO".contains(*c)) {
-                return Err(field_err(
-                    &field,
-                    format!(
-                        "state \"{state}\" holds `{c}`; expected SUMO's signal letters G, g, y, r (or u, s, o, O)"
-                    ),
-                ));
-            }
-            Ok(())
-        };
-        let mut phases = Vec::new();
-        for (i, p) in file.phases.iter().enumerate() {
-            let field = |key: &str| format!("phases[{i}].{key}");
-            check_state(field("green"), &p.green)?;
-            let transition =
-                transition_of(file, p).map_err(|(key, m)| field_err(&field(key), m))?;
-            for (k, stage) in transition.iter().enumerate() {
-                check_state(field(&format!("transitions[{k}].state")), &stage.state)?;
-            }
-            let min_green_s = p.min_green_s.unwrap_or(file.min_green_s);
-            let max_green_s = p.max_green_s.unwrap_or(file.max_green_s);
-            if min_green_s == 0 {
-                return Err(field_err(
-                    &field("min_green_s"),
-                    "must be at least 1 s".into(),
-                ));
-            }
-            if min_green_s > max_green_s {
-                return Err(field_err(
-                    &field("min_green_s"),
-                    format!(
-                        "{min_green_s} s exceeds the phase's max_green_s = {max_green_s} s; expected min_green_s <= max_green_s"
-                    ),
-                ));
-            }
-            let program_green_s = p.green_s.unwrap_or(file.fixed_green_s);
-            if !(min_green_s..=max_green_s).contains(&program_green_s) {
-                return Err(field_err(
-                    &field("green_s"),
-                    format!(
-                        "the program green {program_green_s} s lies outside the phase's bounds [{min_green_s}, {max_green_s}] s; widen min_green_s/max_green_s or change green_s"
-                    ),
-                ));
-            }
-            let mut served_lanes = Vec::new();
-            let mut downstream_lanes = Vec::new();
-            for &(ix, from, to) in &links {
-                if matches!(p.green.as_bytes()[ix], b'G' | b'g') {
-                    let pos = controlled_lanes.iter().position(|&l| l == from).unwrap();
-                    if !served_lanes.contains(&pos) {
-                        served_lanes.push(pos);
-                    }
-                    let pos = outgoing_lanes.iter().position(|&l| l == to).unwrap();
-                    if !downstream_lanes.contains(&pos) {
-                        downstream_lanes.push(pos);
-                    }
-                }
-            }
-            phases.push(Phase {
-                name: p.name.clone(),
-                green: p.green.clone(),
-                transition,
-                min_green_s,
-                max_green_s,
-                program_green_s,
-                served_lanes,
-                downstream_lanes,
-            });
-        }
-
-        let derived;
-        let movement_files = if file.movements.is_empty() {
-            derived = derive_movements(&net, &links);
-            &derived
-        } else {
-            &file.movements
-        };
-        let mut movements = Vec::new();
-        for (name, m) in movement_files {
-            let field = format!("movements.{name}");
-            if !net.has_edge(&m.from) {
-                return Err(field_err(
-                    &format!("{field}.from"),
-                    format!("edge `{}` is not in the net {net_origin}", m.from),
-                ));
-            }
-            if !net.has_edge(&m.to) {
-                return Err(field_err(
-                    &format!("{field}.to"),
-                    format!("edge `{}` is not in the net {net_origin}", m.to),
-                ));
-            }
-            if m.lanes.is_empty() {
-                return Err(field_err(
-                    &format!("{field}.lanes"),
-                    "expected at least one lane index".into(),
-                ));
-            }
-            let mut paths = Vec::new();
-            for &ix in &m.lanes {
-                let lane_id = format!("{}_{ix}", m.from);
-                let lane = net.lane(&lane_id).ok_or_else(|| {
-                    let n = net.lanes.iter().filter(|l| l.edge == m.from).count();
-                    let has = if n == 1 {
-                        "only lane 0".to_string()
-                    } else {
-                        format!("lanes 0 to {}", n - 1)
-                    };
-                    field_err(
-                        &format!("{field}.lanes"),
-                        format!(
-                            "lane `{lane_id}` is not in the net {net_origin} (edge `{}` has {has})",
-                            m.from
-                        ),
-                    )
-                })?;
-                if let Some(other) = movements.iter().find(|o: &&Movement| {
-                    o.from_edge == m.from && o.to_edge == m.to && o.lanes.contains(&ix)
-                }) {
-                    return Err(field_err(
-                        &format!("{field}.lanes"),
-                        format!(
-                            "lane `{lane_id}` towards `{}` is already movement `{}`'s; a lane and a destination belong to one movement (merge the two movements and their counts columns)",
-                            m.to, other.name
-                        ),
-                    ));
-                }
-                if m.lanes.iter().filter(|&&l| l == ix).count() > 1 {
-                    return Err(field_err(
-                        &format!("{field}.lanes"),
-                        format!("lane {ix} is listed twice; expected each lane index once"),
-                    ));
-                }
-                let path = net.lane_path(lane, &m.to).ok_or_else(|| {
-                    field_err(
-                        &format!("{field}.lanes"),
-                        format!(
-                            "the net has no connection from lane `{lane_id}` to edge `{}`",
-                            m.to
-                        ),
-                    )
-                })?;
-                paths.push(path);
-            }
-            movements.push(Movement {
-                name: name.clone(),
-                from_edge: m.from.clone(),
-                to_edge: m.to.clone(),
-                lanes: m.lanes.clone(),
-                paths,
-            });
-        }
-        if movements.is_empty() {
-            return Err(field_err(
-                "movements",
-                "expected at least one movement".into(),
-            ));
-        }
-
-        let mut warnings = Vec::new();
-        let link_name = |ix: usize| {
-            links
-                .iter()
-                .find(|(i, _, _)| *i == ix)
-                .map(|&(_, from, to)| {
-                    format!("{ix} ({} → {})", net.lanes[from].id, net.lanes[to].edge)
-                })
-                .unwrap_or_else(|| ix.to_string())
-        };
-        let green = |state: &str, ix: usize| matches!(state.as_bytes().get(ix), Some(b'G' | b'g'));
-        for (i, p) in phases.iter().enumerate() {
-            let crossing: Vec<String> = net
-                .link_foes
-                .iter()
-                .filter(|(tl, a, b)| {
-                    // a permissive green that yields to the other is SUMO's way of serving
-                    // both, not a crossing
-                    let yields = |x: usize, y: usize| {
-                        p.green.as_bytes().get(x) == Some(&b'g')
-                            && net.tl_link_conflicts(tl, x).1.contains(&y)
-                    };
-                    *tl == file.traffic_light
-                        && green(&p.green, *a)
-                        && green(&p.green, *b)
-                        && !yields(*a, *b)
-                        && !yields(*b, *a)
-                })
-                .map(|&(_, a, b)| format!("{} and {}", link_name(a), link_name(b)))
-                .collect();
-            if !crossing.is_empty() {
-                let more = crossing.len().saturating_sub(4);
-                let mut listed = crossing[..crossing.len().min(4)].join(", ");
-                if more > 0 {
-                    listed += &format!(" and {more} more pairs");
-                }
-                warnings.push(format!(
-                    "{origin}: phases[{i}] `{}` gives green to links whose paths cross (foes in the junction's <request> rows of {net_origin}): {}; the simulated vehicles may drive through each other; serve them in separate phases",
-                    p.name,
-                    listed
-                ));
-            }
-        }
-        for m in &movements {
-            let unserved: Vec<String> = m
-                .paths
-                .iter()
-                .filter_map(|path| net.link_index(path[0], &m.to_edge, &file.traffic_light))
-                .filter(|&ix| !phases.iter().any(|p| green(&p.green, ix)))
-                .map(link_name)
-                .collect();
-            if !unserved.is_empty() {
-                warnings.push(format!(
-                    "{origin}: movements.{} never gets a green: no phase has `G` or `g` for link {}; its vehicles will only queue",
-                    m.name,
-                    unserved.join(", link ")
-                ));
-            }
-        }
-        if file.yellow_s == 0 {
-            warnings.push(format!(
-                "{origin}: field `yellow_s`: 0 s: every green turns red at once, with no yellow; expected the usual 3 to 5 s"
-            ));
-        }
+        let phases = phases::phases(
+            file,
+            n_links,
+            &links,
+            &controlled_lanes,
+            &outgoing_lanes,
+            &field_err,
+        )?;
+        let movements = movements::movements(file, &net, &links, &net_origin, &field_err)?;
+        let warnings =
+            warnings::warnings(file, origin, &net, &net_origin, &links, &phases, &movements);
 
         Ok(Scenario {
             name: file.name.clone(),
@@ -585,68 +375,4 @@ impl Scenario {
         }
         format!("{:016x}", h.finish())
     }
-}
-
-/// The transition after phase `p`: its `transitions`, or its yellow and all-red; zero-length
-/// stages are left out. Errors name the key.
-fn transition_of(file: &ScenarioFile, p: &PhaseFile) -> Result<Vec<Stage>, (&'static str, String)> {
-    if let Some(list) = &p.transitions {
-        for key in [
-            ("yellow", p.yellow.is_some()),
-            ("yellow_s", p.yellow_s.is_some()),
-            ("all_red_s", p.all_red_s.is_some()),
-        ] {
-            if key.1 {
-                return Err((
-                    key.0,
-                    "is given together with `transitions`; expected one or the other (`transitions` lists every state after the green)".into(),
-                ));
-            }
-        }
-        return Ok(list.iter().filter(|s| s.duration_s > 0).cloned().collect());
-    }
-    let yellow = p
-        .yellow
-        .clone()
-        .unwrap_or_else(|| p.green.replace(['G', 'g'], "y"));
-    let all_red = yellow.replace('y', "r");
-    Ok([
-        Stage {
-            state: yellow,
-            duration_s: p.yellow_s.unwrap_or(file.yellow_s),
-        },
-        Stage {
-            state: all_red,
-            duration_s: p.all_red_s.unwrap_or(file.all_red_s),
-        },
-    ]
-    .into_iter()
-    .filter(|s| s.duration_s > 0)
-    .collect())
-}
-
-/// One movement per (incoming edge, outgoing edge) pair of the traffic light's links, named
-/// `from-to`, on every lane of the incoming edge that has such a link.
-pub(crate) fn derive_movements(
-    net: &Net,
-    links: &[(usize, LaneId, LaneId)],
-) -> std::collections::BTreeMap<String, MovementFile> {
-    let mut out: std::collections::BTreeMap<String, MovementFile> = Default::default();
-    for &(_, from, to) in links {
-        let (f, t) = (&net.lanes[from], &net.lanes[to]);
-        let m = out
-            .entry(format!("{}-{}", f.edge, t.edge))
-            .or_insert_with(|| MovementFile {
-                from: f.edge.clone(),
-                to: t.edge.clone(),
-                lanes: Vec::new(),
-            });
-        if !m.lanes.contains(&f.index) {
-            m.lanes.push(f.index);
-        }
-    }
-    for m in out.values_mut() {
-        m.lanes.sort_unstable();
-    }
-    out
 }
