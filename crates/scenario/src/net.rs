@@ -100,9 +100,6 @@ pub struct Net {
     pub junctions: Vec<Junction>,
     /// The normal edges, in file order.
     pub edges: Vec<Edge>,
-    /// Pairs of link indices `(tl, i, j)`, `i < j`, whose paths conflict: the junction's
-    /// `<request index=.. foes=..>` rows (empty for a junction without them).
-    pub link_foes: Vec<(String, usize, usize)>,
     lane_index: HashMap<String, LaneId>,
 }
 
@@ -356,96 +353,15 @@ impl Net {
             &|id| lane_index.get(id).copied(),
             &connections,
         )?;
-        let mut net = Net {
+        Ok(Net {
             junctions,
             edges,
             lanes,
             connections,
             traffic_lights: tls,
             programs,
-            link_foes: Vec::new(),
             lane_index,
-        };
-        for j in root.children().filter(|n| n.has_tag_name("junction")) {
-            net.read_foes(j, &err)?;
-        }
-        Ok(net)
-    }
-
-    /// Adds the conflicts of junction `j`'s `<request>` rows to [`Net::link_foes`]. SUMO numbers
-    /// a junction's links in the order of its `incLanes`, each lane's connections in file
-    /// order; the `foes` string has one character per link, the last link first.
-    fn read_foes(
-        &mut self,
-        j: roxmltree::Node,
-        err: &dyn Fn(roxmltree::Node, String) -> ScenarioError,
-    ) -> Result<(), ScenarioError> {
-        let requests: Vec<roxmltree::Node> =
-            j.children().filter(|n| n.has_tag_name("request")).collect();
-        if requests.is_empty() {
-            return Ok(());
-        }
-        let inc: Vec<&str> = j
-            .attribute("incLanes")
-            .unwrap_or("")
-            .split_whitespace()
-            .collect();
-        let mut links: Vec<Option<(String, usize)>> = Vec::new();
-        for l in inc.iter().filter_map(|l| self.lane(l)) {
-            if self.lanes[l].internal {
-                continue;
-            }
-            links.extend(
-                self.connections
-                    .iter()
-                    .filter(|c| c.from == l)
-                    .map(|c| c.tl.clone()),
-            );
-        }
-        if links.len() != requests.len() {
-            // not numbered as SUMO numbers links (a hand-made net): nothing to compare
-            return Ok(());
-        }
-        let n = links.len();
-        let mut foes = Vec::new();
-        for r in &requests {
-            let index = r
-                .attribute("index")
-                .and_then(|i| i.parse::<usize>().ok())
-                .filter(|&i| i < n)
-                .ok_or_else(|| {
-                    err(
-                        *r,
-                        format!("<request> needs an `index` below the junction's {n} links"),
-                    )
-                })?;
-            let row = r.attribute("foes").unwrap_or("");
-            if row.len() != n || !row.bytes().all(|b| b == b'0' || b == b'1') {
-                return Err(err(
-                    *r,
-                    format!(
-                        "<request index=\"{index}\"> has foes=\"{row}\"; expected {n} characters 0 or 1, one per link of the junction"
-                    ),
-                ));
-            }
-            for (k, b) in row.bytes().rev().enumerate() {
-                if b == b'1' {
-                    foes.push((index, k));
-                }
-            }
-        }
-        for (a, b) in foes {
-            if let (Some((ta, ia)), Some((tb, ib))) = (&links[a], &links[b])
-                && ta == tb
-                && ia != ib
-            {
-                let pair = (ta.clone(), *ia.min(ib), *ia.max(ib));
-                if !self.link_foes.contains(&pair) {
-                    self.link_foes.push(pair);
-                }
-            }
-        }
-        Ok(())
+        })
     }
 
     /// Looks a lane up by its SUMO id.
@@ -480,33 +396,6 @@ impl Net {
         }
         path.push(c.to);
         Some(path)
-    }
-
-    /// For link `ix` of traffic light `tl`: the traffic light's links it conflicts with
-    /// (`foes`) and those it must yield to (`response`), by link index, from the right-of-way
-    /// table of the junction its connection enters. Empty when the net has no table for it.
-    pub fn tl_link_conflicts(&self, tl: &str, ix: usize) -> (Vec<usize>, Vec<usize>) {
-        let tl_index = |conn: usize| match &self.connections[conn].tl {
-            Some((t, i)) if t == tl => Some(*i),
-            _ => None,
-        };
-        for j in &self.junctions {
-            let Some(row) = j.links.iter().position(|&c| tl_index(c) == Some(ix)) else {
-                continue;
-            };
-            let Some(req) = j.requests.get(row) else {
-                continue;
-            };
-            let pick = |bits: &[bool]| -> Vec<usize> {
-                bits.iter()
-                    .enumerate()
-                    .filter(|(_, b)| **b)
-                    .filter_map(|(k, _)| j.links.get(k).and_then(|&c| tl_index(c)))
-                    .collect()
-            };
-            return (pick(&req.foes), pick(&req.response));
-        }
-        (Vec::new(), Vec::new())
     }
 
     /// The traffic-light connection leaving `from` towards `to_edge`, if signalised.

@@ -25,24 +25,20 @@ pub(super) fn warnings(
             .unwrap_or_else(|| ix.to_string())
     };
     let green = |state: &str, ix: usize| matches!(state.as_bytes().get(ix), Some(b'G' | b'g'));
+    let foes = net.tl_link_foes(&file.traffic_light);
     for (i, p) in phases.iter().enumerate() {
-        let crossing: Vec<String> = net
-            .link_foes
+        let crossing: Vec<String> = foes
             .iter()
-            .filter(|(tl, a, b)| {
+            .filter(|(a, b)| {
                 // a permissive green that yields to the other is SUMO's way of serving
                 // both, not a crossing
                 let yields = |x: usize, y: usize| {
                     p.green.as_bytes().get(x) == Some(&b'g')
-                        && net.tl_link_conflicts(tl, x).1.contains(&y)
+                        && net.tl_link_conflicts(&file.traffic_light, x).1.contains(&y)
                 };
-                *tl == file.traffic_light
-                    && green(&p.green, *a)
-                    && green(&p.green, *b)
-                    && !yields(*a, *b)
-                    && !yields(*b, *a)
+                green(&p.green, *a) && green(&p.green, *b) && !yields(*a, *b) && !yields(*b, *a)
             })
-            .map(|&(_, a, b)| format!("{} and {}", link_name(a), link_name(b)))
+            .map(|&(a, b)| format!("{} and {}", link_name(a), link_name(b)))
             .collect();
         if !crossing.is_empty() {
             let more = crossing.len().saturating_sub(4);
