@@ -5,7 +5,7 @@ use std::path::PathBuf;
 
 use anyhow::Result;
 use clap::{Args, ValueEnum};
-use greentime_control::env::{RewardForm, RewardPreset};
+use greentime_control::mdp::{RewardForm, RewardPreset};
 use greentime_rl::PpoConfig;
 use greentime_study::evaluate::{evaluate, load_policy, summary};
 use greentime_study::output::{OutputDir, check_file, provenance};

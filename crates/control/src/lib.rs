@@ -7,8 +7,8 @@
 
 mod controllers;
 mod decision_loop;
-pub mod env;
 mod gap;
+pub mod mdp;
 mod pressure;
 pub mod webster;
 

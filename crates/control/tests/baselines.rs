@@ -422,7 +422,7 @@ fn webster_shares_give_a_capped_phase_excess_to_the_others() {
 
 #[test]
 fn the_environment_refuses_a_simulator_without_waiting_times_or_crossings() {
-    use greentime_control::env::{ENV_SENSORS, RewardConfig, RewardForm, RewardPreset, SignalEnv};
+    use greentime_control::mdp::{ENV_SENSORS, RewardConfig, RewardForm, RewardPreset, SignalEnv};
     let s = Scenario::default_scenario();
     let env_on = |sensors: Sensors| {
         let mut env = SignalEnv::new(

@@ -3,7 +3,7 @@
 use std::path::{Path, PathBuf};
 
 use anyhow::{Context, Result};
-use greentime_control::env::observation_dim;
+use greentime_control::mdp::observation_dim;
 use greentime_control::{Actuated, Controller, DayRun, FixedTime, MaxPressure};
 use greentime_rl::{Manifest, Policy};
 use greentime_simulator::Metrics;

@@ -1,6 +1,6 @@
 //! A trained policy as a signal controller: deterministic (mean) actions.
 
-use greentime_control::env::{action_to_green, observation};
+use greentime_control::mdp::{action_to_green, observation};
 use greentime_control::{Controller, Decision};
 use greentime_rl::Policy;
 use greentime_simulator::Sensors;

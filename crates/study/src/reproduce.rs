@@ -6,7 +6,7 @@ use std::path::{Path, PathBuf};
 use std::time::Instant;
 
 use anyhow::{Context, Result};
-use greentime_control::env::{RewardForm, RewardPreset};
+use greentime_control::mdp::{RewardForm, RewardPreset};
 use greentime_control::{Actuated, GapActuated, MaxPressure};
 use greentime_rl::{Policy, PpoConfig};
 use greentime_scenario::{Day, DaySpec};

@@ -2,7 +2,7 @@
 //! new simulation seed per episode, the day drawn per episode for a `weekdays` mix, truncation
 //! (not termination) at the horizon.
 
-use greentime_control::env::{ENV_SENSORS, RewardConfig, SignalEnv};
+use greentime_control::mdp::{ENV_SENSORS, RewardConfig, SignalEnv};
 use greentime_engine::Engine;
 use greentime_rl::{Env, EpisodeInfo, Transition};
 use greentime_simulator::SimError;

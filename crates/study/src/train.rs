@@ -4,7 +4,7 @@ use std::io::Write as _;
 use std::path::{Path, PathBuf};
 
 use anyhow::{Context, Result};
-use greentime_control::env::{RewardConfig, RewardForm, RewardPreset};
+use greentime_control::mdp::{RewardConfig, RewardForm, RewardPreset};
 use greentime_rl::{
     Callback, CheckpointEvery, Control, Ppo, PpoConfig, RolloutLog, Timing, VecEnv,
     latest_checkpoint,

@@ -1,7 +1,7 @@
 //! A short training improves on the untrained policy; a saved policy acts identically after
 //! loading; a policy for another scenario or a damaged file is refused with the reason.
 
-use greentime_control::env::{RewardForm, RewardPreset};
+use greentime_control::mdp::{RewardForm, RewardPreset};
 use greentime_rl::{Policy, PpoConfig};
 use greentime_scenario::DaySpec;
 use greentime_study::evaluate::{evaluate, load_policy, mean_of};

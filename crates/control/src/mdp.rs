@@ -1,11 +1,14 @@
-//! The learning environment: the study's decision process as an MDP over any [`Simulator`].
+//! The study's decision process as a Markov decision process over any [`Simulator`]: one step
+//! per green. The study crate's `TrafficEnv` adapts [`SignalEnv`] to the `rl` crate's `Env`,
+//! which is what "environment" means elsewhere in the workspace.
 //!
-//! Observation at a decision (the start of a green), as `specs/scenario.md` makes it precise:
-//! per controlled lane the halting vehicles and the total waiting time, the one-hot of the phase
-//! about to be served, and the seconds since that phase's last green ended (the study's "elapsed
-//! time spent in that phase" would always be 0 at a green's start). Action: one value in
-//! [−1, 1] mapped linearly to the green in [min, max]. Reward: the study's Eq. 1, or a
-//! time-consistent form; see [`RewardForm`].
+//! Observation at a decision (the start of a green): per controlled lane the halting vehicles
+//! and their total waiting time, the one-hot of the phase about to be served, and the seconds
+//! since that phase's last green ended. (The study's "elapsed time spent in that phase" is
+//! always 0 at a green's start, so it is replaced by the time since its last green.) Action:
+//! one value in [−1, 1], mapped linearly to the green in the phase's [min, max]. Reward: the
+//! study's Eq. 1, once per decision or integrated over the interval's seconds; see
+//! [`RewardForm`].
 
 use greentime_simulator::{Sensors, SimError, Simulator};
 use serde::{Deserialize, Serialize};
@@ -92,9 +95,9 @@ impl RewardConfig {
     }
 }
 
-/// One environment step.
+/// The outcome of one decision: the green run, its reward, and the next observation.
 #[derive(Debug, Clone)]
-pub struct EnvStep {
+pub struct DecisionStep {
     pub obs: Vec<f32>,
     pub reward: f64,
     /// Discount exponent of this transition (see [`RewardConfig::reward`]).
@@ -172,7 +175,7 @@ impl<S: Simulator> SignalEnv<S> {
     }
 
     /// Applies `action` (clipped to [−1, 1]) as the green of the phase due.
-    pub fn step(&mut self, action: f64) -> Result<EnvStep, SimError> {
+    pub fn step(&mut self, action: f64) -> Result<DecisionStep, SimError> {
         let day = self
             .day
             .as_mut()
@@ -183,7 +186,7 @@ impl<S: Simulator> SignalEnv<S> {
         if day.done() {
             let obs = observe(day);
             let run = self.day.take().expect("present").finish()?;
-            return Ok(EnvStep {
+            return Ok(DecisionStep {
                 obs,
                 reward,
                 dt,
@@ -192,7 +195,7 @@ impl<S: Simulator> SignalEnv<S> {
                 green_s: iv.green_s,
             });
         }
-        Ok(EnvStep {
+        Ok(DecisionStep {
             obs: observe(day),
             reward,
             dt,

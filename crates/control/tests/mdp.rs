@@ -1,7 +1,7 @@
 //! The environment over the native engine: observation layout, truncation at the horizon,
 //! a fresh simulation per reset, and consistency with the controllers' decision loop.
 
-use greentime_control::env::{RewardConfig, RewardForm, RewardPreset, SignalEnv, action_to_green};
+use greentime_control::mdp::{RewardConfig, RewardForm, RewardPreset, SignalEnv, action_to_green};
 use greentime_control::{FixedTime, run_day};
 use greentime_engine::{Departures, Engine, EngineConfig};
 use greentime_scenario::{Counts, DaySpec, Demand, Scenario};
