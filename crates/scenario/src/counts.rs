@@ -6,7 +6,7 @@ use std::collections::BTreeMap;
 use std::fmt;
 use std::str::FromStr;
 
-use crate::error::ScenarioError;
+use crate::error::{ScenarioError, read_text};
 use crate::scenario::Scenario;
 
 /// The default one-week counts (synthetic; see `data/README.md`).
@@ -239,10 +239,10 @@ impl Counts {
 
     /// Reads a counts CSV file.
     pub fn from_file(path: &std::path::Path, scenario: &Scenario) -> Result<Counts, ScenarioError> {
-        let text = std::fs::read_to_string(path).map_err(|e| ScenarioError::Io {
-            path: path.display().to_string(),
-            message: format!("{e}; expected a turning-movement counts CSV (day,start,<movements>)"),
-        })?;
+        let text = read_text(
+            path,
+            "a turning-movement counts CSV (day,start,<movements>)",
+        )?;
         Counts::parse(&text, &path.display().to_string(), scenario)
     }
 

@@ -7,7 +7,7 @@
 use std::collections::HashMap;
 use std::path::Path;
 
-use crate::error::ScenarioError;
+use crate::error::{ScenarioError, read_text};
 use crate::junction::{Junction, parse_junctions};
 use crate::tls::{TlProgram, parse_programs};
 
@@ -106,10 +106,7 @@ pub struct Net {
 impl Net {
     /// Reads a `.net.xml` file.
     pub fn from_file(path: &Path) -> Result<Net, ScenarioError> {
-        let text = std::fs::read_to_string(path).map_err(|e| ScenarioError::Io {
-            path: path.display().to_string(),
-            message: format!("{e}; expected a SUMO .net.xml file built by netconvert"),
-        })?;
+        let text = read_text(path, "a SUMO .net.xml file built by netconvert")?;
         Net::parse(&text, &path.display().to_string())
     }
 

@@ -4,7 +4,7 @@
 
 use std::path::{Path, PathBuf};
 
-use crate::error::ScenarioError;
+use crate::error::{ScenarioError, read_text};
 
 /// What a `.sumocfg` says about a run.
 #[derive(Debug, Clone, PartialEq)]
@@ -58,10 +58,7 @@ impl SumoConfig {
     /// Reads a `.sumocfg`.
     pub fn from_file(path: &Path) -> Result<SumoConfig, ScenarioError> {
         let origin = path.display().to_string();
-        let text = std::fs::read_to_string(path).map_err(|e| ScenarioError::Io {
-            path: origin.clone(),
-            message: format!("{e}; expected a SUMO configuration file (.sumocfg)"),
-        })?;
+        let text = read_text(path, "a SUMO configuration file (.sumocfg)")?;
         let doc = roxmltree::Document::parse(&text).map_err(|e| ScenarioError::Net {
             path: origin.clone(),
             line: Some(e.pos().row as usize),

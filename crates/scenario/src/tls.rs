@@ -2,7 +2,7 @@
 //! (a state string and a duration), read as they are; [`crate::init`] turns one into the
 //! green phases and transitions greentime's controllers work with.
 
-use crate::error::ScenarioError;
+use crate::error::{ScenarioError, read_text};
 
 /// One `<phase>` of a `<tlLogic>`.
 #[derive(Debug, Clone, PartialEq)]
@@ -48,10 +48,7 @@ impl TlProgram {
 /// The `<tlLogic>` elements of a SUMO additional file.
 pub fn programs_from_file(path: &std::path::Path) -> Result<Vec<TlProgram>, ScenarioError> {
     let origin = path.display().to_string();
-    let text = std::fs::read_to_string(path).map_err(|e| ScenarioError::Io {
-        path: origin.clone(),
-        message: format!("{e}; expected a SUMO additional file"),
-    })?;
+    let text = read_text(path, "a SUMO additional file")?;
     let doc = roxmltree::Document::parse(&text).map_err(|e| ScenarioError::Net {
         path: origin.clone(),
         line: Some(e.pos().row as usize),

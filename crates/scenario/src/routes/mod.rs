@@ -17,7 +17,7 @@ pub mod vtypes;
 use std::path::Path;
 use std::sync::Arc;
 
-use crate::error::ScenarioError;
+use crate::error::{ScenarioError, read_text};
 use crate::net::Net;
 use crate::support::Refusal;
 use depart::{DepartLane, DepartPos, DepartSpeed};
@@ -123,10 +123,7 @@ impl RouteSet {
     pub fn from_files(paths: &[&Path], net: &Net, begin_s: u32) -> Result<RouteSet, ScenarioError> {
         let mut texts = Vec::new();
         for p in paths {
-            let text = std::fs::read_to_string(p).map_err(|e| ScenarioError::Io {
-                path: p.display().to_string(),
-                message: format!("{e}; expected a SUMO route file (.rou.xml)"),
-            })?;
+            let text = read_text(p, "a SUMO route file (.rou.xml)")?;
             texts.push((p.display().to_string(), text));
         }
         let refs: Vec<(&str, &str)> = texts

@@ -8,7 +8,7 @@ mod warnings;
 
 use std::path::{Path, PathBuf};
 
-use crate::error::ScenarioError;
+use crate::error::{ScenarioError, read_text};
 use crate::file::ScenarioFile;
 use crate::net::{LaneId, Net};
 use crate::plan::SignalPlan;
@@ -81,20 +81,14 @@ impl Scenario {
 
     /// Reads a scenario file; its `net` is resolved relative to the file.
     pub fn from_file(path: &Path) -> Result<Scenario, ScenarioError> {
-        let text = std::fs::read_to_string(path).map_err(|e| ScenarioError::Io {
-            path: path.display().to_string(),
-            message: format!("{e}; expected a scenario TOML file"),
-        })?;
+        let text = read_text(path, "a scenario TOML file")?;
         let dir = path.parent().map(Path::to_path_buf).unwrap_or_default();
         Scenario::from_parts(&text, &path.display().to_string(), |net| {
             let net_path: PathBuf = dir.join(net);
-            let xml = std::fs::read_to_string(&net_path).map_err(|e| ScenarioError::Io {
-                path: net_path.display().to_string(),
-                message: format!(
-                    "{e}; expected the SUMO .net.xml named by `net` in {}",
-                    path.display()
-                ),
-            })?;
+            let xml = read_text(
+                &net_path,
+                format!("the SUMO .net.xml named by `net` in {}", path.display()),
+            )?;
             Ok((xml, net_path.display().to_string()))
         })
     }
@@ -113,10 +107,7 @@ impl Scenario {
         additional: &[PathBuf],
     ) -> Result<(Scenario, ScenarioFile), ScenarioError> {
         let origin = net_path.display().to_string();
-        let xml = std::fs::read_to_string(net_path).map_err(|e| ScenarioError::Io {
-            path: origin.clone(),
-            message: format!("{e}; expected a SUMO .net.xml file (--net)"),
-        })?;
+        let xml = read_text(net_path, "a SUMO .net.xml file (--net)")?;
         let mut net = Net::parse(&xml, &origin)?;
         for add in additional {
             net.programs.extend(crate::tls::programs_from_file(add)?);
