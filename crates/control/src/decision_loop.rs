@@ -149,11 +149,6 @@ impl<S: Simulator> DecisionLoop<S> {
         }
     }
 
-    /// The signal plan.
-    pub fn plan(&self) -> &SignalPlan {
-        &self.plan
-    }
-
     fn step(&mut self, interval: &mut Interval) -> Result<(), SimError> {
         let t = self.sim.time_s();
         let stats = self.sim.step()?;

@@ -154,10 +154,6 @@ impl<S: Simulator> SignalEnv<S> {
         observation_dim(self.lanes, self.plan.phases.len())
     }
 
-    pub fn reward_config(&self) -> &RewardConfig {
-        &self.reward
-    }
-
     /// Starts a new episode on a fresh simulation with `seed`.
     pub fn reset(&mut self, seed: u64) -> Result<Vec<f32>, SimError> {
         let sim = (self.factory)(seed)?;

@@ -1,4 +1,4 @@
-//! Junctions as a SUMO network stores them: type, incoming lanes and the right-of-way table
+//! Junctions as a SUMO network stores them: the right-of-way table
 //! (`<request index response foes>`), whose rows are indexed by the junction's links in the
 //! order SUMO builds them: incoming lanes as `incLanes` lists them, each lane's connections in
 //! file order. This is the net's one reader of the `<request>` rows; the traffic light's
@@ -14,8 +14,6 @@ pub struct Request {
     pub response: Vec<bool>,
     /// Bit `j`: this link conflicts with link `j` (crossing or merging).
     pub foes: Vec<bool>,
-    /// Whether vehicles may wait inside the junction (an internal junction).
-    pub cont: bool,
 }
 
 /// A `<junction>` of the net.
@@ -23,10 +21,6 @@ pub struct Request {
 pub struct Junction {
     /// Junction id.
     pub id: String,
-    /// `type`: `traffic_light`, `priority`, `right_before_left`, `dead_end`, `internal`, ...
-    pub kind: String,
-    /// The lanes that end at the junction, in SUMO's order.
-    pub inc_lanes: Vec<LaneId>,
     /// The right-of-way table, one row per link.
     pub requests: Vec<Request>,
     /// For each row of `requests`, the index of its connection in [`crate::Net::connections`].
@@ -63,8 +57,7 @@ pub(crate) fn parse_junctions(
         let id = j
             .attribute("id")
             .ok_or_else(|| err(j, "<junction> lacks the attribute `id`".into()))?;
-        let kind = j.attribute("type").unwrap_or("priority").to_string();
-        if kind == "internal" {
+        if j.attribute("type") == Some("internal") {
             continue;
         }
         let inc_lanes: Vec<LaneId> = j
@@ -94,7 +87,6 @@ pub(crate) fn parse_junctions(
             let request = Request {
                 response: row("response")?,
                 foes: row("foes")?,
-                cont: r.attribute("cont") == Some("1"),
             };
             rows.push((r, request));
         }
@@ -147,8 +139,6 @@ pub(crate) fn parse_junctions(
         let requests = indexed.into_iter().map(|(_, r)| r).collect();
         out.push(Junction {
             id: id.to_string(),
-            kind,
-            inc_lanes,
             requests,
             links,
         });

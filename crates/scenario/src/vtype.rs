@@ -204,25 +204,6 @@ impl VClass {
         })
     }
 
-    /// The SUMO name (a lane's `allow`/`disallow` lists use these).
-    pub fn sumo_name(self) -> &'static str {
-        match self {
-            VClass::Passenger => "passenger",
-            VClass::Taxi => "taxi",
-            VClass::Bus => "bus",
-            VClass::Coach => "coach",
-            VClass::Delivery => "delivery",
-            VClass::Truck => "truck",
-            VClass::Trailer => "trailer",
-            VClass::Motorcycle => "motorcycle",
-            VClass::Moped => "moped",
-            VClass::Bicycle => "bicycle",
-            VClass::Emergency => "emergency",
-            VClass::EVehicle => "evehicle",
-            VClass::Ignoring => "ignoring",
-        }
-    }
-
     /// SUMO 1.28's defaults for the class.
     pub fn defaults(self) -> ClassDefaults {
         const PC: &str = "HBEFA4/PC_petrol_Euro-4";

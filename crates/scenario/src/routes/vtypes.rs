@@ -13,8 +13,6 @@ pub struct RouteType {
     pub vclass: String,
     /// The car-following parameters and speed-factor distribution.
     pub params: VehicleType,
-    /// `emissionClass` as SUMO names it.
-    pub emission_name: String,
     /// The emission class, when the native engine has its coefficients.
     pub emission: Option<EmissionClass>,
     /// Mass, kg (HBEFA4's coasting threshold).
@@ -264,7 +262,6 @@ pub fn parse_vtype(
         id,
         vclass,
         params: t,
-        emission_name,
         emission,
         mass_kg,
         front_area_m2,
