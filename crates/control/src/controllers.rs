@@ -22,6 +22,7 @@ pub struct Decision<'a> {
     /// "elapsed time spent in that phase" is always 0 at a green's start, so this is used instead.
     /// While a green is extended it still counts from that previous green.
     pub since_last_green_s: f64,
+    /// The signal plan.
     pub plan: &'a SignalPlan,
 }
 
@@ -48,6 +49,7 @@ impl Decision<'_> {
 pub trait Controller {
     /// A short name for tables (`fixed`, `actuated`, ...).
     fn name(&self) -> String;
+    /// The green wanted for the phase about to start, s.
     fn green_s(&mut self, decision: &Decision<'_>) -> f64;
     /// Asked after each second once the green has run what [`Controller::green_s`] chose (and
     /// until the plan's maximum): hold the green one more second? The default never does, so
@@ -65,6 +67,7 @@ pub trait Controller {
 /// Fixed-time control: the same green every phase.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct FixedTime {
+    /// The green of every phase, s.
     pub green_s: f64,
 }
 
@@ -95,6 +98,7 @@ impl Controller for Program {
 /// vehicles on the lanes the phase about to start serves and T a saturation threshold.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Actuated {
+    /// T: the halting vehicles at which the green reaches its maximum.
     pub threshold_veh: f64,
 }
 

@@ -15,16 +15,22 @@ use crate::controllers::{Controller, Decision};
 /// One green decision.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize)]
 pub struct GreenRecord {
+    /// When the green started, s.
     pub time_s: u32,
+    /// The phase served.
     pub phase: usize,
+    /// The green run, s.
     pub green_s: u32,
 }
 
 /// The result of a day (or a shorter horizon).
 #[derive(Debug, Clone, Serialize)]
 pub struct DayRun {
+    /// The study's metrics over the run.
     pub metrics: Metrics,
+    /// The same metrics, hour by hour.
     pub hourly: Vec<HourMetrics>,
+    /// Every green, in order.
     pub greens: Vec<GreenRecord>,
 }
 
@@ -41,8 +47,9 @@ pub struct Interval {
     pub halting_end: u32,
     /// Total waiting time on the controlled lanes at the interval's end, s.
     pub waiting_end_s: f64,
-    /// Sums over the interval's seconds of the controlled lanes' halting count and waiting time.
+    /// The controlled lanes' halting count, summed over the interval's seconds.
     pub halting_sum: f64,
+    /// The controlled lanes' waiting time, summed over the interval's seconds, s.
     pub waiting_sum_s: f64,
 }
 
@@ -65,6 +72,8 @@ fn totals(readings: &[LaneReading]) -> (u32, f64, u64) {
 }
 
 impl<S: Simulator> DecisionLoop<S> {
+    /// A loop running `plan` on `sim` until `horizon_s`; [`DecisionLoop::join_program`] joins
+    /// the program where it stands before the first decision.
     pub fn new(sim: S, plan: &SignalPlan, horizon_s: u32) -> Self {
         DecisionLoop {
             sim,

@@ -5,6 +5,8 @@
 //! at each green start the controller picks that green's duration, the simulator runs the green,
 //! then the yellow, then the next phase of the fixed cycle.
 
+#![warn(missing_docs)]
+
 mod controllers;
 mod decision_loop;
 mod gap;

@@ -48,11 +48,17 @@ pub enum RewardForm {
 /// Eq. 1: r = w_a·N − w_q·Q/L − w_w·W/(κ·L), clipped to ±clip.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct RewardConfig {
+    /// w_a, per vehicle that crossed a stop line.
     pub w_throughput: f64,
+    /// w_q, per halting vehicle per controlled lane.
     pub w_queue: f64,
+    /// w_w, per second of waiting per controlled lane, over κ.
     pub w_waiting: f64,
+    /// κ, the waiting time's scale, s.
     pub kappa: f64,
+    /// The study form's clip: rewards lie in [−clip, clip].
     pub clip: f64,
+    /// How the reward is formed per decision.
     pub form: RewardForm,
 }
 
@@ -98,7 +104,9 @@ impl RewardConfig {
 /// The outcome of one decision: the green run, its reward, and the next observation.
 #[derive(Debug, Clone)]
 pub struct DecisionStep {
+    /// The observation of the next decision.
     pub obs: Vec<f32>,
+    /// The reward of the interval just run.
     pub reward: f64,
     /// Discount exponent of this transition (see [`RewardConfig::reward`]).
     pub dt: f64,
@@ -132,6 +140,8 @@ pub struct SignalEnv<S: Simulator> {
 }
 
 impl<S: Simulator> SignalEnv<S> {
+    /// The process on simulators built by `factory`, for `plan` with `lanes` controlled lanes;
+    /// each episode lasts `horizon_s`.
     pub fn new(
         factory: SimFactory<S>,
         plan: &SignalPlan,

@@ -12,6 +12,7 @@ use crate::controllers::{Controller, Decision};
 /// of highest pressure); T, in vehicles, is tuned by `tune-max-pressure`.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct MaxPressure {
+    /// T: the pressure, in vehicles, at which the green reaches its maximum.
     pub threshold_veh: f64,
 }
 

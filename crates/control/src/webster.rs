@@ -12,6 +12,7 @@ const Y_SATURATED: f64 = 0.95;
 /// The plan of one hour.
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct HourPlan {
+    /// The hour of the day, 0 to 23.
     pub hour: u32,
     /// Critical flow ratio y of each phase: the highest lane flow / saturation flow it serves.
     pub flow_ratios: Vec<f64>,
@@ -31,6 +32,7 @@ pub struct HourPlan {
 pub struct Webster {
     /// Lost time per cycle, s: phases × yellow.
     pub lost_time_s: f64,
+    /// The plan of each hour, 0 to 23.
     pub plans: Vec<HourPlan>,
 }
 

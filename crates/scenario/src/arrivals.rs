@@ -11,6 +11,7 @@ use crate::demand::Demand;
 /// One vehicle's arrival: it departs (joins its lane's insertion queue) at step `time_s`.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub struct Arrival {
+    /// The step at which the vehicle departs, s.
     pub time_s: u32,
     /// Index into [`Demand::flows`].
     pub flow: usize,
@@ -59,6 +60,7 @@ impl ArrivalStream {
         s
     }
 
+    /// The demand the arrivals are drawn from.
     pub fn demand(&self) -> &Demand {
         &self.demand
     }

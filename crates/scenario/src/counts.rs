@@ -18,16 +18,24 @@ pub const DAY_S: u32 = 86_400;
 /// A day of the week, Sunday first (the Gulf work week is Sunday–Thursday).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord, Hash)]
 pub enum Day {
+    /// Sunday.
     Sun,
+    /// Monday.
     Mon,
+    /// Tuesday.
     Tue,
+    /// Wednesday.
     Wed,
+    /// Thursday.
     Thu,
+    /// Friday.
     Fri,
+    /// Saturday.
     Sat,
 }
 
 impl Day {
+    /// Every day, Sunday first.
     pub const ALL: [Day; 7] = [
         Day::Sun,
         Day::Mon,
@@ -37,8 +45,10 @@ impl Day {
         Day::Fri,
         Day::Sat,
     ];
+    /// The work week, Sunday to Thursday.
     pub const WEEKDAYS: [Day; 5] = [Day::Sun, Day::Mon, Day::Tue, Day::Wed, Day::Thu];
 
+    /// The name in counts files and `--day`: `sun`, `mon`, ...
     pub fn name(self) -> &'static str {
         ["sun", "mon", "tue", "wed", "thu", "fri", "sat"][self as usize]
     }
@@ -90,15 +100,20 @@ impl fmt::Display for DaySpec {
 /// Counts of one interval, one value per scenario movement (scenario order).
 #[derive(Debug, Clone, PartialEq)]
 pub struct IntervalCounts {
+    /// When the interval starts, s since midnight.
     pub start_s: u32,
+    /// When it ends (the next row's start, or 24:00), s since midnight.
     pub end_s: u32,
+    /// Vehicles counted per movement over the interval.
     pub veh: Vec<f64>,
 }
 
 /// A day's counts, ready to become demand.
 #[derive(Debug, Clone, PartialEq)]
 pub struct DayProfile {
+    /// The day the counts are of (`mon`, ..., or `weekday` for the mean).
     pub label: String,
+    /// The day's intervals, in time order.
     pub intervals: Vec<IntervalCounts>,
 }
 
@@ -112,9 +127,11 @@ impl DayProfile {
 /// A turning-movement counts table, validated against a scenario's movements.
 #[derive(Debug, Clone)]
 pub struct Counts {
+    /// Where the counts came from (a path, or the embedded file's name).
     pub origin: String,
     /// Movement names in scenario order (the order of every `veh` vector).
     pub movements: Vec<String>,
+    /// Each counted day's intervals, in time order.
     pub days: BTreeMap<Day, Vec<IntervalCounts>>,
     /// FNV-1a of the file's text, for manifests.
     pub fingerprint: String,

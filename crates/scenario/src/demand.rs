@@ -31,7 +31,9 @@ pub struct Flow {
 /// Arrival rates of every flow over one interval.
 #[derive(Debug, Clone, PartialEq)]
 pub struct DemandInterval {
+    /// When the interval starts, s.
     pub start_s: u32,
+    /// When it ends, s.
     pub end_s: u32,
     /// Poisson rate of each flow, vehicles per second.
     pub rate_vps: Vec<f64>,
@@ -40,9 +42,13 @@ pub struct DemandInterval {
 /// Piecewise-constant Poisson demand, the same for both simulators.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Demand {
+    /// The day profile's label.
     pub label: String,
+    /// The factor the counts were scaled by.
     pub scale: f64,
+    /// The flows, by movement, then lane.
     pub flows: Vec<Flow>,
+    /// The rates, interval by interval.
     pub intervals: Vec<DemandInterval>,
 }
 

@@ -1,8 +1,31 @@
 //! # greentime-scenario
 //!
-//! The studied system as data: the SUMO network ([`net`]), the scenario file with the signal plan
-//! and the movement map ([`scenario`]), and demand built from turning-movement counts ([`demand`]).
-//! Everything here is shared by the native engine and the SUMO backend.
+//! Everything a run reads, as data both simulators (the native engine and the SUMO backend)
+//! take unchanged:
+//!
+//! - the **scenario** ([`scenario`], written as [`file`](mod@file)): which net, which traffic light, its
+//!   signal plan and the turning movements, validated against the net, with warnings for what
+//!   is legal but probably not meant; the study's own intersection is embedded
+//!   ([`Scenario::default_scenario`]);
+//! - **demand from counts**: turning-movement counts per day and interval ([`counts`]), the
+//!   piecewise-constant Poisson demand built from them ([`demand`]) and its seeded arrivals
+//!   ([`arrivals`]);
+//! - **SUMO networks** ([`net`]): lanes, edges, connections, and the junctions' right-of-way
+//!   tables ([`junction`]);
+//! - **signal programs**: a net's or additional file's `<tlLogic>` ([`tls`]) turned into the
+//!   green phases and transitions the controllers work with ([`plan`]); [`init`] writes a
+//!   scenario file from a net's own program (`scenario init`);
+//! - **route files** ([`routes`]): `<vType>`s and their distributions, routes, vehicles, trips
+//!   and flows with SUMO's semantics, drawn into one run's vehicles; vehicle classes and types
+//!   in [`vtype`];
+//! - **SUMO configurations** ([`sumocfg`]): a `.sumocfg`'s net, route and additional files and
+//!   time span;
+//! - **refusals** ([`support`]): what the native engine does not model is refused before a run,
+//!   naming the feature, the element and the fix.
+//!
+//! Every error ([`ScenarioError`]) names the file, the line or field, and what was expected.
+
+#![warn(missing_docs)]
 
 pub mod arrivals;
 pub mod counts;
@@ -44,12 +67,14 @@ impl Default for Fnv {
 }
 
 impl Fnv {
+    /// Adds `bytes` to the hash.
     pub fn write(&mut self, bytes: &[u8]) {
         for &b in bytes {
             self.0 ^= u64::from(b);
             self.0 = self.0.wrapping_mul(0x0100_0000_01b3);
         }
     }
+    /// The hash of everything written so far.
     pub fn finish(&self) -> u64 {
         self.0
     }

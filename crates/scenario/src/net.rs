@@ -23,7 +23,9 @@ pub struct Lane {
     pub edge: String,
     /// Lane index on its edge (0 = rightmost).
     pub index: usize,
+    /// Length, m.
     pub length_m: f64,
+    /// Speed limit, m/s.
     pub speed_mps: f64,
     /// True for internal junction lanes (edge `function="internal"`).
     pub internal: bool,
@@ -66,8 +68,11 @@ pub struct Edge {
 /// lane); internal lanes connect on to the next internal lane or to the outgoing lane.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Connection {
+    /// The lane the connection leaves.
     pub from: LaneId,
+    /// The lane it enters.
     pub to: LaneId,
+    /// The first internal lane it drives, if any.
     pub via: Option<LaneId>,
     /// Traffic light controlling this connection and the link index in its state string.
     pub tl: Option<(String, usize)>,
@@ -89,7 +94,9 @@ impl Connection {
 /// A parsed SUMO network.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Net {
+    /// Every lane, normal and internal, in file order.
     pub lanes: Vec<Lane>,
+    /// Every connection, in file order.
     pub connections: Vec<Connection>,
     /// Traffic-light ids with the number of links each controls (max link index + 1); each
     /// has a `<tlLogic>` whose states have that many characters.

@@ -28,7 +28,9 @@ pub const MIN_DETECTOR_CLEARANCE_M: f64 = 10.0;
 pub struct Movement {
     /// Name as in the counts file header, e.g. `EBT`.
     pub name: String,
+    /// The edge the movement comes from.
     pub from_edge: String,
+    /// The edge it goes to.
     pub to_edge: String,
     /// Lane indices on `from_edge` the movement uses; its count is split evenly over them.
     pub lanes: Vec<usize>,
@@ -39,13 +41,17 @@ pub struct Movement {
 /// A validated scenario.
 #[derive(Debug, Clone)]
 pub struct Scenario {
+    /// The scenario's name (`name` in the file).
     pub name: String,
+    /// The network.
     pub net: Net,
     /// The network's text, so that SUMO files can be written for an embedded scenario too.
     pub net_xml: String,
     /// Where the net came from (a path, or `<embedded>`).
     pub net_origin: String,
+    /// The id of the traffic light controlled.
     pub traffic_light: String,
+    /// Its signal plan: the phases, their bounds and transitions, the program.
     pub signal: SignalPlan,
     /// The incoming lanes the traffic light controls, in link-index order (the observation order).
     pub controlled_lanes: Vec<LaneId>,
@@ -54,6 +60,7 @@ pub struct Scenario {
     pub detector_pos_m: Vec<f64>,
     /// The lanes the traffic light's links lead to, in order of first link index.
     pub outgoing_lanes: Vec<LaneId>,
+    /// The turning movements the demand is counted by.
     pub movements: Vec<Movement>,
     /// What is legal but probably not meant, one message each naming the file and the
     /// element: greens for links whose paths cross, movements never served, no yellow.
