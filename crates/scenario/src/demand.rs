@@ -10,11 +10,8 @@ use crate::net::LaneId;
 use crate::scenario::Scenario;
 
 /// The most vehicles one run may expect. Every vehicle that cannot enter the network yet waits
-/// in an insertion backlog, so the demand bounds the backlog: ~16 bytes a vehicle in the native
-/// engine, ~4 KB in SUMO, ~0.2 KB of route file on the SUMO backend. At the bound, with almost
-/// every vehicle backlogged (the default weekday's first hour ×780, 398,000 vehicles), SUMO 1.28
-/// peaked at 1.7 GB and greentime's native run at 20 MB. It is 11 times the default weekday
-/// (36,300 vehicles), far beyond any intersection's capacity.
+/// in an insertion backlog, so the demand bounds the backlog and with it the memory a run
+/// takes (`docs/scenario.md` §3.6 has the measurements).
 pub const MAX_VEHICLES_PER_RUN: f64 = 400_000.0;
 
 /// One stream of arrivals: a movement on one of its lanes.

@@ -42,6 +42,7 @@ pub mod sumocfg;
 pub mod support;
 pub mod tls;
 pub mod vtype;
+mod xml;
 
 pub use arrivals::{Arrival, ArrivalStream};
 pub use demand::{

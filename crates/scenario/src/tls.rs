@@ -70,24 +70,15 @@ pub(crate) fn parse_programs(
         message,
     };
     let seconds = |n: roxmltree::Node, name: &str| -> Result<Option<f64>, ScenarioError> {
-        match n.attribute(name) {
-            None => Ok(None),
-            Some(s) => s
-                .trim()
-                .parse::<f64>()
-                .ok()
-                .filter(|v| v.is_finite() && *v >= 0.0)
-                .map(Some)
-                .ok_or_else(|| {
-                    err(
-                        n,
-                        format!(
-                            "<{}> attribute `{name}`=\"{s}\" is not a duration; expected seconds >= 0",
-                            n.tag_name().name()
-                        ),
-                    )
-                }),
-        }
+        crate::xml::non_negative(n, name).map_err(|s| {
+            err(
+                n,
+                format!(
+                    "<{}> attribute `{name}`=\"{s}\" is not a duration; expected seconds >= 0",
+                    n.tag_name().name()
+                ),
+            )
+        })
     };
     let mut programs = Vec::new();
     for tl in root.children().filter(|n| n.has_tag_name("tlLogic")) {

@@ -1,7 +1,8 @@
 //! Bad input gets one clear error naming the file, the line or field, and what was expected.
 
-use std::path::Path;
+mod common;
 
+use common::scenario_with;
 use greentime_scenario::{Counts, DaySpec, Demand, Scenario, check_scale};
 
 const HEADER: &str = "day,start,NBL,NBT,NBR,SBL,SBT,SBR,EBL,EBT,EBR,WBL,WBT,WBR";
@@ -123,34 +124,11 @@ fn bad_scale() {
     assert!(Demand::new(&s, &p, -0.5).is_err());
 }
 
-/// The default scenario and net, each with an edit, loaded from files.
-fn scenario_with(
-    edit: impl Fn(&str) -> String,
-    edit_net: impl Fn(&str) -> String,
-) -> Result<Scenario, greentime_scenario::ScenarioError> {
-    let dir = tempfile::tempdir().unwrap();
-    let src = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../scenarios/second-ring-road");
-    let net = std::fs::read_to_string(src.join("intersection.net.xml")).unwrap();
-    std::fs::write(dir.path().join("intersection.net.xml"), edit_net(&net)).unwrap();
-    let text = edit(&std::fs::read_to_string(src.join("scenario.toml")).unwrap());
-    let path = dir.path().join("my.toml");
-    std::fs::write(&path, text).unwrap();
-    Scenario::from_file(&path)
-}
-
 /// The default scenario file with one edit, loaded next to the default net.
 fn scenario_err(edit: impl Fn(&str) -> String) -> String {
-    let dir = tempfile::tempdir().unwrap();
-    let src = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../scenarios/second-ring-road");
-    std::fs::copy(
-        src.join("intersection.net.xml"),
-        dir.path().join("intersection.net.xml"),
-    )
-    .unwrap();
-    let text = edit(&std::fs::read_to_string(src.join("scenario.toml")).unwrap());
-    let path = dir.path().join("my.toml");
-    std::fs::write(&path, text).unwrap();
-    Scenario::from_file(&path).unwrap_err().to_string()
+    scenario_with(edit, |n| n.to_string())
+        .unwrap_err()
+        .to_string()
 }
 
 #[test]

@@ -1,22 +1,13 @@
 //! The signal plan from a scenario file: per-phase bounds, program greens, yellows and
 //! all-reds, explicit transitions, the program's position at a begin time.
 
+mod common;
+
 use greentime_scenario::{ProgramStart, Scenario, Stage};
 
 /// The default scenario file with `edit` applied, loaded next to the default net.
 fn load(edit: impl Fn(&str) -> String) -> Result<Scenario, String> {
-    let dir = tempfile::tempdir().unwrap();
-    let src =
-        std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../scenarios/second-ring-road");
-    std::fs::copy(
-        src.join("intersection.net.xml"),
-        dir.path().join("intersection.net.xml"),
-    )
-    .unwrap();
-    let text = edit(&std::fs::read_to_string(src.join("scenario.toml")).unwrap());
-    let path = dir.path().join("my.toml");
-    std::fs::write(&path, text).unwrap();
-    Scenario::from_file(&path).map_err(|e| e.to_string())
+    common::scenario_with(edit, |n| n.to_string()).map_err(|e| e.to_string())
 }
 
 #[test]

@@ -124,15 +124,8 @@ pub(super) fn timing(
 ) -> Result<FlowTiming, ScenarioError> {
     let id = n.attribute("id").unwrap_or("");
     let secs = |name: &str| -> Result<Option<f64>, ScenarioError> {
-        n.attribute(name)
-            .map(|v| {
-                v.trim()
-                    .parse::<f64>()
-                    .ok()
-                    .filter(|x| x.is_finite() && *x >= 0.0)
-                    .ok_or_else(|| err(format!("flow `{id}`: {name}=\"{v}\" is not a number >= 0")))
-            })
-            .transpose()
+        crate::xml::non_negative(n, name)
+            .map_err(|v| err(format!("flow `{id}`: {name}=\"{v}\" is not a number >= 0")))
     };
     // SUMO: a flow without `begin` begins with the run
     let begin_ms = secs("begin")?

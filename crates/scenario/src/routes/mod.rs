@@ -24,8 +24,8 @@ use depart::{DepartLane, DepartPos, DepartSpeed};
 use flows::FlowTiming;
 use vtypes::RouteType;
 
-/// Most vehicles one run may have (a busy intersection sees ~100,000 a day): a bound on memory
-/// whatever the files say, the same as the counts' (SUMO holds them in ~1.7 GB).
+/// Most vehicles one run may have: a bound on memory whatever the files say, the same as the
+/// counts' ([`crate::MAX_VEHICLES_PER_RUN`]; `docs/scenario.md` §3.6).
 pub const MAX_VEHICLES: usize = 400_000;
 
 /// SUMO's default vehicle type id.

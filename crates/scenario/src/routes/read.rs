@@ -334,12 +334,7 @@ impl Reader<'_> {
         n: roxmltree::Node<'_, '_>,
         err: &dyn Fn(String) -> ScenarioError,
     ) -> Result<Arc<Vec<String>>, ScenarioError> {
-        let edges: Vec<String> = n
-            .attribute("edges")
-            .unwrap_or("")
-            .split_whitespace()
-            .map(str::to_string)
-            .collect();
+        let edges = crate::xml::words(n, "edges");
         if edges.is_empty() {
             return Err(err(
                 "<route> has no `edges`; expected a list of edge ids".into()

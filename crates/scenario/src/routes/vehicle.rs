@@ -41,12 +41,7 @@ impl Reader<'_> {
                 ))
             })?
         } else if let (Some(from), Some(to)) = (n.attribute("from"), n.attribute("to")) {
-            let via: Vec<String> = n
-                .attribute("via")
-                .unwrap_or("")
-                .split_whitespace()
-                .map(str::to_string)
-                .collect();
+            let via = crate::xml::words(n, "via");
             for e in std::iter::once(from)
                 .chain(std::iter::once(to))
                 .chain(via.iter().map(String::as_str))

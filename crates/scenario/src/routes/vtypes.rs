@@ -121,21 +121,12 @@ pub fn parse_vtype(
         unsupported.push(format!("vClass=\"{vclass}\""));
     }
     let num = |name: &str| -> Result<Option<f64>, (String, String)> {
-        match node.attribute(name) {
-            None => Ok(None),
-            Some(s) => s
-                .trim()
-                .parse::<f64>()
-                .ok()
-                .filter(|x| x.is_finite() && *x >= 0.0)
-                .map(Some)
-                .ok_or_else(|| {
-                    (
-                        name.to_string(),
-                        format!("\"{s}\" is not a non-negative number"),
-                    )
-                }),
-        }
+        crate::xml::non_negative(node, name).map_err(|s| {
+            (
+                name.to_string(),
+                format!("\"{s}\" is not a non-negative number"),
+            )
+        })
     };
     let set = |x: &mut f64, v: Option<f64>| {
         if let Some(v) = v {
