@@ -15,7 +15,7 @@ use greentime_simulator::{Sensors, SimError, Simulator};
 
 use crate::controllers::Decision;
 use crate::decision_loop::{DayRun, DecisionLoop, GreenRun};
-use crate::env::SimFactory;
+use crate::mdp::SimFactory;
 use greentime_scenario::SignalPlan;
 
 /// Detector gaps above this are reported as this, s (a lane with no traffic for a minute is

@@ -5,11 +5,13 @@
 //! at each green start the controller picks that green's duration, the simulator runs the green,
 //! then the yellow, then the next phase of the fixed cycle.
 
+#![warn(missing_docs)]
+
 mod controllers;
 mod decision_loop;
-pub mod env;
 pub mod extend_mdp;
 mod gap;
+pub mod mdp;
 mod pressure;
 pub mod webster;
 
