@@ -8,14 +8,40 @@ use candle_core::{Device, Tensor};
 use rand::seq::SliceRandom;
 
 use crate::error::{Result, RlError};
-use crate::optim::{clip_grad_norm, gradients};
+use crate::optim::{Adam, clip_grad_norm, gradients};
 use crate::ppo::{ACT_DIM, Ppo};
+
+/// How long and how fast behaviour cloning fits.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ImitationConfig {
+    /// Passes over the data.
+    pub epochs: usize,
+    /// Samples per minibatch.
+    pub batch_size: usize,
+    /// Adam's step size (an optimiser of its own: PPO's Adam state is left as it was).
+    pub learning_rate: f64,
+}
+
+impl Default for ImitationConfig {
+    fn default() -> ImitationConfig {
+        ImitationConfig {
+            epochs: 20,
+            batch_size: 256,
+            learning_rate: 1e-3,
+        }
+    }
+}
 
 impl Ppo {
     /// Fits the policy's mean action to `actions` (one per row of `obs`, raw observations,
-    /// row-major) over `epochs` passes; returns the last pass's mean squared error. The value
-    /// network and the log-std are left as they are.
-    pub fn imitate(&mut self, obs: &[f32], actions: &[f32], epochs: usize) -> Result<f64> {
+    /// row-major); returns the last pass's mean squared error. The value network and the
+    /// log-std are left as they are.
+    pub fn imitate(
+        &mut self,
+        obs: &[f32],
+        actions: &[f32],
+        config: ImitationConfig,
+    ) -> Result<f64> {
         let dim = self.obs_dim();
         let n = actions.len();
         if n == 0 || obs.len() != n * dim {
@@ -36,10 +62,19 @@ impl Ppo {
             }
             None => obs.to_vec(),
         };
-        let batch = self.config.batch_size.max(1);
+        let batch = config.batch_size.max(1);
+        let sizes: Vec<usize> = self.ac.vars().iter().map(|v| v.elem_count()).collect();
+        let c = &self.config;
+        let mut adam = Adam::new(
+            &sizes,
+            config.learning_rate,
+            c.adam_beta1,
+            c.adam_beta2,
+            c.adam_eps,
+        );
         let mut indices: Vec<usize> = (0..n).collect();
         let mut last = f64::NAN;
-        for _ in 0..epochs {
+        for _ in 0..config.epochs {
             indices.shuffle(&mut self.shuffle_rng);
             let (mut sum, mut count) = (0.0, 0usize);
             for chunk in indices.chunks(batch) {
@@ -57,7 +92,7 @@ impl Ppo {
                 let loss = (mean - target)?.sqr()?.mean_all()?;
                 let mut grads = gradients(&loss, self.ac.vars())?;
                 clip_grad_norm(&mut grads, self.config.max_grad_norm);
-                self.adam.step(self.ac.vars(), &grads)?;
+                adam.step(self.ac.vars(), &grads)?;
                 sum += f64::from(loss.to_scalar::<f32>()?) * b as f64;
                 count += b;
             }
