@@ -85,6 +85,12 @@ pub fn mean_of(runs: &[DayRun], f: impl Fn(&Metrics) -> f64) -> f64 {
     mean_std(&runs.iter().map(|r| f(&r.metrics)).collect::<Vec<_>>()).0
 }
 
+/// The name of the fixed-time baseline's runs in [`evaluate`]'s results.
+pub const FIXED: &str = "fixed";
+
+/// The name of the actuated baseline's runs (the study's T) in [`evaluate`]'s results.
+pub const ACTUATED: &str = "actuated";
+
 /// Runs `policy` (if any), fixed-time and actuated on `seeds`, runs in parallel.
 pub fn evaluate(
     policy: Option<(&Policy, &str)>,
@@ -109,11 +115,11 @@ pub fn evaluate(
         ));
     }
     controllers.push((
-        "fixed".into(),
+        FIXED.into(),
         Box::new(move || Box::new(FixedTime { green_s })),
     ));
     controllers.push((
-        "actuated".into(),
+        ACTUATED.into(),
         Box::new(move || Box::new(Actuated { threshold_veh })),
     ));
     evaluate_controllers(&controllers, inputs, seeds, backend, sumo_bin, None)

@@ -8,8 +8,11 @@ use plotters::coord::types::RangedCoordf64;
 use plotters::prelude::*;
 
 /// One line of a figure.
+#[derive(Debug, Clone, PartialEq)]
 pub struct Series {
+    /// Its legend.
     pub label: String,
+    /// (x, y) points in x order.
     pub points: Vec<(f64, f64)>,
 }
 
@@ -129,8 +132,11 @@ pub fn line_chart(
 }
 
 /// A series over the hours of the day: (hour, mean, std) per point.
+#[derive(Debug, Clone, PartialEq)]
 pub struct Band {
+    /// Its legend.
     pub label: String,
+    /// (hour, mean, std) points in hour order.
     pub points: Vec<(f64, f64, f64)>,
 }
 

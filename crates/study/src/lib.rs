@@ -6,9 +6,12 @@
 //! ([`evaluate`]).
 
 pub mod evaluate;
+pub mod experiments;
 pub mod figures;
 pub mod output;
 pub mod policy_controller;
+pub mod published;
+pub mod report;
 pub mod reproduce;
 pub mod run;
 pub mod saturation;
