@@ -7,6 +7,7 @@ use anyhow::Result;
 use clap::{Args, ValueEnum};
 use greentime_control::env::{RewardForm, RewardPreset};
 use greentime_rl::PpoConfig;
+use greentime_simulator::Metric;
 use greentime_study::evaluate::{evaluate, load_policy, summary};
 use greentime_study::output::{OutputDir, check_file, provenance};
 use greentime_study::train::{TrainSpec, train};
@@ -139,7 +140,7 @@ pub fn train_cmd(args: &TrainArgs) -> Result<()> {
     let last = outcome.logs.iter().rev().find_map(|l| {
         l.extra
             .iter()
-            .find(|(k, _)| k == "delay_s_per_veh")
+            .find(|(k, _)| k == Metric::DelaySPerVeh.name())
             .map(|(_, v)| *v)
     });
     outln!(
@@ -212,12 +213,12 @@ pub fn evaluate_cmd(args: &EvaluateArgs) -> Result<()> {
         );
     }
     let keys = [
-        "delay_s_per_veh",
-        "queue_veh",
-        "throughput_veh",
-        "co2_g_per_veh",
-        "fuel_g_per_veh",
-        "mean_green_s",
+        Metric::DelaySPerVeh,
+        Metric::QueueVeh,
+        Metric::ThroughputVeh,
+        Metric::Co2GPerVeh,
+        Metric::FuelGPerVeh,
+        Metric::MeanGreenS,
     ];
     let mut table = format!(
         "{} on {}, seeds {:?}, {} backend\n{:<10}",
@@ -237,7 +238,7 @@ pub fn evaluate_cmd(args: &EvaluateArgs) -> Result<()> {
         let _ = write!(table, "{:<10}", r.controller);
         for k in keys {
             let (m, sd) = (
-                s[k].as_f64().unwrap_or(f64::NAN),
+                s[k.name()].as_f64().unwrap_or(f64::NAN),
                 s[&format!("{k}_std")].as_f64().unwrap_or(f64::NAN),
             );
             let _ = write!(table, " {:>14.2} ± {:<5.2}", m, sd);

@@ -6,7 +6,7 @@ use std::path::PathBuf;
 use anyhow::{Context, Result};
 use clap::Args;
 use greentime_scenario::DaySpec;
-use greentime_simulator::Metrics;
+use greentime_simulator::{Metric, Metrics};
 use indicatif::{ProgressBar, ProgressStyle};
 use rayon::prelude::*;
 
@@ -73,25 +73,14 @@ pub struct ValidateArgs {
     pub controllers: Vec<ControllerKind>,
 }
 
-/// Metric, relative tolerance.
-const CHECKS: [(&str, f64); 5] = [
-    ("delay_s_per_veh", 0.03),
-    ("queue_veh", 0.03),
-    ("throughput_veh", 0.003),
-    ("co2_g_per_veh", 0.03),
-    ("fuel_g_per_veh", 0.03),
+/// Each metric compared, with its relative tolerance.
+pub const CHECKS: [(Metric, f64); 5] = [
+    (Metric::DelaySPerVeh, 0.03),
+    (Metric::QueueVeh, 0.03),
+    (Metric::ThroughputVeh, 0.003),
+    (Metric::Co2GPerVeh, 0.03),
+    (Metric::FuelGPerVeh, 0.03),
 ];
-
-fn metric(m: &Metrics, name: &str) -> f64 {
-    match name {
-        "delay_s_per_veh" => m.delay_s_per_veh,
-        "queue_veh" => m.queue_veh,
-        "throughput_veh" => m.throughput_veh,
-        "co2_g_per_veh" => m.co2_g_per_veh,
-        "fuel_g_per_veh" => m.fuel_g_per_veh,
-        _ => unreachable!("known metric"),
-    }
-}
 
 #[derive(Debug, Clone)]
 struct Case {
@@ -321,7 +310,7 @@ pub fn validate(args: &ValidateArgs) -> Result<()> {
                 results
                     .iter()
                     .filter(|r| r.0 == ci && r.1 == b)
-                    .map(|r| metric(&r.3, name))
+                    .map(|r| name.of(&r.3))
                     .collect()
             };
             let (nm, ns) = mean_std(&of(Backend::Native));

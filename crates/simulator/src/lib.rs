@@ -7,7 +7,7 @@
 
 mod metrics;
 
-pub use metrics::{HourMetrics, Metrics, MetricsRecorder};
+pub use metrics::{HourMetrics, Metric, Metrics, MetricsRecorder};
 
 /// Detector readings of one controlled lane after the last step.
 #[derive(Debug, Clone, Copy, Default, PartialEq)]

@@ -1,8 +1,93 @@
 //! The study's metrics, computed once for every backend.
 
-use serde::Serialize;
+use serde::{Deserialize, Serialize};
 
 use crate::{LaneReading, RunTotals, StepStats};
+
+/// One of [`Metrics`]' fields, named as its JSON key (`simulate --format json`, the tables'
+/// `metric` columns, the training log's episode metrics).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord, Serialize, Deserialize)]
+pub enum Metric {
+    /// [`Metrics::delay_s_per_veh`].
+    #[serde(rename = "delay_s_per_veh")]
+    DelaySPerVeh,
+    /// [`Metrics::queue_veh`].
+    #[serde(rename = "queue_veh")]
+    QueueVeh,
+    /// [`Metrics::throughput_veh`].
+    #[serde(rename = "throughput_veh")]
+    ThroughputVeh,
+    /// [`Metrics::co2_g_per_veh`].
+    #[serde(rename = "co2_g_per_veh")]
+    Co2GPerVeh,
+    /// [`Metrics::fuel_g_per_veh`].
+    #[serde(rename = "fuel_g_per_veh")]
+    FuelGPerVeh,
+    /// [`Metrics::mean_green_s`].
+    #[serde(rename = "mean_green_s")]
+    MeanGreenS,
+    /// [`Metrics::decisions`].
+    #[serde(rename = "decisions")]
+    Decisions,
+    /// [`Metrics::sim_seconds`].
+    #[serde(rename = "sim_seconds")]
+    SimSeconds,
+    /// [`Metrics::wall_seconds`].
+    #[serde(rename = "wall_seconds")]
+    WallSeconds,
+}
+
+impl Metric {
+    /// Every metric, in [`Metrics`]' field order.
+    pub const ALL: [Metric; 9] = [
+        Metric::DelaySPerVeh,
+        Metric::QueueVeh,
+        Metric::ThroughputVeh,
+        Metric::Co2GPerVeh,
+        Metric::FuelGPerVeh,
+        Metric::MeanGreenS,
+        Metric::Decisions,
+        Metric::SimSeconds,
+        Metric::WallSeconds,
+    ];
+
+    /// Its JSON key (the same as its serde name), e.g. `delay_s_per_veh`.
+    pub fn name(self) -> &'static str {
+        match self {
+            Metric::DelaySPerVeh => "delay_s_per_veh",
+            Metric::QueueVeh => "queue_veh",
+            Metric::ThroughputVeh => "throughput_veh",
+            Metric::Co2GPerVeh => "co2_g_per_veh",
+            Metric::FuelGPerVeh => "fuel_g_per_veh",
+            Metric::MeanGreenS => "mean_green_s",
+            Metric::Decisions => "decisions",
+            Metric::SimSeconds => "sim_seconds",
+            Metric::WallSeconds => "wall_seconds",
+        }
+    }
+
+    /// Its value in `m`.
+    pub fn of(self, m: &Metrics) -> f64 {
+        match self {
+            Metric::DelaySPerVeh => m.delay_s_per_veh,
+            Metric::QueueVeh => m.queue_veh,
+            Metric::ThroughputVeh => m.throughput_veh,
+            Metric::Co2GPerVeh => m.co2_g_per_veh,
+            Metric::FuelGPerVeh => m.fuel_g_per_veh,
+            Metric::MeanGreenS => m.mean_green_s,
+            Metric::Decisions => m.decisions,
+            Metric::SimSeconds => m.sim_seconds,
+            Metric::WallSeconds => m.wall_seconds,
+        }
+    }
+}
+
+impl std::fmt::Display for Metric {
+    /// Its JSON key (padded as asked, e.g. `{:>22}`).
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.pad(self.name())
+    }
+}
 
 /// Summary metrics of one run (the `simulate --format json` keys).
 #[derive(Debug, Clone, PartialEq, Serialize)]
@@ -30,12 +115,15 @@ pub struct Metrics {
 /// Metrics of one hour of the day, for the figures.
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct HourMetrics {
+    /// Hour of the day, 0-based (the hour of the run's steps `3600·hour ..< 3600·(hour+1)`).
     pub hour: u32,
     /// Vehicle-seconds halting in the hour ÷ vehicles departed in the hour.
     pub delay_s_per_veh: f64,
+    /// Time-average number of halting vehicles on the controlled lanes in the hour.
     pub queue_veh: f64,
     /// Mean of the greens that started in the hour (NaN-free: 0 when none started).
     pub mean_green_s: f64,
+    /// Vehicles departed (inserted) in the hour.
     pub departed_veh: f64,
 }
 
@@ -57,6 +145,7 @@ pub struct MetricsRecorder {
 }
 
 impl MetricsRecorder {
+    /// An empty recorder.
     pub fn new() -> Self {
         Self::default()
     }

@@ -6,7 +6,7 @@ use anyhow::{Context, Result};
 use greentime_control::env::observation_dim;
 use greentime_control::{Actuated, Controller, DayRun, FixedTime, MaxPressure};
 use greentime_rl::{Manifest, Policy};
-use greentime_simulator::Metrics;
+use greentime_simulator::{Metric, Metrics};
 use indicatif::ProgressBar;
 use serde::Serialize;
 use serde_json::{Map, Value};
@@ -56,26 +56,23 @@ impl ControllerRuns {
     }
 }
 
-/// `simulate`'s JSON keys as means over the runs, plus `<key>_std`.
+/// Every [`Metric`] (`simulate`'s JSON keys) as its mean over the runs, plus `<key>_std`;
+/// none with no runs.
 pub fn summary(runs: &[DayRun]) -> Map<String, Value> {
     let mut out = Map::new();
-    let metrics: Vec<Value> = runs
-        .iter()
-        .map(|r| serde_json::to_value(&r.metrics).expect("plain numbers"))
-        .collect();
-    let keys: Vec<String> = metrics
-        .first()
-        .and_then(Value::as_object)
-        .map(|o| o.keys().cloned().collect())
-        .unwrap_or_default();
-    for k in keys {
-        let xs: Vec<f64> = metrics
+    if runs.is_empty() {
+        return out;
+    }
+    for m in Metric::ALL {
+        // (a non-finite value has no JSON number: left out, as serialising a run drops it)
+        let xs: Vec<f64> = runs
             .iter()
-            .filter_map(|m| m.get(&k).and_then(Value::as_f64))
+            .map(|r| m.of(&r.metrics))
+            .filter(|x| x.is_finite())
             .collect();
         let (mean, std) = mean_std(&xs);
-        out.insert(k.clone(), Value::from(mean));
-        out.insert(format!("{k}_std"), Value::from(std));
+        out.insert(m.name().to_string(), Value::from(mean));
+        out.insert(format!("{m}_std"), Value::from(std));
     }
     out
 }
@@ -228,4 +225,35 @@ pub fn best_threshold(grid: &[f64], runs: &[ControllerRuns]) -> f64 {
         .min_by(|a, b| a.1.mean_delay_s().total_cmp(&b.1.mean_delay_s()))
         .expect("a non-empty grid");
     *t
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn every_metric_is_named_as_its_json_key() {
+        let m = Metrics {
+            delay_s_per_veh: 1.0,
+            queue_veh: 2.0,
+            throughput_veh: 3.0,
+            co2_g_per_veh: 4.0,
+            fuel_g_per_veh: 5.0,
+            mean_green_s: 6.0,
+            decisions: 7.0,
+            sim_seconds: 8.0,
+            wall_seconds: 9.0,
+        };
+        let json = serde_json::to_value(&m).unwrap();
+        let fields = json.as_object().unwrap();
+        assert_eq!(fields.len(), Metric::ALL.len());
+        for k in Metric::ALL {
+            assert_eq!(serde_json::to_value(k).unwrap(), k.name());
+            assert_eq!(
+                serde_json::from_value::<Metric>(k.name().into()).unwrap(),
+                k
+            );
+            assert_eq!(fields[k.name()], k.of(&m), "{k}");
+        }
+    }
 }

@@ -6,7 +6,7 @@ use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
 
 use anyhow::Result;
-use greentime_simulator::{HourMetrics, Metrics};
+use greentime_simulator::{HourMetrics, Metric, Metrics};
 use serde_json::{Value, json};
 
 use crate::evaluate::{ControllerRuns, mean_of};
@@ -503,7 +503,11 @@ fn results(study: &Study) -> Value {
         .map(|r| {
             (
                 r.variant.to_string(),
-                json!({"delay_s_per_veh": r.delay_s_per_veh, "queue_veh": r.queue_veh, "co2_g_per_veh": r.co2_g_per_veh}),
+                json!({
+                    Metric::DelaySPerVeh.name(): r.delay_s_per_veh,
+                    Metric::QueueVeh.name(): r.queue_veh,
+                    Metric::Co2GPerVeh.name(): r.co2_g_per_veh,
+                }),
             )
         })
         .collect::<serde_json::Map<_, _>>();

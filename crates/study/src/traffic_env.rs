@@ -5,19 +5,28 @@
 use greentime_control::env::{ENV_SENSORS, RewardConfig, SignalEnv};
 use greentime_engine::Engine;
 use greentime_rl::{Env, EpisodeInfo, Transition};
-use greentime_simulator::SimError;
+use greentime_simulator::{Metric, SimError};
 
 use crate::run::Inputs;
+
+/// The metrics of each episode's day that go into its [`EpisodeInfo::extra`], as the trainer's
+/// log and `train`'s progress show them.
+pub const EPISODE_METRICS: [Metric; 4] = [
+    Metric::DelaySPerVeh,
+    Metric::QueueVeh,
+    Metric::ThroughputVeh,
+    Metric::MeanGreenS,
+];
 
 /// The environment PPO trains on.
 pub struct TrafficEnv {
     inner: SignalEnv<Engine>,
     episode_return: f64,
     length: usize,
-    greens: f64,
 }
 
 impl TrafficEnv {
+    /// An environment over `inputs`' scenario and demand, rewarded by `reward`.
     pub fn new(inputs: &Inputs, reward: RewardConfig) -> TrafficEnv {
         let factory_inputs = inputs.clone();
         let factory = Box::new(move |seed: u64| -> Result<Engine, SimError> {
@@ -36,7 +45,6 @@ impl TrafficEnv {
             ),
             episode_return: 0.0,
             length: 0,
-            greens: 0.0,
         }
     }
 }
@@ -49,7 +57,6 @@ impl Env for TrafficEnv {
     fn reset(&mut self, seed: u64) -> Vec<f32> {
         self.episode_return = 0.0;
         self.length = 0;
-        self.greens = 0.0;
         // the inputs were validated when the environment was built: the native engine cannot
         // fail on them
         self.inner
@@ -64,16 +71,13 @@ impl Env for TrafficEnv {
             .expect("the native engine steps without failing");
         self.episode_return += st.reward;
         self.length += 1;
-        self.greens += f64::from(st.green_s);
         let info = st.episode.as_ref().map(|run| EpisodeInfo {
             episode_return: self.episode_return,
             length: self.length,
-            extra: vec![
-                ("delay_s_per_veh".into(), run.metrics.delay_s_per_veh),
-                ("queue_veh".into(), run.metrics.queue_veh),
-                ("throughput_veh".into(), run.metrics.throughput_veh),
-                ("mean_green_s".into(), run.metrics.mean_green_s),
-            ],
+            extra: EPISODE_METRICS
+                .iter()
+                .map(|m| (m.name().to_string(), m.of(&run.metrics)))
+                .collect(),
         });
         Transition {
             obs: st.obs,

@@ -9,6 +9,7 @@ use greentime_rl::{
     Callback, CheckpointEvery, Control, Ppo, PpoConfig, RolloutLog, Timing, VecEnv,
     latest_checkpoint,
 };
+use greentime_simulator::Metric;
 use indicatif::{ProgressBar, ProgressStyle};
 use serde::Serialize;
 
@@ -79,8 +80,13 @@ struct Logger {
 
 impl Callback for Logger {
     fn on_rollout_end(&mut self, ppo: &Ppo, log: &RolloutLog) -> greentime_rl::Result<Control> {
-        let extra = |k: &str| log.extra.iter().find(|(n, _)| n == k).map(|(_, v)| *v);
-        let delay = extra("delay_s_per_veh");
+        let extra = |k: Metric| {
+            log.extra
+                .iter()
+                .find(|(n, _)| n == k.name())
+                .map(|(_, v)| *v)
+        };
+        let delay = extra(Metric::DelaySPerVeh);
         let fmt = |x: Option<f64>| x.map(|v| v.to_string()).unwrap_or_default();
         let line = format!(
             "{},{},{},{},{},{},{},{},{},{},{},{},{},{}\n",
@@ -97,7 +103,7 @@ impl Callback for Logger {
             log.update.explained_variance,
             log.update.std,
             fmt(delay),
-            fmt(extra("mean_green_s")),
+            fmt(extra(Metric::MeanGreenS)),
         );
         self.csv
             .write_all(line.as_bytes())
