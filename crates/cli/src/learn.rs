@@ -296,10 +296,13 @@ pub fn curve_cmd(args: &CurveArgs) -> Result<()> {
     check_file(&args.out)?;
     let mut series = Vec::new();
     for dir in &args.policies {
-        let log = greentime_study::train::read_log(dir)?;
+        let log = greentime_study::train_log::read_log(dir)?;
         let points = log
             .into_iter()
-            .filter_map(|(steps, d)| d.map(|d| (steps as f64 / 1000.0, d)))
+            .filter_map(|r| {
+                r.episode_delay_s_per_veh
+                    .map(|d| (r.timesteps as f64 / 1000.0, d))
+            })
             .collect();
         let label = dir.file_name().map_or_else(
             || dir.display().to_string(),

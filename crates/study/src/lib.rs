@@ -17,6 +17,7 @@ pub mod run;
 pub mod saturation;
 pub mod traffic_env;
 pub mod train;
+pub mod train_log;
 
 pub use policy_controller::PolicyController;
 pub use run::{Backend, Inputs, mean_std, run_on};

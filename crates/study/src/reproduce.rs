@@ -25,7 +25,8 @@ use crate::figures::Series;
 use crate::output::write_atomic;
 use crate::published;
 use crate::run::{Backend, Inputs, mean_std};
-use crate::train::{TrainSpec, read_log, train};
+use crate::train::{TrainSpec, train};
+use crate::train_log::read_log;
 
 /// What to run.
 #[derive(Debug, Clone)]
@@ -429,7 +430,10 @@ pub fn run_study(spec: &ReproduceSpec) -> Result<Study> {
         if let Ok(log) = read_log(&dirs[0]) {
             let points = log
                 .into_iter()
-                .filter_map(|(st, d)| d.map(|d| (st as f64 / 1000.0, d)))
+                .filter_map(|r| {
+                    r.episode_delay_s_per_veh
+                        .map(|d| (r.timesteps as f64 / 1000.0, d))
+                })
                 .collect();
             curves.push(Series {
                 label: name.to_string(),

@@ -1,7 +1,6 @@
 //! Training a PPO green-time controller on the native engine.
 
-use std::io::Write as _;
-use std::path::{Path, PathBuf};
+use std::path::PathBuf;
 
 use anyhow::{Context, Result};
 use greentime_control::env::{RewardConfig, RewardForm, RewardPreset};
@@ -9,12 +8,12 @@ use greentime_rl::{
     Callback, CheckpointEvery, Control, Ppo, PpoConfig, RolloutLog, Timing, VecEnv,
     latest_checkpoint,
 };
-use greentime_simulator::Metric;
 use indicatif::{ProgressBar, ProgressStyle};
 use serde::Serialize;
 
 use crate::run::Inputs;
 use crate::traffic_env::TrafficEnv;
+use crate::train_log::{LOG_FILE, TrainLogRow};
 
 /// Everything a training run needs.
 #[derive(Debug, Clone)]
@@ -67,11 +66,9 @@ pub fn metadata(spec: &TrainSpec) -> serde_json::Value {
     })
 }
 
-const LOG_FILE: &str = "train_log.csv";
-
 /// Writes the per-rollout CSV log and drives the progress bar.
 struct Logger {
-    csv: std::fs::File,
+    csv: csv::Writer<std::fs::File>,
     bar: Option<ProgressBar>,
     recent_delay: Vec<f64>,
     recent_return: Vec<f64>,
@@ -80,37 +77,17 @@ struct Logger {
 
 impl Callback for Logger {
     fn on_rollout_end(&mut self, ppo: &Ppo, log: &RolloutLog) -> greentime_rl::Result<Control> {
-        let extra = |k: Metric| {
-            log.extra
-                .iter()
-                .find(|(n, _)| n == k.name())
-                .map(|(_, v)| *v)
-        };
-        let delay = extra(Metric::DelaySPerVeh);
-        let fmt = |x: Option<f64>| x.map(|v| v.to_string()).unwrap_or_default();
-        let line = format!(
-            "{},{},{},{},{},{},{},{},{},{},{},{},{},{}\n",
-            log.rollout,
-            log.num_timesteps,
-            log.mean_reward,
-            log.episodes,
-            fmt(log.ep_return_mean),
-            log.update.policy_loss,
-            log.update.value_loss,
-            log.update.entropy,
-            log.update.approx_kl,
-            log.update.clip_fraction,
-            log.update.explained_variance,
-            log.update.std,
-            fmt(delay),
-            fmt(extra(Metric::MeanGreenS)),
-        );
+        let row = TrainLogRow::of(log);
+        // each row on disk as soon as its rollout ends
         self.csv
-            .write_all(line.as_bytes())
+            .serialize(&row)
+            .map_err(std::io::Error::other)
+            .and_then(|()| self.csv.flush())
             .map_err(|e| greentime_rl::RlError::Io {
                 path: LOG_FILE.into(),
                 source: e,
             })?;
+        let delay = row.episode_delay_s_per_veh;
         self.episodes += log.episodes;
         if let Some(d) = delay {
             self.recent_delay.push(d);
@@ -169,19 +146,17 @@ pub fn train(spec: &TrainSpec) -> Result<TrainOutcome> {
         None => Ppo::new(spec.ppo.clone(), obs_dim)?,
     };
     let log_path = spec.out.join(LOG_FILE);
-    let mut csv = std::fs::OpenOptions::new()
+    let file = std::fs::OpenOptions::new()
         .create(true)
         .append(resumed.is_some())
         .write(true)
         .truncate(resumed.is_none())
         .open(&log_path)
         .with_context(|| format!("cannot write {}", log_path.display()))?;
-    if resumed.is_none() {
-        writeln!(
-            csv,
-            "rollout,timesteps,mean_reward,episodes,episode_return,policy_loss,value_loss,entropy,approx_kl,clip_fraction,explained_variance,std,episode_delay_s_per_veh,episode_mean_green_s"
-        )?;
-    }
+    // a resumed log goes on under the header it has
+    let csv = csv::WriterBuilder::new()
+        .has_headers(resumed.is_none())
+        .from_writer(file);
     let bar = spec.progress.then(|| {
         let b = ProgressBar::new(spec.ppo.total_timesteps).with_style(
             ProgressStyle::with_template(
@@ -227,19 +202,4 @@ pub fn train(spec: &TrainSpec) -> Result<TrainOutcome> {
         serde_json::to_string_pretty(&outcome.timing)?.as_bytes(),
     )?;
     Ok(outcome)
-}
-
-/// Reads a policy directory's training log (for figures).
-pub fn read_log(dir: &Path) -> Result<Vec<(u64, Option<f64>)>> {
-    let path = dir.join(LOG_FILE);
-    let mut r =
-        csv::Reader::from_path(&path).with_context(|| format!("cannot read {}", path.display()))?;
-    let mut out = Vec::new();
-    for rec in r.records() {
-        let rec = rec?;
-        let steps: u64 = rec.get(1).unwrap_or("0").parse().unwrap_or(0);
-        let delay = rec.get(12).and_then(|s| s.parse().ok());
-        out.push((steps, delay));
-    }
-    Ok(out)
 }
