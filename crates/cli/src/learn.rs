@@ -32,7 +32,8 @@ pub enum FormArg {
     PerSecond,
 }
 
-/// Options of `train`; every PPO hyperparameter has the study's value as its default.
+/// Options of `train`; every PPO hyperparameter defaults to [`PpoConfig::default`] (the study's
+/// values), observation and reward normalisation on.
 #[derive(Debug, Clone, Args)]
 pub struct TrainArgs {
     #[command(flatten)]
@@ -44,31 +45,31 @@ pub struct TrainArgs {
     pub reward: PresetArg,
     #[arg(long, value_enum, default_value = "study")]
     pub reward_form: FormArg,
-    #[arg(long, default_value_t = 0, value_parser = crate::inputs::parse_seed, allow_hyphen_values = true)]
+    #[arg(long, default_value_t = PpoConfig::default().seed, value_parser = crate::inputs::parse_seed, allow_hyphen_values = true)]
     pub seed: u64,
-    #[arg(long, default_value_t = 500_000, value_parser = crate::inputs::parse_u64, allow_hyphen_values = true)]
+    #[arg(long, default_value_t = PpoConfig::default().total_timesteps, value_parser = crate::inputs::parse_u64, allow_hyphen_values = true)]
     pub timesteps: u64,
-    #[arg(long, default_value_t = 1, value_parser = crate::inputs::parse_usize, allow_hyphen_values = true)]
+    #[arg(long, default_value_t = PpoConfig::default().n_envs, value_parser = crate::inputs::parse_usize, allow_hyphen_values = true)]
     pub n_envs: usize,
-    #[arg(long, default_value_t = 3e-4, allow_negative_numbers = true)]
+    #[arg(long, default_value_t = PpoConfig::default().learning_rate, allow_negative_numbers = true)]
     pub learning_rate: f64,
-    #[arg(long, default_value_t = 2048, value_parser = crate::inputs::parse_usize, allow_hyphen_values = true)]
+    #[arg(long, default_value_t = PpoConfig::default().n_steps, value_parser = crate::inputs::parse_usize, allow_hyphen_values = true)]
     pub n_steps: usize,
-    #[arg(long, default_value_t = 1024, value_parser = crate::inputs::parse_usize, allow_hyphen_values = true)]
+    #[arg(long, default_value_t = PpoConfig::default().batch_size, value_parser = crate::inputs::parse_usize, allow_hyphen_values = true)]
     pub batch_size: usize,
-    #[arg(long, default_value_t = 10, value_parser = crate::inputs::parse_usize, allow_hyphen_values = true)]
+    #[arg(long, default_value_t = PpoConfig::default().n_epochs, value_parser = crate::inputs::parse_usize, allow_hyphen_values = true)]
     pub n_epochs: usize,
-    #[arg(long, default_value_t = 0.995, allow_negative_numbers = true)]
+    #[arg(long, default_value_t = PpoConfig::default().gamma, allow_negative_numbers = true)]
     pub gamma: f64,
-    #[arg(long, default_value_t = 0.97, allow_negative_numbers = true)]
+    #[arg(long, default_value_t = PpoConfig::default().gae_lambda, allow_negative_numbers = true)]
     pub gae_lambda: f64,
-    #[arg(long, default_value_t = 0.1, allow_negative_numbers = true)]
+    #[arg(long, default_value_t = PpoConfig::default().clip_range, allow_negative_numbers = true)]
     pub clip_range: f64,
-    #[arg(long, default_value_t = 0.01, allow_negative_numbers = true)]
+    #[arg(long, default_value_t = PpoConfig::default().ent_coef, allow_negative_numbers = true)]
     pub ent_coef: f64,
-    #[arg(long, default_value_t = 0.5, allow_negative_numbers = true)]
+    #[arg(long, default_value_t = PpoConfig::default().vf_coef, allow_negative_numbers = true)]
     pub vf_coef: f64,
-    #[arg(long, default_value_t = 0.5, allow_negative_numbers = true)]
+    #[arg(long, default_value_t = PpoConfig::default().max_grad_norm, allow_negative_numbers = true)]
     pub max_grad_norm: f64,
     /// Running observation normalisation (VecNormalize), saved with the policy.
     #[arg(long, default_value_t = true, action = clap::ArgAction::Set)]
@@ -88,7 +89,8 @@ impl TrainArgs {
     pub fn spec(&self) -> Result<TrainSpec> {
         if self.timesteps == 0 {
             anyhow::bail!(
-                "--timesteps 0: nothing would be trained; expected a positive number of decisions (the study: 500000)"
+                "--timesteps 0: nothing would be trained; expected a positive number of decisions (the study: {})",
+                PpoConfig::default().total_timesteps
             );
         }
         let inputs = self.inputs.load()?;
