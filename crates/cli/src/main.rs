@@ -8,15 +8,16 @@
 #[macro_use]
 mod out;
 
-mod bench;
-mod export;
+mod args;
+mod commands;
 mod inputs;
-mod learn;
-mod scenario_cmd;
-mod simulate;
-mod validate;
 
 use clap::{Parser, Subcommand};
+use commands::{
+    bench, evaluate, export_sumo, learning_curve, reproduce, saturation_flow, scenario, simulate,
+    train, tune, validate,
+};
+use greentime_study::evaluate::ThresholdRule;
 
 /// Learning-based traffic signal control for sensor-equipped intersections.
 #[derive(Debug, Parser)]
@@ -31,27 +32,27 @@ enum Command {
     /// Run one day with a controller and print the study's metrics.
     Simulate(simulate::SimulateArgs),
     /// Grid-search the actuated controller's threshold T over the horizon.
-    TuneActuated(simulate::TuneArgs),
+    TuneActuated(tune::TuneArgs),
     /// Grid-search the max-pressure controller's threshold T over the horizon.
-    TuneMaxPressure(simulate::TuneArgs),
+    TuneMaxPressure(tune::TuneArgs),
     /// Measure each controlled lane's saturation flow (Webster's input) on a backend.
-    SaturationFlow(simulate::SaturationArgs),
+    SaturationFlow(saturation_flow::SaturationArgs),
     /// Time the same day on the native engine and on `sumo` standalone.
     Bench(bench::BenchArgs),
     /// Reproduce the study: experiments 1-4, report, tables and figures.
-    Reproduce(learn::ReproduceArgs),
+    Reproduce(reproduce::ReproduceArgs),
     /// Train a PPO green-time controller on the native engine.
-    Train(learn::TrainArgs),
+    Train(train::TrainArgs),
     /// Evaluate a trained policy next to fixed-time and actuated on the same seeds.
-    Evaluate(learn::EvaluateArgs),
+    Evaluate(evaluate::EvaluateArgs),
     /// Plot training logs (episode delay vs steps) as SVG.
-    LearningCurve(learn::CurveArgs),
+    LearningCurve(learning_curve::CurveArgs),
     /// Native engine vs SUMO: every case, several seeds, a table with PASS/FAIL.
     Validate(validate::ValidateArgs),
     /// Write a scenario file from a SUMO net, or show what a scenario holds.
-    Scenario(scenario_cmd::ScenarioCmd),
+    Scenario(scenario::ScenarioCmd),
     /// Write a self-contained SUMO scenario (net, routes, fixed-time program, .sumocfg).
-    ExportSumo(export::ExportArgs),
+    ExportSumo(export_sumo::ExportArgs),
 }
 
 fn main() {
@@ -63,17 +64,17 @@ fn main() {
     let cli = Cli::parse();
     let result = match cli.command {
         Command::Simulate(a) => simulate::simulate(&a),
-        Command::TuneActuated(a) => simulate::tune(&a, simulate::ThresholdRule::Actuated),
-        Command::TuneMaxPressure(a) => simulate::tune(&a, simulate::ThresholdRule::MaxPressure),
-        Command::SaturationFlow(a) => simulate::saturation_flow(&a),
+        Command::TuneActuated(a) => tune::tune(&a, ThresholdRule::Actuated),
+        Command::TuneMaxPressure(a) => tune::tune(&a, ThresholdRule::MaxPressure),
+        Command::SaturationFlow(a) => saturation_flow::saturation_flow(&a),
         Command::Bench(a) => bench::bench(&a),
-        Command::ExportSumo(a) => export::export_sumo(&a),
-        Command::Scenario(a) => scenario_cmd::scenario_cmd(&a),
+        Command::ExportSumo(a) => export_sumo::export_sumo(&a),
+        Command::Scenario(a) => scenario::scenario_cmd(&a),
         Command::Validate(a) => validate::validate(&a),
-        Command::Train(a) => learn::train_cmd(&a),
-        Command::Reproduce(a) => learn::reproduce_cmd(&a),
-        Command::Evaluate(a) => learn::evaluate_cmd(&a),
-        Command::LearningCurve(a) => learn::curve_cmd(&a),
+        Command::Train(a) => train::train_cmd(&a),
+        Command::Reproduce(a) => reproduce::reproduce_cmd(&a),
+        Command::Evaluate(a) => evaluate::evaluate_cmd(&a),
+        Command::LearningCurve(a) => learning_curve::curve_cmd(&a),
     };
     if let Err(e) = result {
         out::error(&e);

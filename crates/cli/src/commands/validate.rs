@@ -12,9 +12,10 @@ use rayon::prelude::*;
 
 use greentime_study::output::{OutputDir, provenance};
 
+use crate::args::{ControllerArgs, ControllerKind};
 use crate::inputs::{ScenarioArgs, parse_seeds};
 use crate::out;
-use crate::simulate::{Backend, ControllerArgs, ControllerKind, mean_std, run_on};
+use greentime_study::{Backend, mean_std, run_on};
 
 #[derive(Debug, Clone, Args)]
 pub struct ValidateArgs {

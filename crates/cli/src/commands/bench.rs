@@ -13,7 +13,7 @@ use greentime_sumo::standalone::{RunOptions, run};
 use greentime_sumo::{CoreSharing, Routes, SignalProgram, SumoOptions, export_scenario, find_sumo};
 
 use crate::inputs::{Inputs, ScenarioArgs};
-use crate::simulate::{Backend, run_on};
+use greentime_study::{Backend, run_on};
 
 #[derive(Debug, Clone, Args)]
 pub struct BenchArgs {

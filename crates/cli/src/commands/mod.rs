@@ -1,0 +1,13 @@
+//! One module per subcommand (`tune` serves `tune-actuated` and `tune-max-pressure`).
+
+pub mod bench;
+pub mod evaluate;
+pub mod export_sumo;
+pub mod learning_curve;
+pub mod reproduce;
+pub mod saturation_flow;
+pub mod scenario;
+pub mod simulate;
+pub mod train;
+pub mod tune;
+pub mod validate;
