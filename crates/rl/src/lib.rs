@@ -8,8 +8,9 @@
 //!    per-episode seeds; truncated episodes keep their terminal observation for bootstrapping.
 //! 2. [`config`]: [`PpoConfig`], the hyperparameters (the study's as defaults).
 //! 3. [`normalize`]: `VecNormalize`-style observation and reward normalisation.
-//! 4. [`policy`]: the actor-critic (separate tanh MLPs, orthogonal init, state-independent
-//!    log-std), inference on plain tensors, and the deployable [`Policy`].
+//! 4. [`policy`]: the actor-critic (separate tanh MLPs, orthogonal init in [`init`],
+//!    state-independent log-std, the Gaussian in [`gaussian`]), inference on plain tensors, and
+//!    the deployable [`Policy`].
 //! 5. [`ops`]: fast tanh layers as candle custom ops (candle's CPU tanh is scalar).
 //! 6. [`optim`]: Adam (no weight decay) and global-norm clipping.
 //! 7. [`rollout`]: the rollout buffer, the rollout loop (unclipped Gaussian samples, truncation
@@ -40,6 +41,8 @@ pub mod checkpoint;
 pub mod config;
 pub mod env;
 mod error;
+pub mod gaussian;
+pub mod init;
 pub mod loss;
 pub mod normalize;
 pub mod ops;

@@ -442,7 +442,7 @@ mod tests {
     }
 
     /// The rollout's log-probs (`rollout::gaussian_log_prob_host`, f64) and the update's
-    /// ([`crate::policy::gaussian_log_prob`], f32 tensors) are separate code: before the first
+    /// ([`crate::gaussian::gaussian_log_prob`], f32 tensors) are separate code: before the first
     /// gradient step they must agree, so the first minibatch's PPO ratio is 1 — up to f32
     /// rounding, as they round differently (exactly 1 for 20 of the 32 samples here, within
     /// 5e-7 for the others).

@@ -8,8 +8,9 @@ use rand_distr::{Distribution, StandardNormal};
 
 use crate::env::{Env, EpisodeInfo, VecEnv};
 use crate::error::{Result, RlError};
+use crate::gaussian::HALF_LN_2PI;
 use crate::loss::normalize_advantages;
-use crate::policy::{HALF_LN_2PI, PolicyNet};
+use crate::policy::PolicyNet;
 use crate::ppo::{ACT_DIM, Ppo};
 
 /// One rollout: `n_steps × n_envs` transitions, sample `(step, env)` at index
@@ -378,7 +379,7 @@ impl Ppo {
     }
 }
 
-/// [`gaussian_log_prob`](crate::policy::gaussian_log_prob) of one action, on the host: in f64,
+/// [`gaussian_log_prob`](crate::gaussian::gaussian_log_prob) of one action, on the host: in f64,
 /// rounded once, where the update's tensor version computes in f32, so the two can differ by an
 /// f32 ulp or two (a PPO ratio of 1 ± 5e-7 in the first minibatch, see the test
 /// `first_minibatch_ratio` in `ppo.rs`). Not unified, as either way would change the results.
