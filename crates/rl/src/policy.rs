@@ -5,7 +5,7 @@
 //! * Diagonal Gaussian with a state-independent `log_std` parameter (SB3
 //!   `DiagGaussianDistribution`, in [`crate::gaussian`]).
 //! * Orthogonal initialisation (`ortho_init=True`): gain √2 for the hidden layers, 0.01 for the
-//!   action head, 1.0 for the value head, zero biases. [`orthogonal`](crate::init::orthogonal) reproduces
+//!   action head, 1.0 for the value head, zero biases. [`orthogonal`] reproduces
 //!   `torch.nn.init.orthogonal_` (QR of a Gaussian matrix with the signs fixed so that R has a
 //!   positive diagonal; done here by modified Gram–Schmidt, twice, in `f64`) with our own
 //!   seeded RNG, since candle's cannot be seeded.
