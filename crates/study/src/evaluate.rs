@@ -45,7 +45,9 @@ pub fn load_policy(dir: &Path, inputs: &Inputs) -> Result<(Policy, Manifest)> {
 /// The metrics of one controller over the seeds.
 #[derive(Debug, Clone, Serialize)]
 pub struct ControllerRuns {
+    /// The controller's table name.
     pub controller: String,
+    /// One run per seed, in seed order.
     pub runs: Vec<DayRun>,
 }
 
@@ -186,6 +188,7 @@ pub enum ThresholdRule {
 }
 
 impl ThresholdRule {
+    /// The rule's `--controller` name.
     pub fn name(self) -> &'static str {
         match self {
             ThresholdRule::Actuated => "actuated",
@@ -193,6 +196,7 @@ impl ThresholdRule {
         }
     }
 
+    /// The rule as a controller with threshold T = `threshold_veh`.
     pub fn controller(self, threshold_veh: f64) -> Box<dyn Controller> {
         match self {
             ThresholdRule::Actuated => Box::new(Actuated { threshold_veh }),

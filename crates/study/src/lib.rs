@@ -1,9 +1,20 @@
 //! # greentime-study
 //!
-//! The study's runs, over the domain crates: a day of any controller on either backend
-//! ([`run`]), the PPO environment over the decision loop ([`traffic_env`]), a trained policy as a
-//! controller ([`policy_controller`]), training ([`train`]) and evaluation against the baselines
-//! ([`evaluate`]).
+//! The study on the domain crates: everything `greentime`'s study commands do, as a library.
+//!
+//! * Runs: a day of any controller on the native engine or SUMO ([`run`]: [`Inputs`], the
+//!   scenario with its demand; [`run_on`]).
+//! * Learning: the PPO environment over the decision loop ([`traffic_env`]), training with its
+//!   log and checkpoints ([`train`], [`train_log`]), a trained policy as a controller
+//!   ([`policy_controller`]).
+//! * Evaluation: a policy next to the baselines on the same seeds, threshold grid searches
+//!   ([`evaluate`]); saturation flows measured on a backend, Webster's input ([`saturation`]).
+//! * The reproduction of the study's four experiments ([`reproduce`]), typed results
+//!   ([`experiments`]) held against the study's published numbers ([`published`]) and written
+//!   as a report ([`report`]: Markdown, SVG figures from [`figures`], JSON, CSV, manifest).
+//! * Outputs: files written whole, with their provenance ([`output`]).
+
+#![warn(missing_docs)]
 
 pub mod evaluate;
 pub mod experiments;

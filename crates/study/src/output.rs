@@ -138,6 +138,7 @@ impl OutputDir {
         })
     }
 
+    /// The directory.
     pub fn path(&self) -> &Path {
         &self.dir
     }

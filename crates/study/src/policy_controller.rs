@@ -7,7 +7,9 @@ use greentime_simulator::Sensors;
 
 /// Picks each green with a trained PPO policy's mean action.
 pub struct PolicyController {
+    /// The trained policy (its observation normalisation included).
     pub policy: Policy,
+    /// The controller's name in tables and provenance.
     pub name: String,
 }
 

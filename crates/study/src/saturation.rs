@@ -66,6 +66,7 @@ impl SaturationSetup {
 /// The measured saturation flow of one controlled lane.
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct LaneSaturation {
+    /// The lane's id.
     pub lane: String,
     /// Vehicles per hour of green with a standing queue.
     pub veh_per_h: f64,

@@ -18,9 +18,13 @@ use crate::train_log::{LOG_FILE, TrainLogRow};
 /// Everything a training run needs.
 #[derive(Debug, Clone)]
 pub struct TrainSpec {
+    /// The scenario, demand and horizon of the episodes.
     pub inputs: Inputs,
+    /// Which penalties the reward has.
     pub preset: RewardPreset,
+    /// How the reward integrates them (per decision or per second).
     pub form: RewardForm,
+    /// The PPO hyperparameters.
     pub ppo: PpoConfig,
     /// The policy directory (weights, manifest, logs; checkpoints under `checkpoints/`).
     pub out: PathBuf,
@@ -35,9 +39,13 @@ pub struct TrainSpec {
 /// What a training run returns (also written to `out`).
 #[derive(Debug, Clone, Serialize)]
 pub struct TrainOutcome {
+    /// The policy directory written.
     pub out: PathBuf,
+    /// One log per rollout of this run.
     pub logs: Vec<RolloutLog>,
+    /// Where the wall time went.
     pub timing: Timing,
+    /// Env steps done in total (resumes included).
     pub num_timesteps: u64,
 }
 
