@@ -5,7 +5,7 @@ use std::path::PathBuf;
 use anyhow::{Context, Result};
 use greentime_control::env::{RewardConfig, RewardForm, RewardPreset};
 use greentime_rl::{
-    Callback, CheckpointEvery, Control, Ppo, PpoConfig, RolloutLog, Timing, VecEnv,
+    Callback, CheckpointEvery, Control, Policy, Ppo, PpoConfig, RolloutLog, Timing, VecEnv,
     latest_checkpoint,
 };
 use indicatif::{ProgressBar, ProgressStyle};
@@ -47,6 +47,9 @@ pub struct TrainOutcome {
     pub timing: Timing,
     /// Env steps done in total (resumes included).
     pub num_timesteps: u64,
+    /// The trained policy as it is in memory (what `out` holds once loaded).
+    #[serde(skip)]
+    pub policy: Policy,
 }
 
 /// The manifest metadata that ties a policy to its scenario, data and reward.
@@ -204,6 +207,7 @@ pub fn train(spec: &TrainSpec) -> Result<TrainOutcome> {
         logs: result.logs,
         timing: result.timing,
         num_timesteps: result.num_timesteps,
+        policy: ppo.policy()?,
     };
     crate::output::write_atomic(
         &spec.out.join("timing.json"),

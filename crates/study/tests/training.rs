@@ -1,5 +1,5 @@
-//! A short training improves on the untrained policy; a saved policy acts identically after
-//! loading; a policy for another scenario or a damaged file is refused with the reason.
+//! A short training improves on the untrained policy; a saved policy, loaded, acts exactly as
+//! the trained one in memory; a policy for another scenario or a damaged file is refused with the reason.
 
 use greentime_control::env::{RewardForm, RewardPreset};
 use greentime_rl::{Policy, PpoConfig};
@@ -73,16 +73,44 @@ fn short_training_beats_the_untrained_policy() {
         "delay {before:.2} -> {after:.2} s/veh"
     );
 
-    // save → load: bit-identical deterministic actions
-    let (p, _) = Policy::load(&trained, None).unwrap();
-    let (q, _) = load_policy(&trained, &inputs).unwrap();
+    // the saved policy, loaded, is the one training returned
+    let (loaded, _) = load_policy(&trained, &inputs).unwrap();
+    assert_acts_as(&loaded, &outcome.policy);
+}
+
+/// `loaded` gives exactly `live`'s deterministic actions and values on a spread of
+/// observations.
+fn assert_acts_as(loaded: &Policy, live: &Policy) {
+    assert_eq!(loaded.obs_dim(), live.obs_dim());
     for k in 0..50 {
-        let obs: Vec<f32> = (0..29).map(|i| ((i * 7 + k) % 13) as f32 * 1.5).collect();
+        let obs: Vec<f32> = (0..live.obs_dim())
+            .map(|i| ((i * 7 + k) % 13) as f32 * 1.5)
+            .collect();
         assert_eq!(
-            p.act_deterministic(&obs).unwrap(),
-            q.act_deterministic(&obs).unwrap()
+            loaded.act_deterministic(&obs).unwrap(),
+            live.act_deterministic(&obs).unwrap(),
+            "action at {obs:?}"
+        );
+        assert_eq!(
+            loaded.value(&obs).unwrap(),
+            live.value(&obs).unwrap(),
+            "value at {obs:?}"
         );
     }
+}
+
+#[test]
+fn a_loaded_policy_with_observation_normalisation_acts_as_the_trained_one() {
+    // as `greentime train` trains by default: observations and rewards normalised
+    let inputs = Inputs::default_for(DaySpec::AverageWeekday, 1.0, 3600);
+    let dir = tempfile::tempdir().unwrap();
+    let mut s = spec(&inputs, RewardForm::PerSecond, 256, 128, dir.path());
+    s.ppo.normalize_obs = true;
+    s.ppo.normalize_reward = true;
+    let outcome = train(&s).unwrap();
+    assert!(outcome.policy.obs_normalizer().is_some());
+    let (loaded, _) = load_policy(dir.path(), &inputs).unwrap();
+    assert_acts_as(&loaded, &outcome.policy);
 }
 
 #[test]
