@@ -365,3 +365,60 @@ fn validate_compares_both_backends_and_its_verdicts_follow_the_tolerances() {
     // exits non-zero exactly when a check fails
     assert_eq!(code == 0, failures == 0, "{err}");
 }
+
+#[test]
+fn validate_passes_on_a_short_case_of_the_default_scenario() {
+    // the default scenario and vehicle type (σ = 0.5), fixed and actuated, one night hour, two
+    // seeds: native and SUMO must agree within validate's tolerances
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("v");
+    let (code, stdout, err) = greentime(&[
+        "validate",
+        "--quick",
+        "--seeds",
+        "0-1",
+        "--horizon",
+        "3600",
+        "--jobs",
+        "2",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert_eq!(code, 0, "{stdout}{err}");
+    assert!(stdout.contains("10 of 10 checks pass"), "{stdout}");
+    let csv = std::fs::read_to_string(out.join("validation.csv")).unwrap();
+    let mut rows = csv::Reader::from_reader(csv.as_bytes());
+    let header = rows.headers().unwrap().clone();
+    let col = |name: &str| header.iter().position(|h| h == name).unwrap();
+    // every metric compared, CO2 and fuel included, each with its tolerance
+    let tolerances = [
+        ("delay_s_per_veh", 0.03),
+        ("queue_veh", 0.03),
+        ("throughput_veh", 0.003),
+        ("co2_g_per_veh", 0.03),
+        ("fuel_g_per_veh", 0.03),
+    ];
+    let mut seen = Vec::new();
+    for row in rows.records() {
+        let row = row.unwrap();
+        let num = |name: &str| row[col(name)].parse::<f64>().unwrap();
+        let metric = &row[col("metric")];
+        let (_, tol) = tolerances
+            .iter()
+            .find(|(m, _)| *m == metric)
+            .unwrap_or_else(|| panic!("unexpected metric {metric}"));
+        assert_eq!(num("tolerance"), *tol, "{row:?}");
+        let (native, sumo) = (num("native_mean"), num("sumo_mean"));
+        assert!(
+            ((native - sumo) / sumo).abs() <= *tol,
+            "native {native} vs SUMO {sumo}: {row:?}"
+        );
+        assert_eq!(&row[col("result")], "PASS", "{row:?}");
+        seen.push((row[col("controller")].to_string(), metric.to_string()));
+    }
+    let expected: Vec<(String, String)> = ["fixed", "actuated"]
+        .iter()
+        .flat_map(|c| tolerances.map(|(m, _)| (c.to_string(), m.to_string())))
+        .collect();
+    assert_eq!(seen, expected);
+}
