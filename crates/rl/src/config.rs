@@ -69,7 +69,8 @@ pub struct PpoConfig {
     /// ε added to variances in normalisation.
     pub norm_epsilon: f64,
     /// How hidden layers compute `tanh(x·Wᵀ + b)` ([`TanhImpl`]; the default fused op is
-    /// within 1e-6 of `tanh` and about twice as fast). Numerics only; not a hyperparameter.
+    /// within 1e-6 of `tanh` and the fastest, `docs/ppo.md`). Numerics only; not a
+    /// hyperparameter.
     pub tanh_impl: TanhImpl,
 }
 
@@ -152,10 +153,5 @@ impl PpoConfig {
             ));
         }
         Ok(())
-    }
-
-    /// Env steps per rollout (`n_steps · n_envs`).
-    pub fn rollout_size(&self) -> usize {
-        self.n_steps * self.n_envs
     }
 }

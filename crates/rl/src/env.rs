@@ -254,11 +254,6 @@ impl<E: Env> VecEnv<E> {
         self.slots.iter().map(|s| &s.env)
     }
 
-    /// Gives the environments back.
-    pub fn into_envs(self) -> Vec<E> {
-        self.slots.into_iter().map(|s| s.env).collect()
-    }
-
     fn check_obs(&self, i: usize, obs: &[f32]) -> Result<()> {
         if obs.len() != self.obs_dim {
             return Err(RlError::Env(format!(

@@ -29,7 +29,7 @@
 //! (read at each product), and its element-wise ops run on a spinning "barrier pool" sized
 //! once from `CANDLE_NUM_THREADS`, else `RAYON_NUM_THREADS`, else one per physical core.
 //! PPO's matrices are small: one thread is as fast, and extra candle threads spin against the
-//! simulators (measured here: a toy training 6× slower with the defaults on 2 busy cores).
+//! simulators and slow training down (`docs/ppo.md`, "Speed").
 //! A program should call [`set_candle_threads`]`(1)` first thing in `main` (or export
 //! `RAYON_NUM_THREADS=1`). The thread count did not change results where checked (the toy
 //! task's logs are identical with 1 and 2 threads).

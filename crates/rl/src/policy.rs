@@ -19,7 +19,6 @@
 
 use candle_core::{DType, Device, Tensor, Var};
 use rand::Rng;
-use rand_distr::{Distribution, StandardNormal};
 use serde::{Deserialize, Serialize};
 
 use crate::error::{Result, RlError};
@@ -383,27 +382,6 @@ impl Policy {
         let mut a = self.mean_action(obs)?;
         a.iter_mut().for_each(|x| *x = x.clamp(-1.0, 1.0));
         Ok(a)
-    }
-
-    /// A sampled action, clipped to `[-1, 1]`, for one or more raw observations.
-    pub fn act_stochastic<R: Rng + ?Sized>(&self, obs: &[f32], rng: &mut R) -> Result<Vec<f32>> {
-        let mean = self.mean_action(obs)?;
-        let std: Vec<f32> = self
-            .net
-            .log_std()
-            .to_vec1::<f32>()?
-            .iter()
-            .map(|l| l.exp())
-            .collect();
-        let a = self.net.act_dim();
-        Ok(mean
-            .iter()
-            .enumerate()
-            .map(|(i, m)| {
-                let e: f32 = StandardNormal.sample(&mut *rng);
-                (m + std[i % a] * e).clamp(-1.0, 1.0)
-            })
-            .collect())
     }
 
     /// The value estimate(s) of one or more raw observations (in the units of the training

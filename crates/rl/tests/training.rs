@@ -59,8 +59,7 @@ fn ppo_learns_the_target_task() {
     assert_eq!(seen, 64);
     assert_eq!(result.num_timesteps, 16_384);
     // Uniform targets on [-0.8, 0.8]: the initial policy (mean ≈ 0) loses E[t²] = 0.213 per
-    // step, −3.4 per episode; the optimum is 0. Required: 90% of that loss removed (this seed
-    // reaches −0.002).
+    // step, −3.4 per episode; the optimum is 0. Required: 90% of that loss removed.
     assert!(before < -2.5, "before {before}");
     assert!(after > 0.1 * before, "before {before}, after {after}");
     let last = result.logs.last().unwrap();
