@@ -1,6 +1,6 @@
 //! Everything the command line prints goes through here, and so does every way it ends early.
 //!
-//! * stdout: [`print`] (and the [`outln!`] macro) write and flush, and turn a failed write into
+//! * stdout: [`print()`] (and the `outln!` macro) write and flush, and turn a failed write into
 //!   one of two outcomes. A closed pipe (`greentime … | head -1`) ends the process quietly with
 //!   status [`BROKEN_PIPE_STATUS`] = 141 = 128 + SIGPIPE, what a shell reports for a program
 //!   killed by SIGPIPE (Rust ignores the signal, so the write fails with EPIPE instead);
@@ -28,7 +28,7 @@ pub fn print(text: &str) -> anyhow::Result<()> {
     }
 }
 
-/// `println!` through [`print`]: evaluates to `anyhow::Result<()>`.
+/// `println!` through [`print()`]: evaluates to `anyhow::Result<()>`.
 #[macro_export]
 macro_rules! outln {
     ($($arg:tt)*) => {

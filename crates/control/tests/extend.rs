@@ -97,7 +97,11 @@ fn greens_stay_in_bounds_and_in_order() {
         x = x
             .wrapping_mul(6364136223846793005)
             .wrapping_add(1442695040888963407);
-        if (x >> 33) % 3 == 0 { -1.0 } else { 1.0 }
+        if (x >> 33).is_multiple_of(3) {
+            -1.0
+        } else {
+            1.0
+        }
     });
     assert!(run.greens.len() > 300, "{} greens", run.greens.len());
     let phases = s.signal.phases.len();

@@ -8,8 +8,9 @@
 //!    per-episode seeds; truncated episodes keep their terminal observation for bootstrapping.
 //! 2. [`config`]: [`PpoConfig`], the hyperparameters (the study's as defaults).
 //! 3. [`normalize`]: `VecNormalize`-style observation and reward normalisation.
-//! 4. [`policy`]: the actor-critic (separate tanh MLPs, orthogonal init, state-independent
-//!    log-std), inference on plain tensors, and the deployable [`Policy`].
+//! 4. [`policy`]: the actor-critic (separate tanh MLPs, orthogonal init in [`init`],
+//!    state-independent log-std, the Gaussian in [`gaussian`]), inference on plain tensors, and
+//!    the deployable [`Policy`].
 //! 5. [`ops`]: fast tanh layers as candle custom ops (candle's CPU tanh is scalar).
 //! 6. [`optim`]: Adam (no weight decay) and global-norm clipping.
 //! 7. [`rollout`]: the rollout buffer, the rollout loop (unclipped Gaussian samples, truncation
@@ -28,7 +29,7 @@
 //! (read at each product), and its element-wise ops run on a spinning "barrier pool" sized
 //! once from `CANDLE_NUM_THREADS`, else `RAYON_NUM_THREADS`, else one per physical core.
 //! PPO's matrices are small: one thread is as fast, and extra candle threads spin against the
-//! simulators (measured here: a toy training 6× slower with the defaults on 2 busy cores).
+//! simulators and slow training down (`docs/ppo.md`, "Speed").
 //! A program should call [`set_candle_threads`]`(1)` first thing in `main` (or export
 //! `RAYON_NUM_THREADS=1`). The thread count did not change results where checked (the toy
 //! task's logs are identical with 1 and 2 threads).
@@ -40,7 +41,9 @@ pub mod checkpoint;
 pub mod config;
 pub mod env;
 mod error;
+pub mod gaussian;
 pub mod imitation;
+pub mod init;
 pub mod loss;
 pub mod normalize;
 pub mod ops;

@@ -21,7 +21,7 @@ pub struct ScenarioCmd {
 #[derive(Debug, Clone, Subcommand)]
 pub enum ScenarioSub {
     /// Write a scenario file from a SUMO net: the traffic light's phases, transitions and
-    /// bounds from its <tlLogic>, the links and the movements from its connections.
+    /// bounds from its `<tlLogic>`, the links and the movements from its connections.
     Init(InitArgs),
     /// Print a scenario: links, lanes, movements, phases, detectors, and what the native
     /// engine supports or refuses.
