@@ -533,7 +533,11 @@ fn manifest(spec: &ReproduceSpec, study: &Study) -> Value {
         "timesteps": study.settings.timesteps,
         "horizon_s": study.settings.horizon_s,
         "quick": spec.quick,
-        "policies": study.trained.iter().map(|(n, d)| json!({"name": n, "dirs": d})).collect::<Vec<_>>(),
+        // relative to the output folder, so that the manifest stays true wherever it is moved
+        "policies": study.trained.iter().map(|(n, dirs)| {
+            let dirs: Vec<_> = dirs.iter().map(|d| d.strip_prefix(&spec.out).unwrap_or(d)).collect();
+            json!({"name": n, "dirs": dirs})
+        }).collect::<Vec<_>>(),
         "stage_seconds": study.stages.iter().map(|(k, v)| (k.clone(), json!(v))).collect::<serde_json::Map<_, _>>(),
     })
 }
