@@ -14,8 +14,8 @@
 use greentime_simulator::{Sensors, SimError, Simulator};
 
 use crate::controllers::Decision;
-use crate::decision_loop::{DayRun, DecisionLoop, GreenRun};
-use crate::mdp::SimFactory;
+use crate::decision_loop::{DecisionLoop, GreenRun};
+use crate::mdp::{DecisionStep, SignalTask, SimFactory};
 use greentime_scenario::SignalPlan;
 
 /// Detector gaps above this are reported as this, s (a lane with no traffic for a minute is
@@ -73,23 +73,6 @@ pub fn extend_observation(d: &Decision<'_>) -> Vec<f32> {
     obs
 }
 
-/// One step of the extend task.
-#[derive(Debug, Clone)]
-pub struct ExtendStep {
-    /// The observation at the next decision (or at the horizon).
-    pub obs: Vec<f32>,
-    /// Minus the network's halting vehicle-seconds over the step, per controlled lane.
-    pub reward: f64,
-    /// Seconds simulated by the step (the discount exponent).
-    pub dt: f64,
-    /// The horizon was reached (a time limit: bootstrap, do not treat as terminal).
-    pub truncated: bool,
-    /// The finished day's metrics, on the last step of an episode.
-    pub episode: Option<DayRun>,
-    /// Whether the step ended a green.
-    pub ended_green: bool,
-}
-
 /// The extend task.
 pub struct ExtendMdp<S: Simulator> {
     factory: SimFactory<S>,
@@ -143,8 +126,8 @@ impl<S: Simulator> ExtendMdp<S> {
     }
 
     /// Holds the green (`action` > 0) for the decision interval, or ends it and runs to the
-    /// next decision.
-    pub fn step(&mut self, action: f64) -> Result<ExtendStep, SimError> {
+    /// next decision; the step's `green_s` is the green it ended (0 when it held).
+    pub fn step(&mut self, action: f64) -> Result<DecisionStep, SimError> {
         let (mut day, mut green) = self
             .day
             .take()
@@ -160,10 +143,10 @@ impl<S: Simulator> ExtendMdp<S> {
                 day.hold_green(&mut green)?;
             }
         }
-        let mut ended_green = false;
+        let mut ended_green_s = 0;
         if !hold || !day.may_extend(&green) {
+            ended_green_s = green.green_s();
             let (next, ended_halting) = next_decision(&mut day, Some(green))?;
-            ended_green = true;
             // the ended green's seconds not yet counted, then the next green's so far
             halting = -(ended_halting - halting) - next.interval().network_halting_veh_s;
             green = next;
@@ -176,23 +159,23 @@ impl<S: Simulator> ExtendMdp<S> {
         let obs = extend_observation(&day.decision_in(&green));
         if day.done() {
             let run = day.finish()?;
-            return Ok(ExtendStep {
+            return Ok(DecisionStep {
                 obs,
                 reward,
                 dt,
                 truncated: true,
                 episode: Some(run),
-                ended_green,
+                green_s: ended_green_s,
             });
         }
         self.day = Some((day, green));
-        Ok(ExtendStep {
+        Ok(DecisionStep {
             obs,
             reward,
             dt,
             truncated: false,
             episode: None,
-            ended_green,
+            green_s: ended_green_s,
         })
     }
 }
@@ -215,5 +198,17 @@ fn next_decision<S: Simulator>(
             return Ok((green, ended_halting));
         }
         ending = Some(green);
+    }
+}
+
+impl<S: Simulator + Send> SignalTask for ExtendMdp<S> {
+    fn obs_dim(&self) -> usize {
+        ExtendMdp::obs_dim(self)
+    }
+    fn reset(&mut self, seed: u64) -> Result<Vec<f32>, SimError> {
+        ExtendMdp::reset(self, seed)
+    }
+    fn step(&mut self, action: f64) -> Result<DecisionStep, SimError> {
+        ExtendMdp::step(self, action)
     }
 }

@@ -118,6 +118,29 @@ pub struct DecisionStep {
     pub green_s: u32,
 }
 
+/// A decision task PPO can learn: the study's green durations ([`SignalEnv`]) or the extend
+/// task ([`crate::extend_mdp::ExtendMdp`]). One episode is one run of the decision loop.
+pub trait SignalTask: Send {
+    /// Size of the observation (constant).
+    fn obs_dim(&self) -> usize;
+    /// Starts a new episode on a fresh simulation with `seed`; returns the first observation.
+    fn reset(&mut self, seed: u64) -> Result<Vec<f32>, SimError>;
+    /// Applies one action and runs to the next decision.
+    fn step(&mut self, action: f64) -> Result<DecisionStep, SimError>;
+}
+
+impl<S: Simulator + Send> SignalTask for SignalEnv<S> {
+    fn obs_dim(&self) -> usize {
+        SignalEnv::obs_dim(self)
+    }
+    fn reset(&mut self, seed: u64) -> Result<Vec<f32>, SimError> {
+        SignalEnv::reset(self, seed)
+    }
+    fn step(&mut self, action: f64) -> Result<DecisionStep, SimError> {
+        SignalEnv::step(self, action)
+    }
+}
+
 /// The readings the observation and the reward use beyond the halting counts.
 pub const ENV_SENSORS: Sensors = Sensors {
     waiting: true,

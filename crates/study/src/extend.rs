@@ -1,87 +1,10 @@
-//! The extend task (`--action extend`) as a PPO environment on the native engine, and a trained
-//! extend policy as a signal controller.
+//! A trained extend policy (`--action extend`) as a signal controller; its environment is
+//! [`crate::traffic_env::TrafficEnv::extend`].
 
-use greentime_control::extend_mdp::{EXTEND_SENSORS, ExtendMdp, extend_observation};
+use greentime_control::extend_mdp::{EXTEND_SENSORS, extend_observation};
 use greentime_control::{Controller, Decision};
-use greentime_engine::Engine;
-use greentime_rl::{Env, EpisodeInfo, Policy, Transition};
-use greentime_simulator::{Sensors, SimError};
-
-use crate::run::Inputs;
-
-/// The extend task as an [`Env`]: a new simulation seed per episode, truncation at the horizon.
-pub struct ExtendEnv {
-    inner: ExtendMdp<Engine>,
-    episode_return: f64,
-    length: usize,
-}
-
-impl ExtendEnv {
-    /// The task on `inputs`' scenario and demand, deciding every `decision_interval_s` seconds.
-    pub fn new(inputs: &Inputs, decision_interval_s: u32) -> ExtendEnv {
-        let factory_inputs = inputs.clone();
-        let factory = Box::new(move |seed: u64| -> Result<Engine, SimError> {
-            factory_inputs
-                .engine(seed, EXTEND_SENSORS)
-                .map_err(|e| SimError::Invalid(format!("{e:#}")))
-        });
-        let s = &inputs.scenario;
-        ExtendEnv {
-            inner: ExtendMdp::new(
-                factory,
-                &s.signal,
-                s.controlled_lanes.len(),
-                inputs.horizon_s,
-                decision_interval_s,
-            ),
-            episode_return: 0.0,
-            length: 0,
-        }
-    }
-}
-
-impl Env for ExtendEnv {
-    fn obs_dim(&self) -> usize {
-        self.inner.obs_dim()
-    }
-
-    fn reset(&mut self, seed: u64) -> Vec<f32> {
-        self.episode_return = 0.0;
-        self.length = 0;
-        // the inputs were validated when the environment was built: the native engine cannot
-        // fail on them
-        self.inner
-            .reset(seed)
-            .expect("the native engine starts on validated inputs")
-    }
-
-    fn step(&mut self, action: f32) -> Transition {
-        let st = self
-            .inner
-            .step(f64::from(action))
-            .expect("the native engine steps without failing");
-        self.episode_return += st.reward;
-        self.length += 1;
-        let info = st.episode.as_ref().map(|run| EpisodeInfo {
-            episode_return: self.episode_return,
-            length: self.length,
-            extra: vec![
-                ("delay_s_per_veh".into(), run.metrics.delay_s_per_veh),
-                ("queue_veh".into(), run.metrics.queue_veh),
-                ("throughput_veh".into(), run.metrics.throughput_veh),
-                ("mean_green_s".into(), run.metrics.mean_green_s),
-            ],
-        });
-        Transition {
-            obs: st.obs,
-            reward: st.reward as f32,
-            terminated: false,
-            truncated: st.truncated,
-            dt: st.dt as f32,
-            info,
-        }
-    }
-}
+use greentime_rl::Policy;
+use greentime_simulator::Sensors;
 
 /// A trained extend policy as a controller: each green runs its minimum, then is held while the
 /// policy's mean action is positive.

@@ -1,8 +1,9 @@
-//! The decision process as a PPO environment ([`greentime_rl::Env`]) on the native engine: a
-//! new simulation seed per episode, the day drawn per episode for a `weekdays` mix, truncation
-//! (not termination) at the horizon.
+//! A decision task as a PPO environment ([`greentime_rl::Env`]) on the native engine: the
+//! study's green durations or the extend task, a new simulation seed per episode, the day drawn
+//! per episode for a `weekdays` mix, truncation (not termination) at the horizon.
 
-use greentime_control::mdp::{ENV_SENSORS, RewardConfig, SignalEnv};
+use greentime_control::extend_mdp::{EXTEND_SENSORS, ExtendMdp};
+use greentime_control::mdp::{ENV_SENSORS, RewardConfig, SignalEnv, SignalTask};
 use greentime_engine::Engine;
 use greentime_rl::{Env, EpisodeInfo, Transition};
 use greentime_simulator::{Metric, SimError};
@@ -18,22 +19,49 @@ pub const EPISODE_METRICS: [Metric; 4] = [
     Metric::MeanGreenS,
 ];
 
-/// The environment PPO trains on.
-pub struct TrafficEnv {
-    inner: SignalEnv<Engine>,
+/// The environment PPO trains on: a task ([`SignalEnv`] by default) and its episode's tallies.
+pub struct TrafficEnv<T: SignalTask = SignalEnv<Engine>> {
+    inner: T,
     episode_return: f64,
     length: usize,
+}
+
+/// Builds the native engine of an episode with `sensors` (the inputs were checked before).
+fn engine_factory(
+    inputs: &Inputs,
+    sensors: greentime_simulator::Sensors,
+) -> greentime_control::mdp::SimFactory<Engine> {
+    let inputs = inputs.clone();
+    Box::new(move |seed: u64| -> Result<Engine, SimError> {
+        inputs
+            .engine(seed, sensors)
+            .map_err(|e| SimError::Invalid(format!("{e:#}")))
+    })
+}
+
+impl TrafficEnv<ExtendMdp<Engine>> {
+    /// The extend task over `inputs`' scenario and demand, deciding every
+    /// `decision_interval_s` seconds.
+    pub fn extend(inputs: &Inputs, decision_interval_s: u32) -> Self {
+        let s = &inputs.scenario;
+        TrafficEnv {
+            inner: ExtendMdp::new(
+                engine_factory(inputs, EXTEND_SENSORS),
+                &s.signal,
+                s.controlled_lanes.len(),
+                inputs.horizon_s,
+                decision_interval_s,
+            ),
+            episode_return: 0.0,
+            length: 0,
+        }
+    }
 }
 
 impl TrafficEnv {
     /// An environment over `inputs`' scenario and demand, rewarded by `reward`.
     pub fn new(inputs: &Inputs, reward: RewardConfig) -> TrafficEnv {
-        let factory_inputs = inputs.clone();
-        let factory = Box::new(move |seed: u64| -> Result<Engine, SimError> {
-            factory_inputs
-                .engine(seed, ENV_SENSORS)
-                .map_err(|e| SimError::Invalid(format!("{e:#}")))
-        });
+        let factory = engine_factory(inputs, ENV_SENSORS);
         let s = &inputs.scenario;
         TrafficEnv {
             inner: SignalEnv::new(
@@ -49,7 +77,7 @@ impl TrafficEnv {
     }
 }
 
-impl Env for TrafficEnv {
+impl<T: SignalTask> Env for TrafficEnv<T> {
     fn obs_dim(&self) -> usize {
         self.inner.obs_dim()
     }
