@@ -2,9 +2,14 @@
 
 use std::path::PathBuf;
 
+use std::sync::Arc;
+
 use anyhow::Result;
 use clap::{Args, ValueEnum};
-use greentime_control::{Actuated, Controller, FixedTime, GapActuated, MaxPressure, Program};
+use greentime_control::{
+    Actuated, Controller, FixedTime, GapActuated, MaxPressure, Program, Webster,
+};
+use greentime_lookahead::{Arrivals, BaseFactory, LookaheadConfig};
 use greentime_study::{Backend, Inputs};
 use serde_json::{Value, json};
 
@@ -25,6 +30,20 @@ pub enum ControllerKind {
     MaxPressure,
     /// Gap-based actuation: minimum green, extended while detectors see headways under `--max-gap`.
     GapActuated,
+    /// Lookahead: each green tried at every candidate length on a native twin of the run, the
+    /// later greens by `--lookahead-base`; the one with the least halting is kept. `--arrivals
+    /// clairvoyant` (the true future: the floor) or `sampled` (`--futures` futures redrawn from
+    /// the demand: a deployable model-predictive controller).
+    Lookahead,
+}
+
+/// The futures a lookahead tries its candidates against (`--arrivals`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
+pub enum ArrivalsKind {
+    /// The run's own future arrivals and dawdling: a bound on what any controller reaches.
+    Clairvoyant,
+    /// Futures redrawn from the demand's rates at each decision.
+    Sampled,
 }
 
 impl std::fmt::Display for ControllerKind {
@@ -73,6 +92,47 @@ pub struct ControllerArgs {
     /// Gap-actuated max gap, s: a headway at the detector shorter than this extends the green.
     #[arg(long, default_value_t = 3.0, allow_negative_numbers = true)]
     pub max_gap: f64,
+    /// Lookahead: the futures the candidates are tried against [default: clairvoyant].
+    #[arg(long, value_enum)]
+    pub arrivals: Option<ArrivalsKind>,
+    /// Lookahead with sampled arrivals: futures per candidate [default: 4].
+    #[arg(long, value_parser = crate::inputs::parse_u32, allow_hyphen_values = true)]
+    pub futures: Option<u32>,
+    /// Lookahead: the controller of the later greens of each rollout (a classical one, with
+    /// its own options as given, e.g. `--max-gap`).
+    #[arg(long, value_enum, default_value = "gap-actuated")]
+    pub lookahead_base: ControllerKind,
+    /// Lookahead: seconds looked ahead from each green start [default: two program cycles].
+    #[arg(long, value_parser = crate::inputs::parse_u32, allow_hyphen_values = true)]
+    pub lookahead_horizon: Option<u32>,
+    /// Lookahead: step of the coarse grid of candidate greens, s (then every second within a
+    /// step of the best; 1 tries every green).
+    #[arg(long, default_value_t = 5, value_parser = crate::inputs::parse_u32, allow_hyphen_values = true)]
+    pub lookahead_step: u32,
+}
+
+/// A classical controller as a value, so that a lookahead can make fresh copies of its base.
+#[derive(Debug, Clone)]
+enum Classical {
+    Fixed(FixedTime),
+    Program(Program),
+    Actuated(Actuated),
+    Webster(Webster),
+    MaxPressure(MaxPressure),
+    Gap(GapActuated),
+}
+
+impl Classical {
+    fn boxed(&self) -> Box<dyn Controller + Send> {
+        match self.clone() {
+            Classical::Fixed(c) => Box::new(c),
+            Classical::Program(c) => Box::new(c),
+            Classical::Actuated(c) => Box::new(c),
+            Classical::Webster(c) => Box::new(c),
+            Classical::MaxPressure(c) => Box::new(c),
+            Classical::Gap(c) => Box::new(c),
+        }
+    }
 }
 
 /// `tune-max-pressure`'s best threshold on the default weekday, 5 seeds (see docs/baselines.md).
@@ -111,6 +171,19 @@ impl ControllerArgs {
             ControllerKind::GapActuated => json!({"max_gap_s": self.max_gap}),
             ControllerKind::Policy => json!({"policy": self.policy}),
             ControllerKind::Webster | ControllerKind::Program => json!({}),
+            ControllerKind::Lookahead => {
+                let base = ControllerArgs {
+                    controller: self.lookahead_base,
+                    ..self.clone()
+                };
+                json!({
+                    "arrivals": format!("{:?}", self.lookahead_config().arrivals),
+                    "horizon_s": self.lookahead_horizon,
+                    "coarse_step_s": self.lookahead_step,
+                    "base": self.lookahead_base.to_string(),
+                    "base_options": base.options(),
+                })
+            }
         }
     }
 
@@ -122,19 +195,101 @@ impl ControllerArgs {
                 self.controller
             );
         }
-        if self.green.is_some() && self.controller != ControllerKind::Fixed {
+        let fixed_green = self.controller == ControllerKind::Fixed
+            || (self.controller == ControllerKind::Lookahead
+                && self.lookahead_base == ControllerKind::Fixed);
+        if self.green.is_some() && !fixed_green {
             anyhow::bail!(
                 "--green is for --controller fixed, not --controller {}; drop --green or add --controller fixed",
                 self.controller
             );
         }
+        if self.controller != ControllerKind::Lookahead
+            && (self.arrivals.is_some() || self.futures.is_some())
+        {
+            anyhow::bail!(
+                "--arrivals and --futures are for --controller lookahead, not --controller {}",
+                self.controller
+            );
+        }
+        if self.futures.is_some() && self.arrivals != Some(ArrivalsKind::Sampled) {
+            anyhow::bail!("--futures is for --arrivals sampled; add --arrivals sampled");
+        }
+        if self.futures == Some(0) {
+            anyhow::bail!(
+                "--futures: 0 futures leave nothing to try a candidate on; give 1 or more"
+            );
+        }
+        if matches!(
+            self.lookahead_base,
+            ControllerKind::Policy | ControllerKind::Lookahead
+        ) {
+            anyhow::bail!(
+                "--lookahead-base {}: the base must be a classical controller (fixed, program, actuated, webster, max-pressure or gap-actuated)",
+                self.lookahead_base
+            );
+        }
         Ok(())
     }
 
-    pub fn build(&self, inputs: &Inputs) -> Result<Box<dyn Controller + Send>> {
+    /// How a lookahead searches, from the options.
+    pub fn lookahead_config(&self) -> LookaheadConfig {
+        let arrivals = match self.arrivals.unwrap_or(ArrivalsKind::Clairvoyant) {
+            ArrivalsKind::Clairvoyant => Arrivals::Clairvoyant,
+            ArrivalsKind::Sampled => Arrivals::Sampled {
+                futures: self.futures.unwrap_or(4),
+                seed: 0,
+            },
+        };
+        LookaheadConfig {
+            arrivals,
+            horizon_s: self.lookahead_horizon,
+            coarse_step_s: self.lookahead_step.max(1),
+        }
+    }
+
+    /// The controller for the run of `inputs` with `seed` (a lookahead's twin is that run's).
+    pub fn build(&self, inputs: &Inputs, seed: u64) -> Result<Box<dyn Controller + Send>> {
         self.check_applicable()?;
+        match self.controller {
+            ControllerKind::Policy => {
+                let Some(dir) = &self.policy else {
+                    anyhow::bail!(
+                        "--controller policy needs --policy DIR (a directory written by `greentime train`)"
+                    );
+                };
+                let (policy, _) = greentime_study::evaluate::load_policy(dir, inputs)?;
+                Ok(Box::new(greentime_study::PolicyController {
+                    policy,
+                    name: "ppo".into(),
+                }))
+            }
+            ControllerKind::Lookahead => {
+                if self.lookahead_step == 0 {
+                    anyhow::bail!("--lookahead-step: 0 s is no step; give 1 or more seconds");
+                }
+                if self.lookahead_horizon == Some(0) {
+                    anyhow::bail!(
+                        "--lookahead-horizon: 0 s sees nothing ahead; give 1 or more seconds"
+                    );
+                }
+                let base = self.classical(self.lookahead_base, inputs)?;
+                let factory: BaseFactory = Arc::new(move || base.boxed());
+                Ok(Box::new(greentime_study::lookahead::lookahead(
+                    inputs,
+                    seed,
+                    factory,
+                    self.lookahead_config(),
+                )?))
+            }
+            kind => Ok(self.classical(kind, inputs)?.boxed()),
+        }
+    }
+
+    /// The classical controller `kind` with these options.
+    fn classical(&self, kind: ControllerKind, inputs: &Inputs) -> Result<Classical> {
         let plan = &inputs.scenario.signal;
-        Ok(match self.controller {
+        Ok(match kind {
             ControllerKind::Fixed => {
                 let green_s = self.green.unwrap_or(f64::from(plan.fixed_green_s));
                 if green_s.fract() != 0.0 {
@@ -151,34 +306,25 @@ impl ControllerArgs {
                         "--green: {green_s} s lies outside the scenario's green bounds [{lo}, {hi}] s"
                     );
                 }
-                Box::new(FixedTime { green_s })
+                Classical::Fixed(FixedTime { green_s })
             }
-            ControllerKind::Program => Box::new(Program),
-            ControllerKind::Actuated => Box::new(Actuated {
+            ControllerKind::Program => Classical::Program(Program),
+            ControllerKind::Actuated => Classical::Actuated(Actuated {
                 threshold_veh: positive("--threshold", self.threshold, "number of vehicles")?,
             }),
-            ControllerKind::Webster => Box::new(inputs.webster()?),
-            ControllerKind::MaxPressure => Box::new(MaxPressure {
+            ControllerKind::Webster => Classical::Webster(inputs.webster()?),
+            ControllerKind::MaxPressure => Classical::MaxPressure(MaxPressure {
                 threshold_veh: positive(
                     "--pressure-threshold",
                     self.pressure_threshold,
                     "number of vehicles",
                 )?,
             }),
-            ControllerKind::GapActuated => Box::new(GapActuated {
+            ControllerKind::GapActuated => Classical::Gap(GapActuated {
                 max_gap_s: positive("--max-gap", self.max_gap, "number of seconds")?,
             }),
-            ControllerKind::Policy => {
-                let Some(dir) = &self.policy else {
-                    anyhow::bail!(
-                        "--controller policy needs --policy DIR (a directory written by `greentime train`)"
-                    );
-                };
-                let (policy, _) = greentime_study::evaluate::load_policy(dir, inputs)?;
-                Box::new(greentime_study::PolicyController {
-                    policy,
-                    name: "ppo".into(),
-                })
+            ControllerKind::Policy | ControllerKind::Lookahead => {
+                anyhow::bail!("--controller {kind} is not a classical controller")
             }
         })
     }

@@ -20,6 +20,7 @@ pub mod evaluate;
 pub mod experiments;
 pub mod extend;
 pub mod figures;
+pub mod lookahead;
 pub mod output;
 pub mod policy_controller;
 pub mod published;

@@ -47,7 +47,7 @@ pub fn simulate(args: &SimulateArgs) -> Result<()> {
         .transpose()?;
     let mut controller: Box<dyn Controller + Send> = match &webster {
         Some(w) => Box::new(w.clone()),
-        None => args.controller.build(&inputs)?,
+        None => args.controller.build(&inputs, args.seed)?,
     };
     let b = &args.backend;
     let run = run_on(

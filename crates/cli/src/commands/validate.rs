@@ -236,7 +236,8 @@ pub fn validate(args: &ValidateArgs) -> Result<()> {
             .map(|&(c, backend, seed)| {
                 let case = &cases[c];
                 let inputs = inputs_for(case)?;
-                let mut controller = ControllerArgs::defaults(case.controller).build(&inputs)?;
+                let mut controller =
+                    ControllerArgs::defaults(case.controller).build(&inputs, seed)?;
                 let run = run_on(
                     backend,
                     args.sumo_bin.as_deref(),

@@ -1,0 +1,31 @@
+//! The lookahead controllers of a run: the shadow a [`Lookahead`] searches on is the run's own
+//! native twin — the same scenario, demand and seed — so that with clairvoyant futures its
+//! rollouts see exactly what the run will (on the native backend; on SUMO the twin's arrivals
+//! are still the run's, its dynamics the native engine's).
+
+use anyhow::Result;
+use greentime_lookahead::{Arrivals, BaseFactory, Lookahead, LookaheadConfig};
+use greentime_scenario::mix_seed;
+
+use crate::run::Inputs;
+
+/// A lookahead for the run of `inputs` with `seed`, its later greens by `base`. A sampled
+/// lookahead's draws are seeded from the run's seed (they never repeat the true future).
+pub fn lookahead(
+    inputs: &Inputs,
+    seed: u64,
+    base: BaseFactory,
+    mut config: LookaheadConfig,
+) -> Result<Lookahead> {
+    if let Arrivals::Sampled { seed: s, .. } = &mut config.arrivals {
+        *s = mix_seed(seed, 0x5a4d_504c);
+    }
+    let shadow = inputs.engine(seed, base().sensors())?;
+    Ok(Lookahead::new(
+        shadow,
+        &inputs.scenario.signal,
+        inputs.horizon_s,
+        base,
+        config,
+    )?)
+}
