@@ -35,6 +35,8 @@ enum Command {
     TuneActuated(tune::TuneArgs),
     /// Grid-search the max-pressure controller's threshold T over the horizon.
     TuneMaxPressure(tune::TuneArgs),
+    /// Grid-search the gap-actuated controller's max gap over the horizon.
+    TuneGapActuated(tune::TuneGapArgs),
     /// Measure each controlled lane's saturation flow (Webster's input) on a backend.
     SaturationFlow(saturation_flow::SaturationArgs),
     /// Time the same day on the native engine and on `sumo` standalone.
@@ -66,6 +68,7 @@ fn main() {
         Command::Simulate(a) => simulate::simulate(&a),
         Command::TuneActuated(a) => tune::tune(&a, ThresholdRule::Actuated),
         Command::TuneMaxPressure(a) => tune::tune(&a, ThresholdRule::MaxPressure),
+        Command::TuneGapActuated(a) => tune::tune(&(&a).into(), ThresholdRule::GapActuated),
         Command::SaturationFlow(a) => saturation_flow::saturation_flow(&a),
         Command::Bench(a) => bench::bench(&a),
         Command::ExportSumo(a) => export_sumo::export_sumo(&a),

@@ -422,3 +422,65 @@ fn validate_passes_on_a_short_case_of_the_default_scenario() {
         .collect();
     assert_eq!(seen, expected);
 }
+
+#[test]
+fn tune_gap_actuated_tables_the_runs_simulate_gives() {
+    let dir = tempfile::tempdir().unwrap();
+    let csv_path = dir.path().join("gap.csv");
+    let (code, out, err) = greentime(&[
+        "tune-gap-actuated",
+        "--day",
+        "fri",
+        "--scale",
+        "1.3",
+        "--horizon",
+        "7200",
+        "--seeds",
+        "0,1",
+        "--grid",
+        "1,2,6",
+        "--out",
+        csv_path.to_str().unwrap(),
+    ]);
+    assert_eq!(code, 0, "{err}");
+    assert!(out.contains("max gap search"), "{out}");
+    let mut r = csv::Reader::from_path(&csv_path).unwrap();
+    assert_eq!(r.headers().unwrap().get(0), Some("max_gap_s"));
+    let rows: Vec<csv::StringRecord> = r.records().map(|x| x.unwrap()).collect();
+    assert_eq!(rows.len(), 3);
+    // each row is the mean of the same runs `simulate` gives
+    for row in &rows {
+        let gap = &row[0];
+        let delay: f64 = row[1].parse().unwrap();
+        let mut sum = 0.0;
+        for seed in ["0", "1"] {
+            let m = metrics(&[
+                "simulate",
+                "--controller",
+                "gap-actuated",
+                "--max-gap",
+                gap,
+                "--day",
+                "fri",
+                "--scale",
+                "1.3",
+                "--horizon",
+                "7200",
+                "--seed",
+                seed,
+                "--format",
+                "json",
+            ]);
+            sum += m["delay_s_per_veh"].as_f64().unwrap();
+        }
+        assert!(
+            (delay - sum / 2.0).abs() < 1e-9,
+            "max gap {gap}: {delay} vs {}",
+            sum / 2.0
+        );
+    }
+    // a longer max gap holds greens longer
+    let green = |i: usize| rows[i][4].parse::<f64>().unwrap();
+    assert!(green(0) < green(1) && green(1) < green(2));
+    assert!(out.contains("best max gap = "), "{out}");
+}

@@ -4,7 +4,7 @@ use std::path::{Path, PathBuf};
 
 use anyhow::{Context, Result};
 use greentime_control::mdp::observation_dim;
-use greentime_control::{Actuated, Controller, DayRun, FixedTime, MaxPressure};
+use greentime_control::{Actuated, Controller, DayRun, FixedTime, GapActuated, MaxPressure};
 use greentime_rl::{Manifest, Policy};
 use greentime_simulator::{Metric, Metrics};
 use indicatif::ProgressBar;
@@ -178,13 +178,16 @@ pub fn evaluate_controllers(
     Ok(out)
 }
 
-/// A controller with one threshold T tuned by grid search.
+/// A controller with one parameter tuned by grid search: a threshold T, or gap-actuation's
+/// max gap.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum ThresholdRule {
     /// The study's actuated rule (Eq. 2).
     Actuated,
     /// Max-pressure.
     MaxPressure,
+    /// Gap-based actuation; its parameter is the max gap, s.
+    GapActuated,
 }
 
 impl ThresholdRule {
@@ -193,14 +196,28 @@ impl ThresholdRule {
         match self {
             ThresholdRule::Actuated => "actuated",
             ThresholdRule::MaxPressure => "max-pressure",
+            ThresholdRule::GapActuated => "gap-actuated",
         }
     }
 
-    /// The rule as a controller with threshold T = `threshold_veh`.
-    pub fn controller(self, threshold_veh: f64) -> Box<dyn Controller> {
+    /// The tuned parameter's column name, with its unit.
+    pub fn parameter(self) -> &'static str {
         match self {
-            ThresholdRule::Actuated => Box::new(Actuated { threshold_veh }),
-            ThresholdRule::MaxPressure => Box::new(MaxPressure { threshold_veh }),
+            ThresholdRule::Actuated | ThresholdRule::MaxPressure => "threshold_veh",
+            ThresholdRule::GapActuated => "max_gap_s",
+        }
+    }
+
+    /// The rule as a controller with its parameter (T, vehicles; or the max gap, s) = `value`.
+    pub fn controller(self, value: f64) -> Box<dyn Controller> {
+        match self {
+            ThresholdRule::Actuated => Box::new(Actuated {
+                threshold_veh: value,
+            }),
+            ThresholdRule::MaxPressure => Box::new(MaxPressure {
+                threshold_veh: value,
+            }),
+            ThresholdRule::GapActuated => Box::new(GapActuated { max_gap_s: value }),
         }
     }
 }

@@ -1,5 +1,6 @@
-//! `tune-actuated` and `tune-max-pressure`: a threshold rule's T grid-searched over the horizon
-//! (the two commands differ only in the rule).
+//! `tune-actuated`, `tune-max-pressure` and `tune-gap-actuated`: a rule's one parameter (the
+//! threshold T, or the max gap) grid-searched over the horizon (the commands differ only in the
+//! rule and its default grid).
 
 use std::path::PathBuf;
 
@@ -29,10 +30,38 @@ pub struct TuneArgs {
     pub out: Option<PathBuf>,
 }
 
-/// One row of the tuning table.
-#[derive(Debug, Clone, serde::Serialize)]
+/// `tune-gap-actuated`'s options: those of the threshold rules, with a grid of max gaps.
+#[derive(Debug, Clone, Args)]
+pub struct TuneGapArgs {
+    #[command(flatten)]
+    pub inputs: ScenarioArgs,
+    /// Evaluation seeds, e.g. 0-4.
+    #[arg(long, default_value = "0-4", value_parser = parse_seeds, allow_hyphen_values = true)]
+    pub seeds: std::vec::Vec<u64>,
+    /// Max gaps to try, s.
+    #[arg(long, value_delimiter = ',', default_values_t = [1.0, 1.5, 2.0, 2.5, 3.0, 4.0, 5.0])]
+    pub grid: Vec<f64>,
+    /// Also write the table as CSV here.
+    #[arg(long)]
+    pub out: Option<PathBuf>,
+}
+
+impl From<&TuneGapArgs> for TuneArgs {
+    fn from(a: &TuneGapArgs) -> TuneArgs {
+        TuneArgs {
+            inputs: a.inputs.clone(),
+            seeds: a.seeds.clone(),
+            grid: a.grid.clone(),
+            out: a.out.clone(),
+        }
+    }
+}
+
+/// One row of the tuning table (`value`: the rule's parameter, named by
+/// [`ThresholdRule::parameter`] in the CSV).
+#[derive(Debug, Clone)]
 pub struct TuneRow {
-    pub threshold_veh: f64,
+    pub value: f64,
     pub delay_s_per_veh: f64,
     pub delay_std: f64,
     pub queue_veh: f64,
@@ -44,7 +73,7 @@ pub struct TuneRow {
 pub fn tune(args: &TuneArgs, rule: ThresholdRule) -> Result<()> {
     let inputs = args.inputs.load()?;
     if let Some(t) = args.grid.iter().find(|t| !(t.is_finite() && **t > 0.0)) {
-        anyhow::bail!("--grid: {t} is not a positive threshold");
+        anyhow::bail!("--grid: {t} is not a positive {}", rule.parameter());
     }
     if let Some(p) = &args.out {
         check_file(p)?;
@@ -64,15 +93,19 @@ pub fn tune(args: &TuneArgs, rule: ThresholdRule) -> Result<()> {
         let (queue, _) = mean_std(&ms.iter().map(|m| m.queue_veh).collect::<Vec<_>>());
         let (green, _) = mean_std(&ms.iter().map(|m| m.mean_green_s).collect::<Vec<_>>());
         rows.push(TuneRow {
-            threshold_veh: t,
+            value: t,
             delay_s_per_veh: delay,
             delay_std,
             queue_veh: queue,
             mean_green_s: green,
         });
     }
+    let (what, label) = match rule {
+        ThresholdRule::GapActuated => ("max gap", "max gap (s)"),
+        _ => ("threshold", "T (veh)"),
+    };
     outln!(
-        "{} threshold search on {} ×{} ({} seeds, {} s)",
+        "{} {what} search on {} ×{} ({} seeds, {} s)",
         rule.name(),
         inputs.day,
         inputs.scale,
@@ -81,7 +114,7 @@ pub fn tune(args: &TuneArgs, rule: ThresholdRule) -> Result<()> {
     )?;
     outln!(
         "{:>8} {:>16} {:>10} {:>12}",
-        "T (veh)",
+        label,
         "delay (s/veh)",
         "queue",
         "mean green"
@@ -89,7 +122,7 @@ pub fn tune(args: &TuneArgs, rule: ThresholdRule) -> Result<()> {
     for r in &rows {
         outln!(
             "{:>8} {:>9.2} ± {:<5.2} {:>10.2} {:>12.2}",
-            r.threshold_veh,
+            r.value,
             r.delay_s_per_veh,
             r.delay_std,
             r.queue_veh,
@@ -100,15 +133,33 @@ pub fn tune(args: &TuneArgs, rule: ThresholdRule) -> Result<()> {
         .iter()
         .min_by(|a, b| a.delay_s_per_veh.total_cmp(&b.delay_s_per_veh))
         .expect("non-empty grid");
+    let name = match rule {
+        ThresholdRule::GapActuated => "max gap",
+        _ => "T",
+    };
     outln!(
-        "best T = {} (delay {:.2} s/veh)",
-        best.threshold_veh,
+        "best {name} = {} (delay {:.2} s/veh)",
+        best.value,
         best.delay_s_per_veh
     )?;
     if let Some(p) = &args.out {
         let mut w = csv::Writer::from_writer(Vec::new());
+        w.write_record([
+            rule.parameter(),
+            "delay_s_per_veh",
+            "delay_std",
+            "queue_veh",
+            "mean_green_s",
+        ])?;
         for r in &rows {
-            w.serialize(r)?;
+            // csv's own float format, as the rows were always written
+            w.serialize((
+                r.value,
+                r.delay_s_per_veh,
+                r.delay_std,
+                r.queue_veh,
+                r.mean_green_s,
+            ))?;
         }
         let provenance = provenance(
             &format!("tune-{}", rule.name()),
