@@ -484,3 +484,41 @@ fn tune_gap_actuated_tables_the_runs_simulate_gives() {
     assert!(green(0) < green(1) && green(1) < green(2));
     assert!(out.contains("best max gap = "), "{out}");
 }
+
+#[test]
+fn lookahead_beats_its_base_on_both_backends() {
+    // four hours from midnight at ×1.3; the lookahead's twin is native on either backend
+    let delay = |controller: &str, backend: &str| {
+        metrics(&[
+            "simulate",
+            "--controller",
+            controller,
+            "--max-gap",
+            "2",
+            "--day",
+            "weekday",
+            "--scale",
+            "1.3",
+            "--horizon",
+            "14400",
+            "--backend",
+            backend,
+            "--format",
+            "json",
+        ])["delay_s_per_veh"]
+            .as_f64()
+            .unwrap()
+    };
+    for backend in ["native", "sumo"] {
+        let (base, lookahead) = (delay("gap-actuated", backend), delay("lookahead", backend));
+        assert!(
+            lookahead < 0.95 * base,
+            "{backend}: lookahead {lookahead} vs gap-actuated {base} s/veh"
+        );
+    }
+    // the same run twice: the same decisions
+    assert_eq!(delay("lookahead", "native"), delay("lookahead", "native"));
+    let (code, _, err) = greentime(&["simulate", "--controller", "gap-actuated", "--futures", "3"]);
+    assert_ne!(code, 0, "{err}");
+    assert!(err.contains("--futures"), "{err}");
+}
