@@ -258,11 +258,9 @@ impl ControllerArgs {
                         "--controller policy needs --policy DIR (a directory written by `greentime train`)"
                     );
                 };
-                let (policy, _) = greentime_study::evaluate::load_policy(dir, inputs)?;
-                Ok(Box::new(greentime_study::PolicyController {
-                    policy,
-                    name: "ppo".into(),
-                }))
+                Ok(Box::new(greentime_study::evaluate::load_controller(
+                    dir, inputs, "ppo",
+                )?))
             }
             ControllerKind::Lookahead => {
                 if self.lookahead_step == 0 {

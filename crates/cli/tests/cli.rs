@@ -522,3 +522,66 @@ fn lookahead_beats_its_base_on_both_backends() {
     assert_ne!(code, 0, "{err}");
     assert!(err.contains("--futures"), "{err}");
 }
+
+#[test]
+fn extend_policy_warm_started_from_gap_actuation_decides_like_it() {
+    let dir = tempfile::tempdir().unwrap();
+    let policy = dir.path().join("extend");
+    let case = ["--day", "weekday", "--scale", "1.3", "--horizon", "21600"];
+    let mut train = vec![
+        "train",
+        "--action",
+        "extend",
+        "--imitate",
+        "gap-actuated",
+        "--imitate-days",
+        "4",
+        "--imitate-epochs",
+        "30",
+        "--timesteps",
+        "256",
+        "--n-steps",
+        "256",
+        "--batch-size",
+        "64",
+        "--learning-rate",
+        "1e-6",
+        "--log-std-init",
+        "-3",
+        "--out",
+    ];
+    train.push(policy.to_str().unwrap());
+    train.extend(case);
+    let (code, _, err) = greentime(&train);
+    assert_eq!(code, 0, "{err}");
+    let manifest: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(policy.join("manifest.json")).unwrap())
+            .unwrap();
+    assert_eq!(
+        manifest["metadata"]["action_mode"],
+        serde_json::json!({"extend": {"decision_interval_s": 1}})
+    );
+    // the clone (PPO barely moved it) delays traffic as its teacher does
+    let mut sim = vec!["simulate", "--seed", "0", "--format", "json"];
+    sim.extend(case);
+    let with = |extra: &[&str]| {
+        let mut a = sim.clone();
+        a.extend(extra);
+        metrics(&a)["delay_s_per_veh"].as_f64().unwrap()
+    };
+    let cloned = with(&[
+        "--controller",
+        "policy",
+        "--policy",
+        policy.to_str().unwrap(),
+    ]);
+    let teacher = with(&["--controller", "gap-actuated", "--max-gap", "2"]);
+    assert!(
+        (cloned / teacher - 1.0).abs() < 0.03,
+        "cloned policy {cloned} vs gap-actuated {teacher} s/veh"
+    );
+    // imitation is the extend task's
+    let (code, _, err) = greentime(&["train", "--imitate", "gap-actuated", "--out", "x"]);
+    assert_ne!(code, 0);
+    assert!(err.contains("--action extend"), "{err}");
+}

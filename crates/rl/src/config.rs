@@ -119,6 +119,12 @@ impl PpoConfig {
                 self.learning_rate
             ));
         }
+        if !(self.log_std_init.is_finite() && (-20.0..=2.0).contains(&self.log_std_init)) {
+            return bad(format!(
+                "log_std_init must be a finite value in [-20, 2], got {}",
+                self.log_std_init
+            ));
+        }
         if self.n_steps == 0 || self.batch_size == 0 || self.n_epochs == 0 || self.n_envs == 0 {
             return bad("n_steps, batch_size, n_epochs and n_envs must be >= 1".into());
         }

@@ -3,7 +3,6 @@
 use std::path::{Path, PathBuf};
 
 use anyhow::{Context, Result};
-use greentime_control::mdp::observation_dim;
 use greentime_control::{Actuated, Controller, DayRun, FixedTime, GapActuated, MaxPressure};
 use greentime_rl::{Manifest, Policy};
 use greentime_simulator::{Metric, Metrics};
@@ -11,14 +10,20 @@ use indicatif::ProgressBar;
 use serde::Serialize;
 use serde_json::{Map, Value};
 
-use crate::policy_controller::PolicyController;
+use crate::policy_controller::{ActionMode, PolicyController};
 use crate::run::{Backend, Inputs, mean_std, run_on};
 
 /// Loads a policy for `inputs`' scenario: the observation layout must fit, and the manifest
 /// must name the same scenario (its fingerprint) or the load fails with the reason.
 pub fn load_policy(dir: &Path, inputs: &Inputs) -> Result<(Policy, Manifest)> {
     let s = &inputs.scenario;
-    let dim = observation_dim(s.controlled_lanes.len(), s.signal.phases.len());
+    let action = greentime_rl::read_manifest(dir)
+        .ok()
+        .map(|m| ActionMode::of_metadata(&m.metadata))
+        .transpose()
+        .with_context(|| format!("cannot load the policy in {}", dir.display()))?
+        .unwrap_or_default();
+    let dim = action.obs_dim(s);
     let (policy, manifest) = Policy::load(dir, Some(dim))
         .with_context(|| format!("cannot load the policy in {}", dir.display()))?;
     if let Some(fp) = manifest
@@ -40,6 +45,16 @@ pub fn load_policy(dir: &Path, inputs: &Inputs) -> Result<(Policy, Manifest)> {
         );
     }
     Ok((policy, manifest))
+}
+
+/// Loads a policy as a controller named `name`, in the action mode it was trained for.
+pub fn load_controller(dir: &Path, inputs: &Inputs, name: &str) -> Result<PolicyController> {
+    let (policy, manifest) = load_policy(dir, inputs)?;
+    Ok(PolicyController {
+        policy,
+        name: name.into(),
+        action: ActionMode::of_metadata(&manifest.metadata)?,
+    })
 }
 
 /// The metrics of one controller over the seeds.
@@ -92,7 +107,7 @@ pub const ACTUATED: &str = "actuated";
 
 /// Runs `policy` (if any), fixed-time and actuated on `seeds`, runs in parallel.
 pub fn evaluate(
-    policy: Option<(&Policy, &str)>,
+    policy: Option<&PolicyController>,
     inputs: &Inputs,
     seeds: &[u64],
     backend: Backend,
@@ -101,16 +116,11 @@ pub fn evaluate(
 ) -> Result<Vec<ControllerRuns>> {
     let green_s = f64::from(inputs.scenario.signal.fixed_green_s);
     let mut controllers: Vec<NamedController> = Vec::new();
-    if let Some((policy, name)) = policy {
-        let (policy, name) = (policy.clone(), name.to_string());
+    if let Some(policy) = policy {
+        let policy = policy.clone();
         controllers.push((
-            name.clone(),
-            Box::new(move || {
-                Box::new(PolicyController {
-                    policy: policy.clone(),
-                    name: name.clone(),
-                })
-            }),
+            policy.name.clone(),
+            Box::new(move || Box::new(policy.clone())),
         ));
     }
     controllers.push((

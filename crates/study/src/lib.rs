@@ -18,7 +18,6 @@
 
 pub mod evaluate;
 pub mod experiments;
-pub mod extend;
 pub mod figures;
 pub mod lookahead;
 pub mod output;
@@ -28,6 +27,7 @@ pub mod report;
 pub mod reproduce;
 pub mod run;
 pub mod saturation;
+pub mod teacher;
 pub mod traffic_env;
 pub mod train;
 pub mod train_log;

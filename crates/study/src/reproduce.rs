@@ -14,6 +14,7 @@ use indicatif::{ProgressBar, ProgressStyle};
 use rayon::prelude::*;
 use serde_json::{Value, json};
 
+use crate::PolicyController;
 use crate::evaluate::{
     ControllerRuns, NamedController, ThresholdRule, best_threshold, evaluate, evaluate_controllers,
     grid_search, load_policy, mean_of,
@@ -145,6 +146,8 @@ fn train_all(
                     },
                     preset: job.preset,
                     form: job.form,
+                    action: Default::default(),
+                    imitate: None,
                     ppo: PpoConfig {
                         total_timesteps: s.timesteps,
                         n_steps: s.n_steps,
@@ -251,7 +254,7 @@ pub fn run_study(spec: &ReproduceSpec) -> Result<Study> {
             p.1, inputs.day, inputs.scale, seeds
         ));
         let r = evaluate(
-            Some(p),
+            Some(&PolicyController::duration(p.0.clone(), p.1)),
             inputs,
             seeds,
             backend,
@@ -280,7 +283,7 @@ pub fn run_study(spec: &ReproduceSpec) -> Result<Study> {
             for inputs in cases {
                 let p = load_policy(dir, inputs)?.0;
                 let runs = evaluate(
-                    Some((&p, name)),
+                    Some(&PolicyController::duration(p, name)),
                     inputs,
                     seeds,
                     spec.backend,

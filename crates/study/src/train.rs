@@ -11,9 +11,12 @@ use greentime_rl::{
 use indicatif::{ProgressBar, ProgressStyle};
 use serde::Serialize;
 
+use crate::policy_controller::ActionMode;
 use crate::run::Inputs;
+use crate::teacher::{Imitation, teacher_decisions};
 use crate::traffic_env::TrafficEnv;
 use crate::train_log::{LOG_FILE, TrainLogRow};
+use greentime_control::mdp::SignalTask;
 
 /// Everything a training run needs.
 #[derive(Debug, Clone)]
@@ -26,6 +29,10 @@ pub struct TrainSpec {
     pub form: RewardForm,
     /// The PPO hyperparameters.
     pub ppo: PpoConfig,
+    /// What the policy's action decides.
+    pub action: ActionMode,
+    /// A warm start by behaviour cloning before PPO (extend task only).
+    pub imitate: Option<Imitation>,
     /// The policy directory (weights, manifest, logs; checkpoints under `checkpoints/`).
     pub out: PathBuf,
     /// Checkpoint every this many steps (0: only at the end).
@@ -55,7 +62,7 @@ pub struct TrainOutcome {
 /// The manifest metadata that ties a policy to its scenario, data and reward.
 pub fn metadata(spec: &TrainSpec) -> serde_json::Value {
     let s = &spec.inputs.scenario;
-    serde_json::json!({
+    let mut meta = serde_json::json!({
         "greentime_version": env!("CARGO_PKG_VERSION"),
         "scenario": s.name,
         "scenario_fingerprint": s.fingerprint(),
@@ -74,7 +81,27 @@ pub fn metadata(spec: &TrainSpec) -> serde_json::Value {
             s.signal.phases.len()
         ),
         "action": "one value in [-1, 1] mapped linearly to the green in [min_green_s, max_green_s]",
-    })
+    });
+    if let ActionMode::Extend { .. } = spec.action {
+        // the study's task's manifests stay as they were: no action_mode means duration
+        meta["action_mode"] = serde_json::to_value(spec.action).expect("serialisable");
+        meta["observation"] = format!(
+            "{} lanes x (halting veh, moving veh, seconds since the upstream detector saw a vehicle, capped at {} s) in link order {:?}; served lanes' halting, moving and shortest detector gap; the other lanes' halting; phase one-hot ({}); seconds into the green",
+            s.controlled_lanes.len(),
+            greentime_control::extend_mdp::GAP_CAP_S,
+            s.controlled_lane_ids(),
+            s.signal.phases.len()
+        )
+        .into();
+        meta["action"] =
+            "one value: hold the green (positive) or end it, after its minimum and up to its maximum"
+                .into();
+        meta["reward"] = "minus the network's halting vehicle-seconds over the step, per controlled lane; discount per second".into();
+        if let Some(imitation) = &spec.imitate {
+            meta["imitation"] = serde_json::to_value(imitation).expect("serialisable");
+        }
+    }
+    meta
 }
 
 /// Writes the per-rollout CSV log and drives the progress bar.
@@ -134,11 +161,34 @@ pub fn train(spec: &TrainSpec) -> Result<TrainOutcome> {
         anyhow::bail!("total_timesteps is 0: nothing would be trained");
     }
     spec.inputs.check()?;
+    if spec.imitate.is_some() && spec.action == ActionMode::Duration {
+        anyhow::bail!(
+            "imitation warm-starts the extend task (a teacher's hold-or-end decisions); train with the extend action mode"
+        );
+    }
     crate::output::OutputDir::prepare(&spec.out, &[LOG_FILE, "timing.json"])?;
     let reward = RewardConfig::preset(spec.preset, spec.form);
-    let envs: Vec<TrafficEnv> = (0..spec.ppo.n_envs)
-        .map(|_| TrafficEnv::new(&spec.inputs, reward))
-        .collect();
+    let n = spec.ppo.n_envs;
+    match spec.action {
+        ActionMode::Duration => train_on(
+            spec,
+            (0..n)
+                .map(|_| TrafficEnv::new(&spec.inputs, reward))
+                .collect(),
+        ),
+        ActionMode::Extend {
+            decision_interval_s,
+        } => train_on(
+            spec,
+            (0..n)
+                .map(|_| TrafficEnv::extend(&spec.inputs, decision_interval_s))
+                .collect(),
+        ),
+    }
+}
+
+/// [`train`] on the task's environments.
+fn train_on<T: SignalTask>(spec: &TrainSpec, envs: Vec<TrafficEnv<T>>) -> Result<TrainOutcome> {
     let mut venv = VecEnv::new(envs, spec.ppo.seed)?;
     let obs_dim = venv.obs_dim();
     let checkpoints = spec.out.join("checkpoints");
@@ -154,7 +204,14 @@ pub fn train(spec: &TrainSpec) -> Result<TrainOutcome> {
             p.set_total_timesteps(spec.ppo.total_timesteps);
             p
         }
-        None => Ppo::new(spec.ppo.clone(), obs_dim)?,
+        None => {
+            let mut ppo = Ppo::new(spec.ppo.clone(), obs_dim)?;
+            if let Some(imitation) = &spec.imitate {
+                let (obs, actions) = teacher_decisions(&spec.inputs, imitation)?;
+                ppo.imitate(&obs, &actions, imitation.config())?;
+            }
+            ppo
+        }
     };
     let log_path = spec.out.join(LOG_FILE);
     let file = std::fs::OpenOptions::new()

@@ -19,6 +19,8 @@ fn spec(
         inputs: inputs.clone(),
         preset: RewardPreset::Full,
         form,
+        action: Default::default(),
+        imitate: None,
         ppo: PpoConfig {
             total_timesteps: steps,
             n_steps,
@@ -55,7 +57,7 @@ fn short_training_beats_the_untrained_policy() {
     let delay = |dir: &std::path::Path| {
         let (p, _) = load_policy(dir, &inputs).unwrap();
         let runs = evaluate(
-            Some((&p, "policy")),
+            Some(&greentime_study::PolicyController::duration(p, "policy")),
             &inputs,
             &seeds,
             Backend::Native,

@@ -6,8 +6,10 @@ use std::path::PathBuf;
 use anyhow::Result;
 use clap::Args;
 use greentime_simulator::Metric;
+use greentime_study::PolicyController;
 use greentime_study::evaluate::{evaluate, load_policy, summary};
 use greentime_study::output::{OutputDir, provenance};
+use greentime_study::policy_controller::ActionMode;
 
 use crate::args::{BackendArgs, Format};
 use crate::inputs::{ScenarioArgs, parse_seeds};
@@ -43,6 +45,11 @@ pub fn evaluate_cmd(args: &EvaluateArgs) -> Result<()> {
     }
     let inputs = args.inputs.load()?;
     let (policy, manifest) = load_policy(&args.policy, &inputs)?;
+    let policy = PolicyController {
+        policy,
+        name: "policy".into(),
+        action: ActionMode::of_metadata(&manifest.metadata)?,
+    };
     let out = args
         .out
         .as_deref()
@@ -50,7 +57,7 @@ pub fn evaluate_cmd(args: &EvaluateArgs) -> Result<()> {
         .transpose()?;
     let b = &args.backend;
     let results = evaluate(
-        Some((&policy, "policy")),
+        Some(&policy),
         &inputs,
         &args.seeds,
         b.backend,

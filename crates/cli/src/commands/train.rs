@@ -7,6 +7,8 @@ use clap::{Args, ValueEnum};
 use greentime_control::mdp::{RewardForm, RewardPreset};
 use greentime_rl::PpoConfig;
 use greentime_simulator::Metric;
+use greentime_study::policy_controller::ActionMode;
+use greentime_study::teacher::Imitation;
 use greentime_study::train::{TrainSpec, train};
 
 use crate::inputs::ScenarioArgs;
@@ -17,6 +19,20 @@ pub enum PresetArg {
     NoWaiting,
     NoQueue,
     None,
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
+pub enum ActionArg {
+    /// The green's duration at its start (the study's task).
+    Duration,
+    /// After the minimum green, hold or end it every `--decision-interval` seconds.
+    Extend,
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
+pub enum TeacherArg {
+    /// Gap-based actuation with `--imitate-max-gap`.
+    GapActuated,
 }
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
@@ -40,6 +56,26 @@ pub struct TrainArgs {
     pub reward: PresetArg,
     #[arg(long, value_enum, default_value = "study")]
     pub reward_form: FormArg,
+    /// What the policy decides: each green's duration (the study), or hold-or-end after the
+    /// minimum (the extend task, whose reward is the network's halting; --reward and
+    /// --reward-form are the duration task's).
+    #[arg(long, value_enum, default_value = "duration")]
+    pub action: ActionArg,
+    /// The extend task: seconds between hold-or-end decisions.
+    #[arg(long, default_value_t = 1, value_parser = crate::inputs::parse_u32, allow_hyphen_values = true)]
+    pub decision_interval: u32,
+    /// The extend task: warm-start by cloning a teacher's decisions before PPO.
+    #[arg(long, value_enum)]
+    pub imitate: Option<TeacherArg>,
+    /// The teacher's max gap, s (the tuned value on the default weekday: tune-gap-actuated).
+    #[arg(long, default_value_t = 2.0, allow_negative_numbers = true)]
+    pub imitate_max_gap: f64,
+    /// Days the teacher runs for the warm start.
+    #[arg(long, default_value_t = 3, value_parser = crate::inputs::parse_u32, allow_hyphen_values = true)]
+    pub imitate_days: u32,
+    /// Passes over the teacher's decisions.
+    #[arg(long, default_value_t = 20, value_parser = crate::inputs::parse_usize, allow_hyphen_values = true)]
+    pub imitate_epochs: usize,
     #[arg(long, default_value_t = PpoConfig::default().seed, value_parser = crate::inputs::parse_seed, allow_hyphen_values = true)]
     pub seed: u64,
     #[arg(long, default_value_t = PpoConfig::default().total_timesteps, value_parser = crate::inputs::parse_u64, allow_hyphen_values = true)]
@@ -66,6 +102,10 @@ pub struct TrainArgs {
     pub vf_coef: f64,
     #[arg(long, default_value_t = PpoConfig::default().max_grad_norm, allow_negative_numbers = true)]
     pub max_grad_norm: f64,
+    /// Initial log standard deviation of the Gaussian policy (lower: less exploration, e.g.
+    /// after a warm start).
+    #[arg(long, default_value_t = PpoConfig::default().log_std_init, allow_negative_numbers = true)]
+    pub log_std_init: f64,
     /// Running observation normalisation (VecNormalize), saved with the policy.
     #[arg(long, default_value_t = true, action = clap::ArgAction::Set)]
     pub normalize_obs: bool,
@@ -100,6 +140,7 @@ impl TrainArgs {
             ent_coef: self.ent_coef,
             vf_coef: self.vf_coef,
             max_grad_norm: self.max_grad_norm,
+            log_std_init: self.log_std_init,
             total_timesteps: self.timesteps,
             seed: self.seed,
             n_envs: self.n_envs,
@@ -117,11 +158,48 @@ impl TrainArgs {
             FormArg::Study => RewardForm::Study,
             FormArg::PerSecond => RewardForm::PerSecond,
         };
+        let action = match self.action {
+            ActionArg::Duration => ActionMode::Duration,
+            ActionArg::Extend => {
+                if self.decision_interval == 0 {
+                    anyhow::bail!(
+                        "--decision-interval: 0 s; give 1 or more seconds between decisions"
+                    );
+                }
+                ActionMode::Extend {
+                    decision_interval_s: self.decision_interval,
+                }
+            }
+        };
+        let imitate = match self.imitate {
+            None => None,
+            Some(_) if action == ActionMode::Duration => {
+                anyhow::bail!("--imitate warm-starts the extend task; add --action extend")
+            }
+            Some(TeacherArg::GapActuated) => {
+                if !(self.imitate_max_gap.is_finite() && self.imitate_max_gap > 0.0) {
+                    anyhow::bail!(
+                        "--imitate-max-gap: {} is not a positive number of seconds",
+                        self.imitate_max_gap
+                    );
+                }
+                if self.imitate_days == 0 || self.imitate_epochs == 0 {
+                    anyhow::bail!("--imitate-days and --imitate-epochs must be at least 1");
+                }
+                Some(Imitation {
+                    max_gap_s: self.imitate_max_gap,
+                    days: self.imitate_days,
+                    epochs: self.imitate_epochs,
+                })
+            }
+        };
         Ok(TrainSpec {
             inputs,
             preset,
             form,
             ppo,
+            action,
+            imitate,
             out: self.out.clone(),
             checkpoint_every: self.checkpoint_every,
             resume: self.resume,
