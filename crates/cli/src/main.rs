@@ -14,8 +14,8 @@ mod inputs;
 
 use clap::{Parser, Subcommand};
 use commands::{
-    bench, evaluate, export_sumo, learning_curve, reproduce, saturation_flow, scenario, simulate,
-    train, tune, validate,
+    bench, evaluate, export_sumo, learning_curve, reproduce, saturation_flow, scenario, select,
+    simulate, train, tune, validate,
 };
 use greentime_study::evaluate::ThresholdRule;
 
@@ -47,6 +47,8 @@ enum Command {
     Train(train::TrainArgs),
     /// Evaluate a trained policy next to fixed-time and actuated on the same seeds.
     Evaluate(evaluate::EvaluateArgs),
+    /// Pick the checkpoint with the least delay on validation seeds, over training runs.
+    Select(select::SelectArgs),
     /// Plot training logs (episode delay vs steps) as SVG.
     LearningCurve(learning_curve::CurveArgs),
     /// Native engine vs SUMO: every case, several seeds, a table with PASS/FAIL.
@@ -78,6 +80,7 @@ fn main() {
         Command::Reproduce(a) => reproduce::reproduce_cmd(&a),
         Command::Evaluate(a) => evaluate::evaluate_cmd(&a),
         Command::LearningCurve(a) => learning_curve::curve_cmd(&a),
+        Command::Select(a) => select::select_cmd(&a),
     };
     if let Err(e) = result {
         out::error(&e);

@@ -27,6 +27,7 @@ pub mod report;
 pub mod reproduce;
 pub mod run;
 pub mod saturation;
+pub mod select;
 pub mod teacher;
 pub mod traffic_env;
 pub mod train;

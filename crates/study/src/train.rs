@@ -57,6 +57,8 @@ pub struct TrainOutcome {
     /// The trained policy as it is in memory (what `out` holds once loaded).
     #[serde(skip)]
     pub policy: Policy,
+    /// What the run should warn its user about (e.g. the training delay worsened).
+    pub warnings: Vec<String>,
 }
 
 /// The manifest metadata that ties a policy to its scenario, data and reward.
@@ -259,7 +261,19 @@ fn train_on<T: SignalTask>(spec: &TrainSpec, envs: Vec<TrafficEnv<T>>) -> Result
         checkpoints.join(format!("step-{:012}", ppo.num_timesteps())),
         meta,
     )?;
+    let delays: Vec<(u64, f64)> = result
+        .logs
+        .iter()
+        .filter_map(|l| {
+            let d = l
+                .extra
+                .iter()
+                .find(|(k, _)| k == greentime_simulator::Metric::DelaySPerVeh.name())?;
+            Some((l.num_timesteps, d.1))
+        })
+        .collect();
     let outcome = TrainOutcome {
+        warnings: worsening(&delays).into_iter().collect(),
         out: spec.out.clone(),
         logs: result.logs,
         timing: result.timing,
@@ -271,4 +285,59 @@ fn train_on<T: SignalTask>(spec: &TrainSpec, envs: Vec<TrafficEnv<T>>) -> Result
         serde_json::to_string_pretty(&outcome.timing)?.as_bytes(),
     )?;
     Ok(outcome)
+}
+
+/// Episodes averaged for [`worsening`]'s moving average.
+pub const WORSENING_WINDOW: usize = 5;
+/// How much worse than its best the moving average may end before [`worsening`] warns.
+pub const WORSENING_TOLERANCE: f64 = 0.05;
+
+/// A warning when the training episodes' delay (moving average over [`WORSENING_WINDOW`]
+/// rollouts with episodes) ends more than [`WORSENING_TOLERANCE`] above the best it reached:
+/// PPO can improve and then collapse with nothing in its losses showing it.
+/// `delays`: (steps, mean episode delay) of each rollout that finished episodes.
+pub fn worsening(delays: &[(u64, f64)]) -> Option<String> {
+    if delays.len() < 2 * WORSENING_WINDOW {
+        return None;
+    }
+    let averages: Vec<(u64, f64)> = delays
+        .windows(WORSENING_WINDOW)
+        .map(|w| {
+            let mean = w.iter().map(|(_, d)| d).sum::<f64>() / w.len() as f64;
+            (w[w.len() - 1].0, mean)
+        })
+        .collect();
+    let &(best_steps, best) = averages
+        .iter()
+        .min_by(|a, b| a.1.total_cmp(&b.1))
+        .expect("non-empty");
+    let &(last_steps, last) = averages.last().expect("non-empty");
+    (last > best * (1.0 + WORSENING_TOLERANCE)).then(|| {
+        format!(
+            "the training delay worsened: {last:.2} s/veh at {last_steps} steps against {best:.2} at {best_steps} (moving averages over {WORSENING_WINDOW} rollouts); the last policy may not be the best — pick a checkpoint with `greentime select`"
+        )
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn worsening_warns_when_the_end_is_worse_than_the_best() {
+        // improves from 40 to 26.5, then collapses to 35
+        let mut d: Vec<(u64, f64)> = (0..10).map(|i| (i * 100, 40.0 - 1.5 * i as f64)).collect();
+        assert!(worsening(&d).is_none(), "still improving");
+        d.extend((10..20).map(|i| (i * 100, 35.0)));
+        let w = worsening(&d).expect("a warning");
+        assert!(w.contains("35.00 s/veh at 1900 steps"), "{w}");
+        // the least moving average is the window ending at step 900:
+        // (32.5 + 31 + 29.5 + 28 + 26.5) / 5 = 29.5
+        assert!(w.contains("against 29.50 at 900"), "{w}");
+        // within the tolerance: no warning
+        let flat: Vec<(u64, f64)> = (0..12).map(|i| (i, 30.0 + (i % 2) as f64)).collect();
+        assert!(worsening(&flat).is_none());
+        // too few rollouts to tell
+        assert!(worsening(&d[..9]).is_none());
+    }
 }

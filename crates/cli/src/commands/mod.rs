@@ -7,6 +7,7 @@ pub mod learning_curve;
 pub mod reproduce;
 pub mod saturation_flow;
 pub mod scenario;
+pub mod select;
 pub mod simulate;
 pub mod train;
 pub mod tune;

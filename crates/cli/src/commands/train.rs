@@ -12,6 +12,7 @@ use greentime_study::teacher::Imitation;
 use greentime_study::train::{TrainSpec, train};
 
 use crate::inputs::ScenarioArgs;
+use crate::out;
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
 pub enum PresetArg {
@@ -211,6 +212,9 @@ impl TrainArgs {
 pub fn train_cmd(args: &TrainArgs) -> Result<()> {
     let spec = args.spec()?;
     let outcome = train(&spec)?;
+    for w in &outcome.warnings {
+        out::warn(w);
+    }
     let t = outcome.timing;
     let last = outcome.logs.iter().rev().find_map(|l| {
         l.extra
