@@ -585,3 +585,55 @@ fn extend_policy_warm_started_from_gap_actuation_decides_like_it() {
     assert_ne!(code, 0);
     assert!(err.contains("--action extend"), "{err}");
 }
+
+#[test]
+fn evaluate_with_every_baseline_tunes_them_and_shows_the_floor() {
+    let (code, out, err) = greentime(&[
+        "evaluate",
+        "--policy",
+        concat!(
+            env!("CARGO_MANIFEST_DIR"),
+            "/../../policies/weekday-per-second"
+        ),
+        "--baselines",
+        "all",
+        "--horizon",
+        "3600",
+        "--seeds",
+        "0",
+        "--format",
+        "json",
+    ]);
+    assert_eq!(code, 0, "{err}");
+    let v: serde_json::Value = serde_json::from_str(&out).unwrap();
+    let names: Vec<&String> = v.as_object().unwrap().keys().collect();
+    assert_eq!(names.len(), 9, "{names:?}");
+    let find = |prefix: &str| {
+        let (_, m) = v
+            .as_object()
+            .unwrap()
+            .iter()
+            .find(|(k, _)| k.starts_with(prefix))
+            .unwrap_or_else(|| panic!("no {prefix} in {names:?}"));
+        assert!(m["delay_s_per_veh_std"].is_number(), "{m}");
+        m["delay_s_per_veh"].as_f64().unwrap()
+    };
+    let floor = find("floor (lookahead-clairvoyant)");
+    let gap = find("gap-actuated (max gap ");
+    for name in [
+        "policy",
+        "fixed",
+        "actuated",
+        "actuated (T = ",
+        "webster",
+        "max-pressure (T = ",
+        "lookahead-sampled",
+    ] {
+        let d = find(name);
+        assert!(floor < d, "the floor {floor} is not below {name} {d}");
+    }
+    assert!(
+        floor < 0.9 * gap,
+        "floor {floor} vs tuned gap-actuated {gap}"
+    );
+}

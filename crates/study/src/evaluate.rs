@@ -120,22 +120,31 @@ pub fn evaluate(
         let policy = policy.clone();
         controllers.push((
             policy.name.clone(),
-            Box::new(move || Box::new(policy.clone())),
+            any_seed(move || Box::new(policy.clone())),
         ));
     }
     controllers.push((
         FIXED.into(),
-        Box::new(move || Box::new(FixedTime { green_s })),
+        any_seed(move || Box::new(FixedTime { green_s })),
     ));
     controllers.push((
         ACTUATED.into(),
-        Box::new(move || Box::new(Actuated { threshold_veh })),
+        any_seed(move || Box::new(Actuated { threshold_veh })),
     ));
     evaluate_controllers(&controllers, inputs, seeds, backend, sumo_bin, None)
 }
 
 /// A controller to evaluate: its table name and how to build a fresh one per run.
-pub type NamedController = (String, Box<dyn Fn() -> Box<dyn Controller> + Sync>);
+/// The factory is given the run's seed (a lookahead's twin is built for it).
+pub type NamedController = (String, ControllerFactory);
+
+/// Builds a fresh controller for the run with a given seed.
+pub type ControllerFactory = Box<dyn Fn(u64) -> Result<Box<dyn Controller>> + Sync>;
+
+/// A factory for a controller that is the same whatever the seed.
+pub fn any_seed(make: impl Fn() -> Box<dyn Controller> + Sync + 'static) -> ControllerFactory {
+    Box::new(move |_| Ok(make()))
+}
 
 /// Runs each of `controllers` on every seed on `backend`, in parallel across the cores,
 /// advancing `progress` by one per run.
@@ -163,7 +172,7 @@ pub fn evaluate_controllers(
                     backend,
                     sumo_bin.map(PathBuf::as_path),
                     inputs,
-                    make().as_mut(),
+                    make(seed)?.as_mut(),
                     seed,
                 )
                 .with_context(|| format!("{name} seed {seed} on {backend}"))?;
@@ -243,7 +252,7 @@ pub fn grid_search(
 ) -> Result<Vec<ControllerRuns>> {
     let controllers: Vec<NamedController> = grid
         .iter()
-        .map(|&t| -> NamedController { (t.to_string(), Box::new(move || rule.controller(t))) })
+        .map(|&t| -> NamedController { (t.to_string(), any_seed(move || rule.controller(t))) })
         .collect();
     evaluate_controllers(&controllers, inputs, seeds, Backend::Native, None, progress)
 }

@@ -16,6 +16,7 @@
 
 #![warn(missing_docs)]
 
+pub mod baselines;
 pub mod evaluate;
 pub mod experiments;
 pub mod figures;

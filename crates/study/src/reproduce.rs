@@ -16,8 +16,8 @@ use serde_json::{Value, json};
 
 use crate::PolicyController;
 use crate::evaluate::{
-    ControllerRuns, NamedController, ThresholdRule, best_threshold, evaluate, evaluate_controllers,
-    grid_search, load_policy, mean_of,
+    ControllerRuns, NamedController, ThresholdRule, any_seed, best_threshold, evaluate,
+    evaluate_controllers, grid_search, load_policy, mean_of,
 };
 use crate::experiments::{
     Ablation, AblationRow, CaseRuns, PublishedCase, Row, Settings, Spread, Study, SumoCase,
@@ -496,7 +496,7 @@ fn classical_baselines(
     Ok(vec![
         (
             format!("actuated (T = {actuated_t} tuned)"),
-            Box::new(move || {
+            any_seed(move || {
                 Box::new(Actuated {
                     threshold_veh: actuated_t,
                 })
@@ -504,11 +504,11 @@ fn classical_baselines(
         ),
         (
             "webster".into(),
-            Box::new(move || Box::new(webster.clone())),
+            any_seed(move || Box::new(webster.clone())),
         ),
         (
             format!("max-pressure (T = {pressure_t} tuned)"),
-            Box::new(move || {
+            any_seed(move || {
                 Box::new(MaxPressure {
                     threshold_veh: pressure_t,
                 })
@@ -516,7 +516,7 @@ fn classical_baselines(
         ),
         (
             "gap-actuated".into(),
-            Box::new(|| Box::new(GapActuated::default())),
+            any_seed(|| Box::new(GapActuated::default())),
         ),
     ])
 }

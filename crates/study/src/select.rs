@@ -9,7 +9,7 @@ use anyhow::{Context, Result};
 use greentime_control::Controller;
 use serde::Serialize;
 
-use crate::evaluate::{NamedController, evaluate_controllers, load_controller};
+use crate::evaluate::{NamedController, any_seed, evaluate_controllers, load_controller};
 use crate::run::{Backend, Inputs, mean_std};
 
 /// Checkpoints of a training run: `dir/checkpoints/step-N` in step order.
@@ -96,7 +96,7 @@ pub fn select(
         let c = load_controller(dir, inputs, "candidate")?;
         controllers.push((
             dir.display().to_string(),
-            Box::new(move || Box::new(c.clone()) as Box<dyn Controller>),
+            any_seed(move || Box::new(c.clone()) as Box<dyn Controller>),
         ));
     }
     let results = evaluate_controllers(

@@ -1,4 +1,5 @@
-//! `evaluate`: a trained policy next to fixed-time and actuated on the same seeds.
+//! `evaluate`: a trained policy next to fixed-time and actuated on the same seeds, or next to
+//! every baseline (`--baselines all`).
 
 use std::fmt::Write as _;
 use std::path::PathBuf;
@@ -7,13 +8,26 @@ use anyhow::Result;
 use clap::Args;
 use greentime_simulator::Metric;
 use greentime_study::PolicyController;
-use greentime_study::evaluate::{evaluate, load_policy, summary};
+use greentime_study::baselines;
+use greentime_study::evaluate::{
+    NamedController, any_seed, evaluate, evaluate_controllers, load_policy, summary,
+};
 use greentime_study::output::{OutputDir, provenance};
 use greentime_study::policy_controller::ActionMode;
+use indicatif::{ProgressBar, ProgressStyle};
 
 use crate::args::{BackendArgs, Format};
 use crate::inputs::{ScenarioArgs, parse_seeds};
 use crate::out;
+
+/// Which baselines `evaluate` runs.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub enum BaselinesArg {
+    /// Fixed-time and actuated (the study's).
+    Study,
+    /// Every classical controller tuned, Webster, the lookaheads and the floor.
+    All,
+}
 
 #[derive(Debug, Clone, Args)]
 pub struct EvaluateArgs {
@@ -29,6 +43,12 @@ pub struct EvaluateArgs {
     /// Actuated baseline threshold T.
     #[arg(long, default_value_t = 50.0, allow_negative_numbers = true)]
     pub threshold: f64,
+    /// The baselines next to the policy: the study's (fixed-time and actuated with
+    /// --threshold), or all: every classical controller with its parameter tuned on the
+    /// average weekday (as the tune-* commands do), Webster's plans, the sampled lookahead and
+    /// the floor (the clairvoyant lookahead); the lookaheads take minutes per seed.
+    #[arg(long, value_enum, default_value = "study")]
+    pub baselines: BaselinesArg,
     #[arg(long, value_enum, default_value = "text")]
     pub format: Format,
     /// Also write evaluation.json and evaluation.csv here.
@@ -56,14 +76,52 @@ pub fn evaluate_cmd(args: &EvaluateArgs) -> Result<()> {
         .map(|d| OutputDir::prepare(d, &["evaluation.json", "evaluation.csv"]))
         .transpose()?;
     let b = &args.backend;
-    let results = evaluate(
-        Some(&policy),
-        &inputs,
-        &args.seeds,
-        b.backend,
-        b.sumo_bin.as_ref(),
-        args.threshold,
-    )?;
+    let mut tuned = None;
+    let results = match args.baselines {
+        BaselinesArg::Study => evaluate(
+            Some(&policy),
+            &inputs,
+            &args.seeds,
+            b.backend,
+            b.sumo_bin.as_ref(),
+            args.threshold,
+        )?,
+        BaselinesArg::All => {
+            let bar = ProgressBar::new(baselines::tuning_runs()).with_style(
+                ProgressStyle::with_template(
+                    "tuning the baselines [{bar:30}] {pos}/{len} runs · ETA {eta}",
+                )
+                .expect("valid template"),
+            );
+            let t = baselines::tune(&inputs, Some(&bar))?;
+            bar.finish_and_clear();
+            tuned = Some(t);
+            let mut controllers: Vec<NamedController> = vec![(
+                policy.name.clone(),
+                any_seed({
+                    let p = policy.clone();
+                    move || Box::new(p.clone())
+                }),
+            )];
+            controllers.extend(baselines::all(&inputs, t)?);
+            let bar = ProgressBar::new((controllers.len() * args.seeds.len()) as u64).with_style(
+                ProgressStyle::with_template(
+                    "evaluate [{bar:30}] {pos}/{len} runs · {elapsed} · ETA {eta}",
+                )
+                .expect("valid template"),
+            );
+            let r = evaluate_controllers(
+                &controllers,
+                &inputs,
+                &args.seeds,
+                b.backend,
+                b.sumo_bin.as_ref(),
+                Some(&bar),
+            )?;
+            bar.finish_and_clear();
+            r
+        }
+    };
     let mut json = serde_json::Map::new();
     for r in &results {
         json.insert(
@@ -79,8 +137,14 @@ pub fn evaluate_cmd(args: &EvaluateArgs) -> Result<()> {
         Metric::FuelGPerVeh,
         Metric::MeanGreenS,
     ];
+    let width = results
+        .iter()
+        .map(|r| r.controller.chars().count())
+        .max()
+        .unwrap_or(0)
+        .max(10);
     let mut table = format!(
-        "{} on {}, seeds {:?}, {} backend\n{:<10}",
+        "{} on {}, seeds {:?}, {} backend\n{:<width$}",
         args.policy.display(),
         inputs.demand_label(),
         args.seeds,
@@ -94,7 +158,7 @@ pub fn evaluate_cmd(args: &EvaluateArgs) -> Result<()> {
     let mut csv = String::from("controller,metric,mean,std\n");
     for r in &results {
         let s = summary(&r.runs);
-        let _ = write!(table, "{:<10}", r.controller);
+        let _ = write!(table, "{:<width$}", r.controller);
         for k in keys {
             let (m, sd) = (
                 s[k.name()].as_f64().unwrap_or(f64::NAN),
@@ -123,6 +187,10 @@ pub fn evaluate_cmd(args: &EvaluateArgs) -> Result<()> {
                 "seeds": args.seeds,
             }),
         );
+        let mut provenance = provenance;
+        if let Some(t) = tuned {
+            provenance["tuned"] = serde_json::to_value(t)?;
+        }
         let mut json = json;
         json["provenance"] = provenance.clone();
         out.write_all(
