@@ -37,6 +37,15 @@ pub enum ControllerKind {
     Lookahead,
 }
 
+/// What a lookahead decides (`--lookahead-decides`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
+pub enum LookaheadDecides {
+    /// Each green's length, at its start.
+    Green,
+    /// Every second after the minimum: hold or end.
+    Second,
+}
+
 /// The futures a lookahead tries its candidates against (`--arrivals`).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
 pub enum ArrivalsKind {
@@ -105,6 +114,10 @@ pub struct ControllerArgs {
     /// Lookahead: seconds looked ahead from each green start [default: two program cycles].
     #[arg(long, value_parser = crate::inputs::parse_u32, allow_hyphen_values = true)]
     pub lookahead_horizon: Option<u32>,
+    /// Lookahead: what it decides — each green's length at its start, or every second after
+    /// the minimum whether to hold the green (both end and hold tried on the twin).
+    #[arg(long, value_enum, default_value = "green")]
+    pub lookahead_decides: LookaheadDecides,
     /// Lookahead: step of the coarse grid of candidate greens, s (then every second within a
     /// step of the best; 1 tries every green).
     #[arg(long, default_value_t = 5, value_parser = crate::inputs::parse_u32, allow_hyphen_values = true)]
@@ -180,6 +193,7 @@ impl ControllerArgs {
                     "arrivals": format!("{:?}", self.lookahead_config().arrivals),
                     "horizon_s": self.lookahead_horizon,
                     "coarse_step_s": self.lookahead_step,
+                    "decides": format!("{:?}", self.lookahead_decides).to_lowercase(),
                     "base": self.lookahead_base.to_string(),
                     "base_options": base.options(),
                 })
@@ -273,12 +287,22 @@ impl ControllerArgs {
                 }
                 let base = self.classical(self.lookahead_base, inputs)?;
                 let factory: BaseFactory = Arc::new(move || base.boxed());
-                Ok(Box::new(greentime_study::lookahead::lookahead(
-                    inputs,
-                    seed,
-                    factory,
-                    self.lookahead_config(),
-                )?))
+                Ok(match self.lookahead_decides {
+                    LookaheadDecides::Green => Box::new(greentime_study::lookahead::lookahead(
+                        inputs,
+                        seed,
+                        factory,
+                        self.lookahead_config(),
+                    )?),
+                    LookaheadDecides::Second => {
+                        Box::new(greentime_study::lookahead::extend_lookahead(
+                            inputs,
+                            seed,
+                            factory,
+                            self.lookahead_config(),
+                        )?)
+                    }
+                })
             }
             kind => Ok(self.classical(kind, inputs)?.boxed()),
         }

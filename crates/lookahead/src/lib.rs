@@ -6,7 +6,8 @@
 //!
 //! - `search`: the candidates, coarse then fine, and their costs;
 //! - `controller`: [`Lookahead`], a [`greentime_control::Controller`] like any other, which keeps
-//!   its shadow in step with the decisions it made.
+//!   its shadow in step with the decisions it made;
+//! - `extend`: [`ExtendLookahead`], the same second by second: end the green now, or hold it.
 //!
 //! Two kinds of future ([`Arrivals`]): *clairvoyant* — the shadow is the real run's twin, with
 //! its true future arrivals and dawdling, so what it reaches bounds what any controller can
@@ -17,7 +18,9 @@
 #![warn(missing_docs)]
 
 mod controller;
+mod extend;
 mod search;
 
 pub use controller::{BaseFactory, Lookahead, LookaheadStats};
+pub use extend::ExtendLookahead;
 pub use search::{Arrivals, LookaheadConfig};

@@ -7,7 +7,7 @@ use std::sync::Arc;
 
 use greentime_control::{Controller, DecisionLoop, FixedTime, GapActuated};
 use greentime_engine::{Departures, Engine, EngineConfig};
-use greentime_lookahead::{Arrivals, BaseFactory, Lookahead, LookaheadConfig};
+use greentime_lookahead::{Arrivals, BaseFactory, ExtendLookahead, Lookahead, LookaheadConfig};
 use greentime_scenario::{Counts, DaySpec, Demand, DemandInterval, Scenario};
 use greentime_simulator::Sensors;
 
@@ -139,4 +139,35 @@ fn sampled_decides_within_bounds_and_beats_fixed_time() {
     assert_eq!(la.stats().out_of_step, 0);
     assert!(sampled < fixed, "sampled {sampled} vs fixed {fixed}");
     eprintln!("sampled {sampled} veh·s, fixed {fixed} veh·s, greens {greens:?}");
+}
+
+#[test]
+fn second_by_second_clairvoyant_is_never_worse_than_its_base() {
+    let s = Scenario::default_scenario();
+    let d = peak(&s);
+    let base: BaseFactory = Arc::new(|| Box::new(GapActuated { max_gap_s: 2.0 }));
+    for seed in [0, 1] {
+        let (base_halting, _) = run(&s, engine(&s, &d, seed), &mut *base());
+        let config = LookaheadConfig {
+            arrivals: Arrivals::Clairvoyant,
+            horizon_s: Some(END_S),
+            coarse_step_s: 5,
+        };
+        let mut la =
+            ExtendLookahead::new(engine(&s, &d, seed), &s.signal, END_S, base.clone(), config)
+                .unwrap();
+        let (la_halting, greens) = run(&s, engine(&s, &d, seed), &mut la);
+        assert!(la.error().is_none(), "{:?}", la.error());
+        assert_eq!(la.stats().out_of_step, 0);
+        assert!(
+            la.stats().decisions > greens.len() as u64,
+            "a decision per second"
+        );
+        eprintln!("seed {seed}: gap-actuated {base_halting}, second by second {la_halting}");
+        assert!(
+            la_halting <= base_halting,
+            "seed {seed}: {la_halting} > base {base_halting}"
+        );
+        assert!(la_halting < 0.99 * base_halting);
+    }
 }

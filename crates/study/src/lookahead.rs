@@ -29,3 +29,24 @@ pub fn lookahead(
         config,
     )?)
 }
+
+/// A second-by-second lookahead ([`greentime_lookahead::ExtendLookahead`]) for the run of
+/// `inputs` with `seed`, seeded as [`lookahead`] is.
+pub fn extend_lookahead(
+    inputs: &Inputs,
+    seed: u64,
+    base: BaseFactory,
+    mut config: LookaheadConfig,
+) -> Result<greentime_lookahead::ExtendLookahead> {
+    if let Arrivals::Sampled { seed: s, .. } = &mut config.arrivals {
+        *s = mix_seed(seed, 0x5a4d_504c);
+    }
+    let twin = inputs.engine(seed, base().sensors())?;
+    Ok(greentime_lookahead::ExtendLookahead::new(
+        twin,
+        &inputs.scenario.signal,
+        inputs.horizon_s,
+        base,
+        config,
+    )?)
+}

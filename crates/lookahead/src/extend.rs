@@ -1,0 +1,183 @@
+//! [`ExtendLookahead`]: lookahead control second by second. Each green runs its minimum; then,
+//! every second, the twin is forked twice — end the green now, or hold it one more second
+//! (after which the base controller decides its extensions) — the base controller runs the
+//! later greens until the window ends, and the cheaper option is taken. Gap-actuation's
+//! reactivity, with the model's foresight.
+
+use greentime_control::{Controller, Decision, DecisionLoop, GreenRun};
+use greentime_engine::Engine;
+use greentime_scenario::{SignalPlan, mix_seed};
+use greentime_simulator::{Sensors, SimError, Simulator};
+
+use crate::controller::{BaseFactory, LookaheadStats};
+use crate::search::{Arrivals, LookaheadConfig};
+
+/// Lookahead control of each second of a green after its minimum.
+pub struct ExtendLookahead {
+    twin: DecisionLoop<Engine>,
+    green: Option<GreenRun>,
+    base: BaseFactory,
+    config: LookaheadConfig,
+    horizon_s: u32,
+    stats: LookaheadStats,
+    error: Option<SimError>,
+}
+
+/// The two options at a second of a green.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum Option2 {
+    End,
+    Hold,
+}
+
+impl ExtendLookahead {
+    /// A second-by-second lookahead over `twin` (built exactly as the real run's simulator,
+    /// with at least the base controller's readings), until `end_s` under `plan`.
+    pub fn new(
+        twin: Engine,
+        plan: &SignalPlan,
+        end_s: u32,
+        base: BaseFactory,
+        config: LookaheadConfig,
+    ) -> Result<ExtendLookahead, SimError> {
+        let mut twin = DecisionLoop::new(twin, plan, end_s);
+        twin.join_program()?;
+        Ok(ExtendLookahead {
+            twin,
+            green: None,
+            base,
+            horizon_s: config.horizon_s.unwrap_or(2 * plan.cycle_s()).max(1),
+            config,
+            stats: LookaheadStats::default(),
+            error: None,
+        })
+    }
+
+    /// What the lookahead did so far (a decision per second asked).
+    pub fn stats(&self) -> LookaheadStats {
+        self.stats
+    }
+
+    /// The first failure of the twin, if any (the base controller decided from then on).
+    pub fn error(&self) -> Option<&SimError> {
+        self.error.as_ref()
+    }
+
+    fn futures(&self) -> u32 {
+        match self.config.arrivals {
+            Arrivals::Clairvoyant => 1,
+            Arrivals::Sampled { futures, .. } => futures.max(1),
+        }
+    }
+
+    /// The mean cost of `option` over the futures.
+    fn cost(&self, green: &GreenRun, option: Option2) -> Result<f64, SimError> {
+        let now = self.twin.simulator().time_s();
+        let end = now
+            .saturating_add(self.horizon_s)
+            .min(self.twin.horizon_s());
+        let mut sum = 0.0;
+        for k in 0..self.futures() {
+            let mut fork = self.twin.fork(end);
+            if let Arrivals::Sampled { seed, .. } = self.config.arrivals {
+                // the same futures for both options (common random numbers)
+                fork.simulator_mut()
+                    .resample_future(mix_seed(mix_seed(seed, u64::from(now)), u64::from(k)));
+            }
+            sum += rollout(fork, green.clone(), &self.base, option)?;
+        }
+        Ok(sum / f64::from(self.futures()))
+    }
+
+    fn decide(&mut self, d: &Decision<'_>) -> Result<bool, SimError> {
+        let Some(green) = self.green.as_ref() else {
+            return Err(SimError::Invalid("asked to extend before a green".into()));
+        };
+        let at = self.twin.decision_in(green);
+        if at.time_s != d.time_s || at.phase != d.phase || at.green_elapsed_s != d.green_elapsed_s {
+            self.stats.out_of_step += 1;
+            return Err(SimError::Invalid("the twin is out of step".into()));
+        }
+        let (end, hold) = (
+            self.cost(green, Option2::End)?,
+            self.cost(green, Option2::Hold)?,
+        );
+        self.stats.decisions += 1;
+        self.stats.rollouts += 2 * u64::from(self.futures());
+        let hold = hold < end;
+        if hold {
+            let mut green = self.green.take().expect("checked");
+            self.twin.hold_green(&mut green)?;
+            self.green = Some(green);
+        }
+        Ok(hold)
+    }
+}
+
+/// Runs `option` on `fork` from inside `green`, then the base controller until the fork's
+/// horizon; returns the network's halting vehicle-seconds from now on.
+fn rollout(
+    mut fork: DecisionLoop<Engine>,
+    mut green: GreenRun,
+    base: &BaseFactory,
+    option: Option2,
+) -> Result<f64, SimError> {
+    let mut base: Box<dyn Controller + Send> = base();
+    let before = green.interval().network_halting_veh_s;
+    if option == Option2::Hold {
+        fork.hold_green(&mut green)?;
+        while fork.may_extend(&green) && base.extend(&fork.decision_in(&green)) {
+            fork.hold_green(&mut green)?;
+        }
+    }
+    let mut cost = fork.end_green(green)?.network_halting_veh_s - before;
+    let who = "the lookahead's base controller";
+    while !fork.done() {
+        let g = base.green_s(&fork.decision());
+        cost += fork
+            .run_green_with(g, who, |d| base.extend(d))?
+            .network_halting_veh_s;
+    }
+    Ok(cost)
+}
+
+impl Controller for ExtendLookahead {
+    fn name(&self) -> String {
+        match self.config.arrivals {
+            Arrivals::Clairvoyant => "lookahead-extend-clairvoyant".into(),
+            Arrivals::Sampled { .. } => "lookahead-extend-sampled".into(),
+        }
+    }
+
+    fn green_s(&mut self, d: &Decision<'_>) -> f64 {
+        let min_s = d.phase_plan().min_green_s;
+        if self.error.is_none() {
+            // the real run ended the last green: so does the twin; then both run the minimum
+            let step = (|| -> Result<(), SimError> {
+                if let Some(g) = self.green.take() {
+                    self.twin.end_green(g)?;
+                }
+                self.green = Some(self.twin.start_green(f64::from(min_s), "the lookahead")?);
+                Ok(())
+            })();
+            if let Err(e) = step {
+                self.error = Some(e);
+            }
+        }
+        f64::from(min_s)
+    }
+
+    fn extend(&mut self, d: &Decision<'_>) -> bool {
+        if self.error.is_none() {
+            match self.decide(d) {
+                Ok(hold) => return hold,
+                Err(e) => self.error = Some(e),
+            }
+        }
+        (self.base)().extend(d)
+    }
+
+    fn sensors(&self) -> Sensors {
+        (self.base)().sensors()
+    }
+}
