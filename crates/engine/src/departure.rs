@@ -16,7 +16,7 @@ use rand_distr::{Distribution, Normal};
 use crate::emissions::Emitter;
 use crate::engine::{Engine, TypeData};
 use crate::krauss::{HALTING_SPEED_MPS, Krauss, MinMax2, POSITION_EPS, brake_gap, v_stop};
-use crate::vehicle::{Path, Vehicle, leave_at};
+use crate::vehicle::{Vehicle, leave_at};
 
 /// The lanes a route can start on and the lane path from each.
 #[derive(Debug, Clone)]
@@ -138,7 +138,7 @@ impl Engine {
                             } else {
                                 vec![l]
                             };
-                            Some(self.route_path(&mut path_ids, scenario, &path))
+                            Some(self.path_id(&mut path_ids, scenario, &path))
                         })
                         .collect();
                     let leading = paths
@@ -189,34 +189,6 @@ impl Engine {
             self.types = vec![self.types[t].clone()];
         }
         self.routes = Some(routes);
-    }
-
-    /// The id of a path, registered on first sight with the signal link at its first junction.
-    fn route_path(
-        &mut self,
-        path_ids: &mut HashMap<Vec<LaneId>, u32>,
-        scenario: &Scenario,
-        lanes: &[LaneId],
-    ) -> u32 {
-        *path_ids.entry(lanes.to_vec()).or_insert_with(|| {
-            let signal = (lanes.len() >= 2)
-                .then(|| {
-                    scenario
-                        .net
-                        .connections
-                        .iter()
-                        .find(|c| c.from == lanes[0] && c.via.unwrap_or(c.to) == lanes[1])
-                        .and_then(|c| c.tl.as_ref())
-                        .filter(|(tl, _)| *tl == scenario.traffic_light)
-                        .map(|(_, ix)| (0, *ix))
-                })
-                .flatten();
-            self.paths.push(Path {
-                lanes: lanes.to_vec(),
-                signal,
-            });
-            (self.paths.len() - 1) as u32
-        })
     }
 
     /// Inserts the route vehicles that can enter now; returns (departed, of them halting).

@@ -54,22 +54,24 @@ impl Engine {
     }
 
     /// The id of the path `lanes`, registered on first sight with the traffic-light link at its
-    /// first junction.
-    fn path_id(
+    /// first junction (none for a path of one lane).
+    pub(crate) fn path_id(
         &mut self,
         path_ids: &mut HashMap<Vec<LaneId>, u32>,
         scenario: &Scenario,
         lanes: &[LaneId],
     ) -> u32 {
         *path_ids.entry(lanes.to_vec()).or_insert_with(|| {
-            let signal = scenario
-                .net
-                .connections
-                .iter()
-                .find(|c| c.from == lanes[0] && c.via.unwrap_or(c.to) == lanes[1])
-                .and_then(|c| c.tl.as_ref())
-                .filter(|(tl, _)| *tl == scenario.traffic_light)
-                .map(|(_, ix)| (0, *ix));
+            let signal = lanes.get(1).and_then(|&second| {
+                scenario
+                    .net
+                    .connections
+                    .iter()
+                    .find(|c| c.from == lanes[0] && c.via.unwrap_or(c.to) == second)
+                    .and_then(|c| c.tl.as_ref())
+                    .filter(|(tl, _)| *tl == scenario.traffic_light)
+                    .map(|(_, ix)| (0, *ix))
+            });
             self.paths.push(Path {
                 lanes: lanes.to_vec(),
                 signal,

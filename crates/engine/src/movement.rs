@@ -122,79 +122,28 @@ impl Engine {
             // the readings asked for are fixed for the run: one loop for each combination
             // keeps their tests out of the loop
             let types = &self.types;
+            macro_rules! move_with {
+                ($waiting:literal, $detector:literal, $mixed:literal, $at_m:expr) => {
+                    move_vehicles::<$waiting, $detector, $mixed>(
+                        t,
+                        types,
+                        vehicles,
+                        rng,
+                        $at_m,
+                        step_start_s,
+                        left_s,
+                    )
+                };
+            }
             let moved = match (waiting, l.detector_m.filter(|_| detectors), self.mixed) {
-                (true, Some(at_m), false) => move_vehicles::<true, true, false>(
-                    t,
-                    types,
-                    vehicles,
-                    rng,
-                    at_m,
-                    step_start_s,
-                    left_s,
-                ),
-                (true, None, false) => move_vehicles::<true, false, false>(
-                    t,
-                    types,
-                    vehicles,
-                    rng,
-                    0.0,
-                    step_start_s,
-                    left_s,
-                ),
-                (false, Some(at_m), false) => move_vehicles::<false, true, false>(
-                    t,
-                    types,
-                    vehicles,
-                    rng,
-                    at_m,
-                    step_start_s,
-                    left_s,
-                ),
-                (false, None, false) => move_vehicles::<false, false, false>(
-                    t,
-                    types,
-                    vehicles,
-                    rng,
-                    0.0,
-                    step_start_s,
-                    left_s,
-                ),
-                (true, Some(at_m), true) => move_vehicles::<true, true, true>(
-                    t,
-                    types,
-                    vehicles,
-                    rng,
-                    at_m,
-                    step_start_s,
-                    left_s,
-                ),
-                (true, None, true) => move_vehicles::<true, false, true>(
-                    t,
-                    types,
-                    vehicles,
-                    rng,
-                    0.0,
-                    step_start_s,
-                    left_s,
-                ),
-                (false, Some(at_m), true) => move_vehicles::<false, true, true>(
-                    t,
-                    types,
-                    vehicles,
-                    rng,
-                    at_m,
-                    step_start_s,
-                    left_s,
-                ),
-                (false, None, true) => move_vehicles::<false, false, true>(
-                    t,
-                    types,
-                    vehicles,
-                    rng,
-                    0.0,
-                    step_start_s,
-                    left_s,
-                ),
+                (true, Some(at_m), false) => move_with!(true, true, false, at_m),
+                (true, None, false) => move_with!(true, false, false, 0.0),
+                (false, Some(at_m), false) => move_with!(false, true, false, at_m),
+                (false, None, false) => move_with!(false, false, false, 0.0),
+                (true, Some(at_m), true) => move_with!(true, true, true, at_m),
+                (true, None, true) => move_with!(true, false, true, 0.0),
+                (false, Some(at_m), true) => move_with!(false, true, true, at_m),
+                (false, None, true) => move_with!(false, false, true, 0.0),
             };
             halting += moved.halting;
             l.on_detector = moved.on_detector;

@@ -4,13 +4,15 @@
 //! internal lanes and blocked insertion; and the arrived vehicles' CO2 and fuel equal SUMO's
 //! tripinfo emissions (HBEFA4) within 1e-6. Needs `sumo` (the project's setup installs it).
 
+mod common;
+
 use std::collections::HashMap;
 use std::path::Path;
 
 use greentime_engine::{Departures, Engine, EngineConfig, ExplicitDeparture};
 use greentime_scenario::{Scenario, VehicleType};
 use greentime_simulator::Simulator;
-use greentime_sumo::standalone::{RunOptions, read_fcd, read_tripinfo_emissions, run};
+use greentime_sumo::standalone::{RunOptions, read_fcd, run};
 use greentime_sumo::{RouteVehicle, Routes, SignalProgram, export_scenario, find_sumo};
 
 const END_S: u32 = 420;
@@ -135,17 +137,7 @@ fn native_matches_sumo_fcd_exactly() {
         },
     )
     .unwrap();
-    let fcd = read_fcd(out.fcd.as_deref().unwrap()).unwrap();
-    // SUMO writes no fcd rows for the --end step itself
-    let sumo_rows: HashMap<(u32, String), (String, f64, f64)> = fcd
-        .into_iter()
-        .map(|r| {
-            (
-                (r.time_s.round() as u32, r.id),
-                (r.lane, r.pos_m, r.speed_mps),
-            )
-        })
-        .collect();
+    let sumo_rows = common::sumo_rows(read_fcd(out.fcd.as_deref().unwrap()).unwrap());
 
     // native
     let mut engine = Engine::new(
@@ -156,33 +148,11 @@ fn native_matches_sumo_fcd_exactly() {
             ..EngineConfig::default()
         },
     );
-    let mut native_rows = HashMap::new();
-    for t in 0..END_S {
-        engine.set_signal(program.state_at(t)).unwrap();
-        engine.step().unwrap();
-        for v in engine.vehicle_states() {
-            native_rows.insert(
-                (t, v.name),
-                (s.net.lanes[v.lane].id.clone(), v.pos_m, v.speed_mps),
-            );
-        }
-    }
-
-    if let Ok(ids) = std::env::var("GREENTIME_DEBUG_VEH") {
-        for id in ids.split(',') {
-            for t in 0..END_S {
-                let k = (t, id.to_string());
-                if sumo_rows.contains_key(&k) || native_rows.contains_key(&k) {
-                    eprintln!(
-                        "{t} {id} sumo {:?} native {:?} signal {}",
-                        sumo_rows.get(&k),
-                        native_rows.get(&k),
-                        program.state_at(t)
-                    );
-                }
-            }
-        }
-    }
+    let state_at = |t: u32| program.state_at(t);
+    let native_rows = common::native_rows(&s, &mut engine, 0, END_S, state_at);
+    common::print_debug_vehicles(&sumo_rows, &native_rows, 0, END_S, state_at, |_| {
+        String::new()
+    });
 
     // coverage: the situations the test claims to exercise actually happen
     let mut halted = 0;
@@ -261,89 +231,10 @@ fn native_matches_sumo_fcd_exactly() {
         "vehicles stopping for yellow: {stopped_yellow}"
     );
 
-    // exactness
-    let mut worst = (0.0f64, String::new());
-    let mut mismatches: Vec<(u32, String)> = Vec::new();
-    for (key, (lane, pos, speed)) in &sumo_rows {
-        match native_rows.get(key) {
-            None => mismatches.push((
-                key.0,
-                format!(
-                    "t={} {}: in SUMO on {lane} at {pos}, not in the native engine",
-                    key.0, key.1
-                ),
-            )),
-            Some((nl, np, ns)) => {
-                if nl != lane {
-                    mismatches.push((
-                        key.0,
-                        format!("t={} {}: lane {nl} vs SUMO {lane}", key.0, key.1),
-                    ));
-                    continue;
-                }
-                let d = (np - pos).abs().max((ns - speed).abs());
-                if d > worst.0 {
-                    worst = (
-                        d,
-                        format!(
-                            "t={} {} on {lane}: pos {np} vs {pos}, speed {ns} vs {speed}",
-                            key.0, key.1
-                        ),
-                    );
-                }
-                if d > 1e-6 {
-                    mismatches.push((
-                        key.0,
-                        format!(
-                            "t={} {} on {lane}: pos {np} vs {pos}, speed {ns} vs {speed}",
-                            key.0, key.1
-                        ),
-                    ));
-                }
-            }
-        }
-    }
-    for key in native_rows.keys() {
-        if key.0 < END_S - 1 && !sumo_rows.contains_key(key) {
-            mismatches.push((
-                key.0,
-                format!("t={} {}: in the native engine, not in SUMO", key.0, key.1),
-            ));
-        }
-    }
-    mismatches.sort();
-    assert!(
-        mismatches.is_empty(),
-        "{} of {} vehicle-steps differ; first: {:#?}",
-        mismatches.len(),
-        sumo_rows.len(),
-        mismatches
-            .iter()
-            .take(15)
-            .map(|(_, m)| m)
-            .collect::<Vec<_>>()
-    );
+    common::assert_rows_match(&sumo_rows, &native_rows, END_S);
     // emissions of the arrived vehicles (HBEFA4 of the default passenger car): a wrong
     // coefficient, or an emission step counted twice or missed, shows here
     let totals = engine.finish().unwrap();
-    let (arrived, co2_mg, fuel_mg) =
-        read_tripinfo_emissions(out.tripinfo.as_deref().unwrap()).unwrap();
+    let arrived = common::assert_emissions_match(&totals, out.tripinfo.as_deref().unwrap());
     assert!(arrived > 100, "only {arrived} vehicles arrived");
-    assert_eq!(totals.arrived, arrived, "arrived vehicles");
-    assert!(
-        (totals.co2_mg / co2_mg - 1.0).abs() < 1e-6,
-        "CO2 {} mg vs SUMO {co2_mg} mg",
-        totals.co2_mg
-    );
-    assert!(
-        (totals.fuel_mg / fuel_mg - 1.0).abs() < 1e-6,
-        "fuel {} mg vs SUMO {fuel_mg} mg",
-        totals.fuel_mg
-    );
-    eprintln!(
-        "{} vehicle-steps agree; largest difference {:.2e} ({})",
-        sumo_rows.len(),
-        worst.0,
-        worst.1
-    );
 }

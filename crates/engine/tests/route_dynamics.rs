@@ -6,7 +6,8 @@
 //! and flows of every kind. Every vehicle-step of SUMO's `--fcd-output` must match to 1e-6, and
 //! the run's CO2 and fuel SUMO's tripinfo.
 
-use std::collections::HashMap;
+mod common;
+
 use std::path::{Path, PathBuf};
 use std::process::Command;
 
@@ -14,9 +15,7 @@ use greentime_engine::{Departures, Engine, EngineConfig};
 use greentime_scenario::Scenario;
 use greentime_scenario::routes::RouteSet;
 use greentime_simulator::Simulator;
-use greentime_sumo::{
-    SignalProgram, find_sumo, read_fcd, read_tripinfo_emissions, realisation_xml,
-};
+use greentime_sumo::{SignalProgram, find_sumo, read_fcd, realisation_xml};
 
 const BEGIN_S: u32 = 100;
 const END_S: u32 = 700;
@@ -66,16 +65,7 @@ fn route_file_vehicles_match_sumo_fcd_exactly() {
         "{}",
         String::from_utf8_lossy(&out.stderr)
     );
-    let sumo_rows: HashMap<(u32, String), (String, f64, f64)> = read_fcd(&fcd_path)
-        .unwrap()
-        .into_iter()
-        .map(|r| {
-            (
-                (r.time_s.round() as u32, r.id),
-                (r.lane, r.pos_m, r.speed_mps),
-            )
-        })
-        .collect();
+    let sumo_rows = common::sumo_rows(read_fcd(&fcd_path).unwrap());
 
     // native, with the program's state of each second (SUMO's cycle starts at the offset)
     let program = SignalProgram::program(&s.signal);
@@ -88,38 +78,15 @@ fn route_file_vehicles_match_sumo_fcd_exactly() {
             ..EngineConfig::default()
         },
     );
-    let mut native_rows = HashMap::new();
-    for t in BEGIN_S..END_S {
-        engine.set_signal(state_at(t)).unwrap();
-        engine.step().unwrap();
-        for v in engine.vehicle_states() {
-            native_rows.insert(
-                (t, v.name),
-                (s.net.lanes[v.lane].id.clone(), v.pos_m, v.speed_mps),
-            );
-        }
-    }
+    let native_rows = common::native_rows(&s, &mut engine, BEGIN_S, END_S, state_at);
     let totals = engine.finish().unwrap();
-    if let Ok(ids) = std::env::var("GREENTIME_DEBUG_VEH") {
-        for id in ids.split(',') {
-            let d = real.departures.iter().find(|d| d.id == id);
-            eprintln!(
-                "{id}: {:?}",
-                d.map(|d| (&real.types[d.vtype].id, d.depart_ms, d.lane, d.pos, d.speed))
-            );
-            for t in BEGIN_S..END_S {
-                let k = (t, id.to_string());
-                if sumo_rows.contains_key(&k) || native_rows.contains_key(&k) {
-                    eprintln!(
-                        "{t} sumo {:?} native {:?} {}",
-                        sumo_rows.get(&k),
-                        native_rows.get(&k),
-                        state_at(t)
-                    );
-                }
-            }
-        }
-    }
+    common::print_debug_vehicles(&sumo_rows, &native_rows, BEGIN_S, END_S, state_at, |id| {
+        let d = real.departures.iter().find(|d| d.id == id);
+        format!(
+            "{:?}",
+            d.map(|d| (&real.types[d.vtype].id, d.depart_ms, d.lane, d.pos, d.speed))
+        )
+    });
 
     // the situations the test claims: types, lanes, a vehicle that waits to enter, queues
     let types: std::collections::BTreeSet<&str> = real
@@ -165,57 +132,7 @@ fn route_file_vehicles_match_sumo_fcd_exactly() {
     let start = s.signal.start_at(BEGIN_S);
     assert_eq!((start.phase, start.into_s), (0, 28));
 
-    let mut mismatches = Vec::new();
-    let mut worst = 0.0f64;
-    for (key, (lane, pos, speed)) in &sumo_rows {
-        match native_rows.get(key) {
-            None => mismatches.push(format!(
-                "t={} {}: in SUMO on {lane} at {pos}, not natively",
-                key.0, key.1
-            )),
-            Some((nl, np, ns)) if nl != lane => {
-                mismatches.push(format!("t={} {}: lane {nl} vs SUMO {lane}", key.0, key.1))
-            }
-            Some((_, np, ns)) => {
-                let d = (np - pos).abs().max((ns - speed).abs());
-                worst = worst.max(d);
-                if d > 1e-6 {
-                    mismatches.push(format!(
-                        "t={} {} on {lane}: pos {np} vs {pos}, speed {ns} vs {speed}",
-                        key.0, key.1
-                    ));
-                }
-            }
-        }
-    }
-    for key in native_rows.keys() {
-        if key.0 < END_S - 1 && !sumo_rows.contains_key(key) {
-            mismatches.push(format!("t={} {}: native only", key.0, key.1));
-        }
-    }
-    mismatches.sort();
-    assert!(
-        mismatches.is_empty(),
-        "{} of {} vehicle-steps differ; first: {:#?}",
-        mismatches.len(),
-        sumo_rows.len(),
-        &mismatches[..mismatches.len().min(12)]
-    );
+    common::assert_rows_match(&sumo_rows, &native_rows, END_S);
     // emissions of the arrived vehicles, every class's coefficients
-    let (arrived, co2_mg, fuel_mg) = read_tripinfo_emissions(&ti_path).unwrap();
-    assert_eq!(totals.arrived, arrived);
-    assert!(
-        (totals.co2_mg / co2_mg - 1.0).abs() < 1e-6,
-        "CO2 {} vs SUMO {co2_mg}",
-        totals.co2_mg
-    );
-    assert!(
-        (totals.fuel_mg / fuel_mg - 1.0).abs() < 1e-6,
-        "fuel {} vs SUMO {fuel_mg}",
-        totals.fuel_mg
-    );
-    eprintln!(
-        "{} vehicle-steps agree, largest difference {worst:.2e}",
-        sumo_rows.len()
-    );
+    common::assert_emissions_match(&totals, &ti_path);
 }

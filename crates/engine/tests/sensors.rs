@@ -1,21 +1,16 @@
 //! Readings on request: an engine started without waiting times and detectors simulates the
 //! same day, step for step, and reports those readings as absent instead of as numbers.
 
+mod common;
+
+use common::{setup, signal_at};
 use greentime_engine::{Departures, Engine, EngineConfig};
-use greentime_scenario::{Counts, Day, DaySpec, Demand, Scenario};
+use greentime_scenario::{Day, DaySpec, Demand, Scenario};
 use greentime_simulator::{Sensors, Simulator};
 
 /// Two hours from 07:00, the morning peak of the default week.
 const START_S: u32 = 7 * 3600;
 const HORIZON_S: u32 = 9 * 3600;
-
-/// The default scenario with the demand of `day` × `scale`.
-fn setup(day: DaySpec, scale: f64) -> (Scenario, Demand) {
-    let s = Scenario::default_scenario();
-    let profile = Counts::default_counts(&s).profile(day, || 0).unwrap();
-    let d = Demand::new(&s, &profile, scale).unwrap();
-    (s, d)
-}
 
 fn engine(s: &Scenario, d: &Demand, sensors: Sensors) -> Engine {
     Engine::new(
@@ -27,19 +22,6 @@ fn engine(s: &Scenario, d: &Demand, sensors: Sensors) -> Engine {
             ..EngineConfig::default()
         },
     )
-}
-
-/// A 30-s green, 3-s yellow cycle through the scenario's phases.
-fn signal_at(s: &Scenario, t: u32) -> &str {
-    let phases = &s.signal.phases;
-    let (green, yellow) = (30, s.signal.phases[0].transition_s());
-    let in_cycle = t % ((green + yellow) * phases.len() as u32);
-    let phase = &phases[(in_cycle / (green + yellow)) as usize];
-    if in_cycle % (green + yellow) < green {
-        &phase.green
-    } else {
-        phase.yellow()
-    }
 }
 
 #[test]

@@ -1,32 +1,12 @@
 //! Snapshots: a restored engine continues bit for bit as the original did, and a resampled
 //! future differs from the true one while keeping its rates.
 
+mod common;
+
+use common::{setup, signal_at};
 use greentime_engine::{Departures, Engine, EngineConfig};
-use greentime_scenario::{Counts, DaySpec, Demand, Scenario};
+use greentime_scenario::{DaySpec, Scenario};
 use greentime_simulator::Simulator;
-
-/// The default scenario with the average weekday's demand.
-fn setup() -> (Scenario, Demand) {
-    let s = Scenario::default_scenario();
-    let profile = Counts::default_counts(&s)
-        .profile(DaySpec::AverageWeekday, || 0)
-        .unwrap();
-    let d = Demand::new(&s, &profile, 1.0).unwrap();
-    (s, d)
-}
-
-/// A 30-s green, 3-s yellow cycle through the scenario's phases.
-fn signal_at(s: &Scenario, t: u32) -> &str {
-    let phases = &s.signal.phases;
-    let (green, yellow) = (30, phases[0].transition_s());
-    let in_cycle = t % ((green + yellow) * phases.len() as u32);
-    let phase = &phases[(in_cycle / (green + yellow)) as usize];
-    if in_cycle % (green + yellow) < green {
-        &phase.green
-    } else {
-        phase.yellow()
-    }
-}
 
 /// Everything observable after each step from `engine`'s time to `end_s`: the step's stats, the
 /// readings, every vehicle's lane, position and speed (as bits), and the final totals.
@@ -53,7 +33,7 @@ fn trace(s: &Scenario, engine: &mut Engine, end_s: u32) -> (Vec<String>, String)
 
 #[test]
 fn restore_continues_bit_identically() {
-    let (s, d) = setup();
+    let (s, d) = setup(DaySpec::AverageWeekday, 1.0);
     let mut engine = Engine::new(
         &s,
         Departures::Poisson(d),
@@ -97,7 +77,7 @@ fn restore_continues_bit_identically() {
 
 #[test]
 fn resampled_arrivals_keep_the_rates() {
-    let (s, d) = setup();
+    let (s, d) = setup(DaySpec::AverageWeekday, 1.0);
     let config = EngineConfig {
         seed: 1,
         ..EngineConfig::default()
