@@ -50,6 +50,25 @@ fn time_it(n: u32, warmup: u32, mut f: impl FnMut() -> Result<()>) -> Result<(f6
     Ok((min, times.iter().sum::<f64>() / times.len() as f64))
 }
 
+/// The actuated controller every timing of `bench` runs.
+fn actuated() -> Actuated {
+    Actuated {
+        threshold_veh: 50.0,
+    }
+}
+
+/// [`time_it`] of a day of [`actuated`] on `backend`.
+fn time_actuated(
+    args: &BenchArgs,
+    inputs: &Inputs,
+    backend: Backend,
+    sumo: Option<&std::path::Path>,
+) -> Result<(f64, f64)> {
+    time_it(args.repeat, args.warmup, || {
+        run_on(backend, sumo, inputs, &mut actuated(), args.seed).map(|_| ())
+    })
+}
+
 pub fn bench(args: &BenchArgs) -> Result<()> {
     if args.repeat == 0 {
         anyhow::bail!("--repeat 0: expected at least one timed run per measurement");
@@ -75,18 +94,7 @@ pub fn bench(args: &BenchArgs) -> Result<()> {
         departed = run.metrics.throughput_veh;
         Ok(())
     })?;
-    let native_act = time_it(args.repeat, args.warmup, || {
-        run_on(
-            Backend::Native,
-            None,
-            &inputs,
-            &mut Actuated {
-                threshold_veh: 50.0,
-            },
-            args.seed,
-        )
-        .map(|_| ())
-    })?;
+    let native_act = time_actuated(args, &inputs, Backend::Native, None)?;
     // sumo standalone on the same day: same arrivals, the fixed-time plan as a static program
     let dir = greentime_sumo::reaper::TempFolder::new()?;
     let demand = inputs.demand(args.seed)?;
@@ -139,18 +147,7 @@ pub fn bench(args: &BenchArgs) -> Result<()> {
         standalone.0 / native.0
     )?;
     if args.traci {
-        let backend = time_it(args.repeat, args.warmup, || {
-            run_on(
-                Backend::Sumo,
-                Some(&sumo),
-                &inputs,
-                &mut Actuated {
-                    threshold_veh: 50.0,
-                },
-                args.seed,
-            )
-            .map(|_| ())
-        })?;
+        let backend = time_actuated(args, &inputs, Backend::Sumo, Some(&sumo))?;
         outln!(
             "  SUMO backend (TraCI), actuated{:>9.3} s ({:.3})  SUMO and client on one core, the readings actuated uses",
             backend.0,
@@ -168,10 +165,7 @@ pub fn bench(args: &BenchArgs) -> Result<()> {
             };
             let t = Instant::now();
             let mut sim = inputs.sumo(args.seed, &opts)?;
-            let mut actuated = Actuated {
-                threshold_veh: 50.0,
-            };
-            run_day(&mut sim, plan, &mut actuated, inputs.horizon_s)?;
+            run_day(&mut sim, plan, &mut actuated(), inputs.horizon_s)?;
             Ok(t.elapsed().as_secs_f64())
         };
         let all = variant(Sensors::ALL, CoreSharing::OneCore)?;
