@@ -172,15 +172,17 @@ fn main() -> greentime_rl::Result<()> {
         "{:<12} {:>10} {:>11} {:>9} {:>12} {:>16} {:>20}",
         "tanh", "fwd+loss", "bwd+clip", "adam", "step total", "act(1 obs)", "mean+value(1 obs)"
     );
+    // the second argument, if any, names the one implementation to time
     let only = std::env::args().nth(2);
-    for imp in [TanhImpl::Candle, TanhImpl::FastOp, TanhImpl::Fused] {
+    let imps: Vec<TanhImpl> = [TanhImpl::Candle, TanhImpl::FastOp, TanhImpl::Fused]
+        .into_iter()
+        .filter(|imp| {
+            only.as_deref()
+                .is_none_or(|o| o.eq_ignore_ascii_case(&format!("{imp:?}")))
+        })
+        .collect();
+    for &imp in &imps {
         let name = format!("{imp:?}");
-        if only
-            .as_deref()
-            .is_some_and(|o| !o.eq_ignore_ascii_case(&name))
-        {
-            continue;
-        }
         let t = measure(imp, obs_dim)?;
         println!(
             "{:<12} {:>8.2}ms {:>9.2}ms {:>7.2}ms {:>10.2}ms {:>14.1}µs {:>18.1}µs",
@@ -188,14 +190,8 @@ fn main() -> greentime_rl::Result<()> {
         );
     }
     println!("\nper rollout (2048 steps of a no-op env, 1 env) and its update (20 minibatches):");
-    for imp in [TanhImpl::Candle, TanhImpl::FastOp, TanhImpl::Fused] {
+    for &imp in &imps {
         let name = format!("{imp:?}");
-        if only
-            .as_deref()
-            .is_some_and(|o| !o.eq_ignore_ascii_case(&name))
-        {
-            continue;
-        }
         let (c, u) = rollout_and_update(imp, obs_dim)?;
         println!("{name:<12} rollout {c:>7.1}ms   update {u:>7.1}ms");
     }

@@ -350,32 +350,63 @@ fn named(net: &PolicyNet) -> Vec<(String, Tensor)> {
         .collect()
 }
 
+/// Creates `dir` and writes `net`'s weights into it.
+fn save_weights(dir: &Path, net: &PolicyNet) -> Result<FileDigest> {
+    std::fs::create_dir_all(dir).map_err(|e| io_err(dir, e))?;
+    write_tensors(dir, WEIGHTS_FILE, &named(net))
+}
+
+/// The manifest of `dir`, refused if its observation size is not `expected_obs_dim`.
+fn read_checked_manifest(dir: &Path, expected_obs_dim: Option<usize>) -> Result<Manifest> {
+    let m = read_manifest(dir)?;
+    check_obs_dim(dir, &m, expected_obs_dim)?;
+    Ok(m)
+}
+
+impl Manifest {
+    /// The manifest of a bare policy: no hyperparameters, counters, optimizer or RNG state.
+    fn policy(
+        layout: NetLayout,
+        tanh_impl: TanhImpl,
+        obs_norm: Option<ObsNormalizer>,
+        weights: FileDigest,
+        metadata: serde_json::Value,
+    ) -> Manifest {
+        Manifest {
+            format: FORMAT.into(),
+            format_version: FORMAT_VERSION,
+            crate_version: env!("CARGO_PKG_VERSION").into(),
+            layout,
+            tanh_impl,
+            config: None,
+            num_timesteps: 0,
+            n_rollouts: 0,
+            n_updates: 0,
+            seed: 0,
+            obs_norm,
+            reward_norm: None,
+            weights,
+            optimizer: None,
+            rng: None,
+            metadata,
+        }
+    }
+}
+
 impl Policy {
     /// Saves the policy (weights, observation statistics, `metadata`) to `dir`, creating it.
     pub fn save(&self, dir: impl AsRef<Path>, metadata: serde_json::Value) -> Result<()> {
         let dir = dir.as_ref();
-        std::fs::create_dir_all(dir).map_err(|e| io_err(dir, e))?;
-        let weights = write_tensors(dir, WEIGHTS_FILE, &named(self.net()))?;
+        let weights = save_weights(dir, self.net())?;
         write_manifest(
             dir,
-            &Manifest {
-                format: FORMAT.into(),
-                format_version: FORMAT_VERSION,
-                crate_version: env!("CARGO_PKG_VERSION").into(),
-                layout: self.net().layout().clone(),
-                tanh_impl: self.net().tanh_impl(),
-                config: None,
-                num_timesteps: 0,
-                n_rollouts: 0,
-                n_updates: 0,
-                seed: 0,
-                obs_norm: self.obs_normalizer().cloned(),
-                reward_norm: None,
+            &Manifest::policy(
+                self.net().layout().clone(),
+                self.net().tanh_impl(),
+                self.obs_normalizer().cloned(),
                 weights,
-                optimizer: None,
-                rng: None,
                 metadata,
-            },
+            ),
         )
     }
 
@@ -386,8 +417,7 @@ impl Policy {
         expected_obs_dim: Option<usize>,
     ) -> Result<(Self, Manifest)> {
         let dir = dir.as_ref();
-        let m = read_manifest(dir)?;
-        check_obs_dim(dir, &m, expected_obs_dim)?;
+        let m = read_checked_manifest(dir, expected_obs_dim)?;
         let tensors = read_tensors(dir, &m.weights, &m.layout.parameters(), "policy weights")?;
         let net = PolicyNet::from_tensors(m.layout.clone(), tensors, m.tanh_impl)?;
         let policy = Policy::new(net, m.obs_norm.clone())?;
@@ -401,9 +431,7 @@ impl Ppo {
     /// directory also loads as a [`Policy`].
     pub fn save(&self, dir: impl AsRef<Path>, metadata: serde_json::Value) -> Result<()> {
         let dir = dir.as_ref();
-        std::fs::create_dir_all(dir).map_err(|e| io_err(dir, e))?;
-        let net = self.ac.detached();
-        let weights = write_tensors(dir, WEIGHTS_FILE, &named(&net))?;
+        let weights = save_weights(dir, &self.ac.detached())?;
         let mut moments = Vec::new();
         for ((name, shape), (m, v)) in self
             .ac
@@ -426,19 +454,12 @@ impl Ppo {
         write_manifest(
             dir,
             &Manifest {
-                format: FORMAT.into(),
-                format_version: FORMAT_VERSION,
-                crate_version: env!("CARGO_PKG_VERSION").into(),
-                layout: self.ac.layout().clone(),
-                tanh_impl: self.config.tanh_impl,
                 config: Some(self.config.clone()),
                 num_timesteps: self.num_timesteps,
                 n_rollouts: self.n_rollouts,
                 n_updates: self.n_updates,
                 seed: self.config.seed,
-                obs_norm: self.obs_norm.clone(),
                 reward_norm: self.reward_norm.as_ref().map(|r| r.rms.clone()),
-                weights,
                 optimizer: Some(OptimizerEntry {
                     file: opt,
                     step: self.adam.step,
@@ -447,7 +468,13 @@ impl Ppo {
                     sample: rng_state(&self.sample_rng, self.config.seed),
                     shuffle: rng_state(&self.shuffle_rng, self.config.seed),
                 }),
-                metadata,
+                ..Manifest::policy(
+                    self.ac.layout().clone(),
+                    self.config.tanh_impl,
+                    self.obs_norm.clone(),
+                    weights,
+                    metadata,
+                )
             },
         )
     }
@@ -460,8 +487,7 @@ impl Ppo {
         expected_obs_dim: Option<usize>,
     ) -> Result<(Self, Manifest)> {
         let dir = dir.as_ref();
-        let m = read_manifest(dir)?;
-        check_obs_dim(dir, &m, expected_obs_dim)?;
+        let m = read_checked_manifest(dir, expected_obs_dim)?;
         let mpath = dir.join(MANIFEST_FILE);
         let bad = |reason: &str| RlError::Manifest {
             path: mpath.clone(),

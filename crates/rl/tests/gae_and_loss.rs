@@ -17,37 +17,23 @@ fn gae_two_envs_by_hand() {
     // env 0: steps r = 1, 2, 3; episode ends (done) after step 1. env 1: r = 10, 20, 30, no end.
     // gamma 0.5, lambda 0.5, V = 1 everywhere, last values 1, last dones [false, true].
     let mut b = RolloutBuffer::new(3, 2, 1, 1);
-    let v = [1.0, 1.0];
-    b.add(
-        &[0.0; 2],
-        &[0.0; 2],
-        &[1.0, 10.0],
-        &[true, true],
-        &v,
-        &[0.0; 2],
-        &[1.0; 2],
-    )
-    .unwrap();
-    b.add(
-        &[0.0; 2],
-        &[0.0; 2],
-        &[2.0, 20.0],
-        &[false, false],
-        &v,
-        &[0.0; 2],
-        &[1.0; 2],
-    )
-    .unwrap();
-    b.add(
-        &[0.0; 2],
-        &[0.0; 2],
-        &[3.0, 30.0],
-        &[true, false],
-        &v,
-        &[0.0; 2],
-        &[1.0; 2],
-    )
-    .unwrap();
+    // (rewards, episode starts) of each step; observations, actions and log-probs 0, V and dt 1
+    for (rewards, starts) in [
+        ([1.0, 10.0], [true, true]),
+        ([2.0, 20.0], [false, false]),
+        ([3.0, 30.0], [true, false]),
+    ] {
+        b.add(
+            &[0.0; 2],
+            &[0.0; 2],
+            &rewards,
+            &starts,
+            &[1.0, 1.0],
+            &[0.0; 2],
+            &[1.0; 2],
+        )
+        .unwrap();
+    }
     assert!(b.is_full());
     b.compute_returns_and_advantage(&[1.0, 1.0], &[false, true], 0.5, 0.5);
     // env 0: step 2: δ = 3 + .5·1 − 1 = 2.5, A = 2.5.
