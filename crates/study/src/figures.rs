@@ -1,6 +1,7 @@
 //! Figures as SVG (plotters' SVG backend: text stays text, no system libraries), drawn in
 //! memory and written atomically (an error names the file).
 
+use std::ops::Range;
 use std::path::Path;
 
 use anyhow::{Result, anyhow};
@@ -69,6 +70,32 @@ fn draw_legend<'a>(chart: &mut Chart<'a, 'a>, position: Option<SeriesLabelPositi
     Ok(())
 }
 
+/// Draws a `size` px SVG titled `title` over `x` × `y` (`draw` adds the mesh, the series and
+/// the legend) and writes it to `path`.
+fn svg_chart(
+    path: &Path,
+    size: (u32, u32),
+    title: &str,
+    x: Range<f64>,
+    y: Range<f64>,
+    draw: impl for<'a> FnOnce(&mut Chart<'a, 'a>) -> Result<()>,
+) -> Result<()> {
+    let mut svg = String::new();
+    {
+        let root = SVGBackend::with_string(&mut svg, size).into_drawing_area();
+        root.fill(&WHITE)?;
+        let mut chart = ChartBuilder::on(&root)
+            .caption(title, ("sans-serif", 22))
+            .margin(16)
+            .x_label_area_size(48)
+            .y_label_area_size(64)
+            .build_cartesian_2d(x, y)?;
+        draw(&mut chart)?;
+        root.present()?;
+    }
+    crate::output::write_atomic(path, svg.as_bytes())
+}
+
 /// A line chart with axis labels (units included by the caller), a legend, and optional
 /// horizontal reference lines (label, y).
 pub fn line_chart(
@@ -96,39 +123,29 @@ pub fn line_chart(
         return Err(anyhow!("{}: nothing to plot", path.display()));
     }
     let pad = ((y1 - y0) * 0.08).max(1e-6);
-    let mut svg = String::new();
-    let root = SVGBackend::with_string(&mut svg, (900, 520)).into_drawing_area();
-    root.fill(&WHITE)?;
-    let mut chart = ChartBuilder::on(&root)
-        .caption(title, ("sans-serif", 22))
-        .margin(16)
-        .x_label_area_size(48)
-        .y_label_area_size(64)
-        .build_cartesian_2d(x0..x1.max(x0 + 1e-9), (y0 - pad)..(y1 + pad))?;
-    chart
-        .configure_mesh()
-        .x_desc(x_label)
-        .y_desc(y_label)
-        .label_style(("sans-serif", 14))
-        .draw()?;
-    for (i, s) in series.iter().enumerate() {
-        let color = COLORS[i % COLORS.len()];
+    let (x, y) = (x0..x1.max(x0 + 1e-9), (y0 - pad)..(y1 + pad));
+    svg_chart(path, (900, 520), title, x, y, |chart| {
         chart
-            .draw_series(LineSeries::new(
-                s.points.iter().copied().filter(|p| p.1.is_finite()),
-                color.stroke_width(2),
-            ))?
-            .label(s.label.clone())
-            .legend(move |(x, y)| {
-                PathElement::new(vec![(x, y), (x + 20, y)], color.stroke_width(2))
-            });
-    }
-    draw_references(&mut chart, references, (x0, x1), series.len(), 1)?;
-    draw_legend(&mut chart, None)?;
-    root.present()?;
-    drop(chart);
-    drop(root);
-    crate::output::write_atomic(path, svg.as_bytes())
+            .configure_mesh()
+            .x_desc(x_label)
+            .y_desc(y_label)
+            .label_style(("sans-serif", 14))
+            .draw()?;
+        for (i, s) in series.iter().enumerate() {
+            let color = COLORS[i % COLORS.len()];
+            chart
+                .draw_series(LineSeries::new(
+                    s.points.iter().copied().filter(|p| p.1.is_finite()),
+                    color.stroke_width(2),
+                ))?
+                .label(s.label.clone())
+                .legend(move |(x, y)| {
+                    PathElement::new(vec![(x, y), (x + 20, y)], color.stroke_width(2))
+                });
+        }
+        draw_references(chart, references, (x0, x1), series.len(), 1)?;
+        draw_legend(chart, None)
+    })
 }
 
 /// A series over the hours of the day: (hour, mean, std) per point.
@@ -147,47 +164,38 @@ pub fn band_chart(path: &Path, title: &str, y_label: &str, bands: &[Band]) -> Re
         .flat_map(|b| b.points.iter().map(|p| p.1 + p.2))
         .filter(|y| y.is_finite())
         .fold(0.0, f64::max);
-    let mut svg = String::new();
-    let root = SVGBackend::with_string(&mut svg, (900, 480)).into_drawing_area();
-    root.fill(&WHITE)?;
-    let mut chart = ChartBuilder::on(&root)
-        .caption(title, ("sans-serif", 22))
-        .margin(16)
-        .x_label_area_size(48)
-        .y_label_area_size(64)
-        .build_cartesian_2d(0.0..24.0, 0.0..(y1 * 1.08).max(1e-6))?;
-    chart
-        .configure_mesh()
-        .x_desc("hour of day")
-        .y_desc(y_label)
-        .x_labels(13)
-        .label_style(("sans-serif", 14))
-        .draw()?;
-    for (i, b) in bands.iter().enumerate() {
-        let color = COLORS[i % COLORS.len()];
-        // hourly values are drawn at the middle of their hour
-        let pts: Vec<(f64, f64, f64)> = b.points.iter().map(|&(h, m, s)| (h + 0.5, m, s)).collect();
-        let mut poly: Vec<(f64, f64)> = pts.iter().map(|&(h, m, s)| (h, m + s)).collect();
-        poly.extend(pts.iter().rev().map(|&(h, m, s)| (h, (m - s).max(0.0))));
-        chart.draw_series(std::iter::once(Polygon::new(
-            poly,
-            color.mix(0.18).filled(),
-        )))?;
+    let y = 0.0..(y1 * 1.08).max(1e-6);
+    svg_chart(path, (900, 480), title, 0.0..24.0, y, |chart| {
         chart
-            .draw_series(LineSeries::new(
-                pts.iter().map(|&(h, m, _)| (h, m)),
-                color.stroke_width(2),
-            ))?
-            .label(b.label.clone())
-            .legend(move |(x, y)| {
-                PathElement::new(vec![(x, y), (x + 20, y)], color.stroke_width(2))
-            });
-    }
-    draw_legend(&mut chart, Some(SeriesLabelPosition::UpperLeft))?;
-    root.present()?;
-    drop(chart);
-    drop(root);
-    crate::output::write_atomic(path, svg.as_bytes())
+            .configure_mesh()
+            .x_desc("hour of day")
+            .y_desc(y_label)
+            .x_labels(13)
+            .label_style(("sans-serif", 14))
+            .draw()?;
+        for (i, b) in bands.iter().enumerate() {
+            let color = COLORS[i % COLORS.len()];
+            // hourly values are drawn at the middle of their hour
+            let pts: Vec<(f64, f64, f64)> =
+                b.points.iter().map(|&(h, m, s)| (h + 0.5, m, s)).collect();
+            let mut poly: Vec<(f64, f64)> = pts.iter().map(|&(h, m, s)| (h, m + s)).collect();
+            poly.extend(pts.iter().rev().map(|&(h, m, s)| (h, (m - s).max(0.0))));
+            chart.draw_series(std::iter::once(Polygon::new(
+                poly,
+                color.mix(0.18).filled(),
+            )))?;
+            chart
+                .draw_series(LineSeries::new(
+                    pts.iter().map(|&(h, m, _)| (h, m)),
+                    color.stroke_width(2),
+                ))?
+                .label(b.label.clone())
+                .legend(move |(x, y)| {
+                    PathElement::new(vec![(x, y), (x + 20, y)], color.stroke_width(2))
+                });
+        }
+        draw_legend(chart, Some(SeriesLabelPosition::UpperLeft))
+    })
 }
 
 /// Vertical bars with value labels and horizontal reference lines (label, y).
@@ -205,50 +213,41 @@ pub fn bar_chart(
         .filter(|y| y.is_finite())
         .fold(0.0, f64::max);
     let n = bars.len().max(1);
-    let mut svg = String::new();
-    let root = SVGBackend::with_string(&mut svg, (900, 480)).into_drawing_area();
-    root.fill(&WHITE)?;
     let labels: Vec<String> = bars.iter().map(|b| b.0.clone()).collect();
-    let mut chart = ChartBuilder::on(&root)
-        .caption(title, ("sans-serif", 22))
-        .margin(16)
-        .x_label_area_size(48)
-        .y_label_area_size(64)
-        .build_cartesian_2d(0.0..n as f64, 0.0..(y1 * 1.15).max(1e-6))?;
-    chart
-        .configure_mesh()
-        .disable_x_mesh()
-        .x_labels(n * 2 + 1)
-        .x_label_formatter(&|x| {
-            let i = (*x - 0.5).round();
-            if (x - 0.5 - i).abs() < 1e-6 && i >= 0.0 {
-                labels.get(i as usize).cloned().unwrap_or_default()
-            } else {
-                String::new()
-            }
-        })
-        .y_desc(y_label)
-        .label_style(("sans-serif", 14))
-        .draw()?;
-    for (i, (_, v)) in bars.iter().enumerate() {
-        let color = COLORS[i % COLORS.len()];
-        let x = i as f64;
-        chart.draw_series(std::iter::once(Rectangle::new(
-            [(x + 0.2, 0.0), (x + 0.8, *v)],
-            color.filled(),
-        )))?;
-        chart.draw_series(std::iter::once(Text::new(
-            format!("{v:.1}"),
-            (x + 0.38, *v + y1 * 0.03),
-            ("sans-serif", 14),
-        )))?;
-    }
-    draw_references(&mut chart, references, (0.0, n as f64), bars.len(), 2)?;
-    if !references.is_empty() {
-        draw_legend(&mut chart, None)?;
-    }
-    root.present()?;
-    drop(chart);
-    drop(root);
-    crate::output::write_atomic(path, svg.as_bytes())
+    let y = 0.0..(y1 * 1.15).max(1e-6);
+    svg_chart(path, (900, 480), title, 0.0..n as f64, y, |chart| {
+        chart
+            .configure_mesh()
+            .disable_x_mesh()
+            .x_labels(n * 2 + 1)
+            .x_label_formatter(&|x| {
+                let i = (*x - 0.5).round();
+                if (x - 0.5 - i).abs() < 1e-6 && i >= 0.0 {
+                    labels.get(i as usize).cloned().unwrap_or_default()
+                } else {
+                    String::new()
+                }
+            })
+            .y_desc(y_label)
+            .label_style(("sans-serif", 14))
+            .draw()?;
+        for (i, (_, v)) in bars.iter().enumerate() {
+            let color = COLORS[i % COLORS.len()];
+            let x = i as f64;
+            chart.draw_series(std::iter::once(Rectangle::new(
+                [(x + 0.2, 0.0), (x + 0.8, *v)],
+                color.filled(),
+            )))?;
+            chart.draw_series(std::iter::once(Text::new(
+                format!("{v:.1}"),
+                (x + 0.38, *v + y1 * 0.03),
+                ("sans-serif", 14),
+            )))?;
+        }
+        draw_references(chart, references, (0.0, n as f64), bars.len(), 2)?;
+        if !references.is_empty() {
+            draw_legend(chart, None)?;
+        }
+        Ok(())
+    })
 }

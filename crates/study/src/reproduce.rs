@@ -26,7 +26,7 @@ use crate::output::write_atomic;
 use crate::published;
 use crate::run::{Backend, Inputs, mean_std};
 use crate::train::{TrainSpec, train};
-use crate::train_log::read_log;
+use crate::train_log::{delay_curve, read_log};
 
 /// What to run.
 #[derive(Debug, Clone)]
@@ -428,16 +428,9 @@ pub fn run_study(spec: &ReproduceSpec) -> Result<Study> {
     let mut curves = Vec::new();
     for (name, dirs) in &trained {
         if let Ok(log) = read_log(&dirs[0]) {
-            let points = log
-                .into_iter()
-                .filter_map(|r| {
-                    r.episode_delay_s_per_veh
-                        .map(|d| (r.timesteps as f64 / 1000.0, d))
-                })
-                .collect();
             curves.push(Series {
                 label: name.to_string(),
-                points,
+                points: delay_curve(&log),
             });
         }
     }

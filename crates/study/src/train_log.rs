@@ -109,6 +109,17 @@ pub fn read_log(dir: &Path) -> Result<Vec<TrainLogRow>> {
         .with_context(|| format!("cannot read {}", path.display()))
 }
 
+/// The learning curve of a log: (thousands of env steps, episode delay s/veh) of each rollout
+/// in which an episode ended.
+pub fn delay_curve(log: &[TrainLogRow]) -> Vec<(f64, f64)> {
+    log.iter()
+        .filter_map(|r| {
+            r.episode_delay_s_per_veh
+                .map(|d| (r.timesteps as f64 / 1000.0, d))
+        })
+        .collect()
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

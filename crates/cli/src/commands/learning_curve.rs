@@ -27,13 +27,7 @@ pub fn curve_cmd(args: &CurveArgs) -> Result<()> {
     let mut series = Vec::new();
     for dir in &args.policies {
         let log = greentime_study::train_log::read_log(dir)?;
-        let points = log
-            .into_iter()
-            .filter_map(|r| {
-                r.episode_delay_s_per_veh
-                    .map(|d| (r.timesteps as f64 / 1000.0, d))
-            })
-            .collect();
+        let points = greentime_study::train_log::delay_curve(&log);
         let label = dir.file_name().map_or_else(
             || dir.display().to_string(),
             |n| n.to_string_lossy().into_owned(),
