@@ -105,6 +105,14 @@ fn step(w: &mut Writer, t: f64) {
     });
 }
 
+/// A lone get command and SUMO's answer `value`.
+fn get_exchange(cmd: u8, var: u8, id: &str, value: Value) -> Exchange {
+    (
+        message(|w| get(w, cmd, var, id)),
+        message(|w| get_reply(w, cmd, var, id, &value)),
+    )
+}
+
 /// The client's one-time question for step length and time before its first step.
 fn clock_exchange(delta: f64, time: f64) -> Exchange {
     (
@@ -201,41 +209,23 @@ fn typed_getters_and_long_form_reply() {
                 w.command_long(0xB3, body.as_bytes());
             }),
         ),
-        (
-            message(|w| get(w, CMD_GET_LANE_VARIABLE, VAR_WAITING_TIME, "W2C_0")),
-            message(|w| {
-                get_reply(
-                    w,
-                    CMD_GET_LANE_VARIABLE,
-                    VAR_WAITING_TIME,
-                    "W2C_0",
-                    &Value::Double(12.5),
-                )
-            }),
+        get_exchange(
+            CMD_GET_LANE_VARIABLE,
+            VAR_WAITING_TIME,
+            "W2C_0",
+            Value::Double(12.5),
         ),
-        (
-            message(|w| get(w, CMD_GET_TL_VARIABLE, TL_CONTROLLED_LANES, "C")),
-            message(|w| {
-                get_reply(
-                    w,
-                    CMD_GET_TL_VARIABLE,
-                    TL_CONTROLLED_LANES,
-                    "C",
-                    &Value::StringList(vec!["N2C_0".into(), "N2C_1".into()]),
-                )
-            }),
+        get_exchange(
+            CMD_GET_TL_VARIABLE,
+            TL_CONTROLLED_LANES,
+            "C",
+            Value::StringList(vec!["N2C_0".into(), "N2C_1".into()]),
         ),
-        (
-            message(|w| get(w, CMD_GET_SIM_VARIABLE, VAR_MIN_EXPECTED_VEHICLES, "")),
-            message(|w| {
-                get_reply(
-                    w,
-                    CMD_GET_SIM_VARIABLE,
-                    VAR_MIN_EXPECTED_VEHICLES,
-                    "",
-                    &Value::Int(7),
-                )
-            }),
+        get_exchange(
+            CMD_GET_SIM_VARIABLE,
+            VAR_MIN_EXPECTED_VEHICLES,
+            "",
+            Value::Int(7),
         ),
         // A response for another variable than asked is a protocol error.
         (
@@ -559,17 +549,11 @@ fn batch_with_a_multi_step_target_is_split() {
 #[test]
 fn traffic_light_state_guards() {
     let script = vec![
-        (
-            message(|w| get(w, CMD_GET_TL_VARIABLE, TL_RED_YELLOW_GREEN_STATE, "C")),
-            message(|w| {
-                get_reply(
-                    w,
-                    CMD_GET_TL_VARIABLE,
-                    TL_RED_YELLOW_GREEN_STATE,
-                    "C",
-                    &Value::from("GGrr"),
-                )
-            }),
+        get_exchange(
+            CMD_GET_TL_VARIABLE,
+            TL_RED_YELLOW_GREEN_STATE,
+            "C",
+            Value::from("GGrr"),
         ),
         (
             message(|w| {
