@@ -119,21 +119,11 @@ mod tests {
     use super::*;
     use greentime_scenario::Scenario;
 
-    fn readings(halting: &[u32]) -> Vec<LaneReading> {
-        halting
-            .iter()
-            .map(|&h| LaneReading {
-                halting: h,
-                ..LaneReading::default()
-            })
-            .collect()
-    }
-
     #[test]
     fn actuated_follows_eq2() {
         let s = Scenario::default_scenario();
         // controlled lanes: N2C_0 N2C_1 E2C_0..3 S2C_0 S2C_1 W2C_0..3; phase 0 serves E2C_0-2, W2C_0-2
-        let r = readings(&[9, 9, 5, 5, 5, 9, 9, 9, 5, 5, 5, 9]);
+        let r = LaneReading::of_halting(&[9, 9, 5, 5, 5, 9, 9, 9, 5, 5, 5, 9]);
         let d = Decision {
             time_s: 0,
             phase: 0,

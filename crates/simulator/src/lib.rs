@@ -32,6 +32,20 @@ pub struct LaneReading {
     pub since_detection_s: f64,
 }
 
+impl LaneReading {
+    /// Readings of lanes with these halting counts and nothing else (the other readings at
+    /// their defaults): all that queue-based controllers and the metrics read.
+    pub fn of_halting(halting: &[u32]) -> Vec<LaneReading> {
+        halting
+            .iter()
+            .map(|&h| LaneReading {
+                halting: h,
+                ..LaneReading::default()
+            })
+            .collect()
+    }
+}
+
 /// Readings beyond the halting count of each controlled lane (which every simulator gives),
 /// that a simulator may provide only on request: SUMO evaluates each subscribed variable of each
 /// lane every step, so the backend subscribes only what is asked for, and the native engine

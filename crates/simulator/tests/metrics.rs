@@ -5,16 +5,6 @@ use greentime_simulator::{
     HourMetrics, LaneReading, Metrics, MetricsRecorder, RunTotals, StepStats,
 };
 
-fn lanes(halting: &[u32]) -> Vec<LaneReading> {
-    halting
-        .iter()
-        .map(|&h| LaneReading {
-            halting: h,
-            ..LaneReading::default()
-        })
-        .collect()
-}
-
 fn step(halting: u32, departed: u32) -> StepStats {
     StepStats {
         halting,
@@ -29,20 +19,20 @@ fn a_hand_worked_run_gives_its_delay_queue_emissions_and_hourly_series() {
     // hour 0: three steps
     //   t = 0: 2 halting in the network, 3 departed, controlled lanes halting 1 + 0 = 1
     //   t = 1: 4 halting, 0 departed, lanes 2 + 1 = 3
-    r.record_step(0, &step(2, 3), &lanes(&[1, 0]));
+    r.record_step(0, &step(2, 3), &LaneReading::of_halting(&[1, 0]));
     r.record_green(0, 20.0);
-    r.record_step(1, &step(4, 0), &lanes(&[2, 1]));
+    r.record_step(1, &step(4, 0), &LaneReading::of_halting(&[2, 1]));
     //   t = 3599, the hour's last second: nobody halting or departing, lane 0
-    r.record_step(3599, &step(0, 0), &lanes(&[0]));
+    r.record_step(3599, &step(0, 0), &LaneReading::of_halting(&[0]));
     // hour 1: two steps, two greens
     //   t = 3600: 1 halting, 1 departed, lanes 0 + 0 = 0
     //   t = 3601: 0 halting, 0 departed, lanes 1 + 1 = 2
-    r.record_step(3600, &step(1, 1), &lanes(&[0, 0]));
+    r.record_step(3600, &step(1, 1), &LaneReading::of_halting(&[0, 0]));
     r.record_green(3600, 30.0);
-    r.record_step(3601, &step(0, 0), &lanes(&[1, 1]));
+    r.record_step(3601, &step(0, 0), &LaneReading::of_halting(&[1, 1]));
     r.record_green(3601, 40.0);
     // hour 2: nothing; hour 3: one empty step (no vehicle: every per-vehicle ratio is 0)
-    r.record_step(3 * 3600 + 5, &step(0, 0), &lanes(&[]));
+    r.record_step(3 * 3600 + 5, &step(0, 0), &LaneReading::of_halting(&[]));
 
     // two vehicles arrived, 500 g of CO2 and 160 g of fuel between them
     let totals = RunTotals {
@@ -93,7 +83,7 @@ fn a_hand_worked_run_gives_its_delay_queue_emissions_and_hourly_series() {
 #[test]
 fn no_arrival_gives_zero_emissions_per_vehicle_not_nan() {
     let mut r = MetricsRecorder::new();
-    r.record_step(0, &step(1, 1), &lanes(&[1]));
+    r.record_step(0, &step(1, 1), &LaneReading::of_halting(&[1]));
     let m = r.finish(&RunTotals::default(), 0.0);
     assert_eq!((m.co2_g_per_veh, m.fuel_g_per_veh), (0.0, 0.0));
     assert_eq!((m.delay_s_per_veh, m.mean_green_s), (1.0, 0.0));
