@@ -69,6 +69,32 @@ fn time_actuated(
     })
 }
 
+/// One row of timings: `label`, the fastest and the mean of `t` (s) to `digits` decimals, `note`.
+fn timing_row(label: &str, digits: usize, t: (f64, f64), note: &str) -> Result<()> {
+    outln!("  {label:<30}{:>9.digits$} s ({:.digits$}){note}", t.0, t.1)
+}
+
+/// The rows of `sumo` standalone running `program` and of the native engine's (fastest
+/// `native_s`) speed-up over it.
+fn standalone_rows(
+    program: &str,
+    digits: usize,
+    standalone: (f64, f64),
+    native_s: f64,
+    sumo: &std::path::Path,
+) -> Result<()> {
+    timing_row(
+        &format!("sumo standalone, {program}"),
+        digits,
+        standalone,
+        &format!("  {} with tripinfo + emissions", sumo.display()),
+    )?;
+    outln!(
+        "  speed-up native vs sumo       {:>9.1}×",
+        standalone.0 / native_s
+    )
+}
+
 pub fn bench(args: &BenchArgs) -> Result<()> {
     if args.repeat == 0 {
         anyhow::bail!("--repeat 0: expected at least one timed run per measurement");
@@ -126,32 +152,16 @@ pub fn bench(args: &BenchArgs) -> Result<()> {
         args.repeat,
         args.warmup
     )?;
-    outln!(
-        "  native engine, fixed-time     {:>9.3} s ({:.3})",
-        native.0,
-        native.1
-    )?;
-    outln!(
-        "  native engine, actuated       {:>9.3} s ({:.3})",
-        native_act.0,
-        native_act.1
-    )?;
-    outln!(
-        "  sumo standalone, fixed-time   {:>9.3} s ({:.3})  {} with tripinfo + emissions",
-        standalone.0,
-        standalone.1,
-        sumo.display()
-    )?;
-    outln!(
-        "  speed-up native vs sumo       {:>9.1}×",
-        standalone.0 / native.0
-    )?;
+    timing_row("native engine, fixed-time", 3, native, "")?;
+    timing_row("native engine, actuated", 3, native_act, "")?;
+    standalone_rows("fixed-time", 3, standalone, native.0, &sumo)?;
     if args.traci {
         let backend = time_actuated(args, &inputs, Backend::Sumo, Some(&sumo))?;
-        outln!(
-            "  SUMO backend (TraCI), actuated{:>9.3} s ({:.3})  SUMO and client on one core, the readings actuated uses",
-            backend.0,
-            backend.1
+        timing_row(
+            "SUMO backend (TraCI), actuated",
+            3,
+            backend,
+            "  SUMO and client on one core, the readings actuated uses",
         )?;
         outln!(
             "  backend / standalone          {:>9.2}×",
@@ -250,20 +260,7 @@ fn bench_routes(args: &BenchArgs, inputs: &Inputs, sumo: &std::path::Path) -> Re
         args.repeat,
         args.warmup
     )?;
-    outln!(
-        "  native engine, program        {:>9.4} s ({:.4})",
-        native.0,
-        native.1
-    )?;
-    outln!(
-        "  sumo standalone, program      {:>9.4} s ({:.4})  {} with tripinfo + emissions",
-        standalone.0,
-        standalone.1,
-        sumo.display()
-    )?;
-    outln!(
-        "  speed-up native vs sumo       {:>9.1}×",
-        standalone.0 / native.0
-    )?;
+    timing_row("native engine, program", 4, native, "")?;
+    standalone_rows("program", 4, standalone, native.0, sumo)?;
     Ok(())
 }
