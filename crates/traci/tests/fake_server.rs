@@ -113,6 +113,14 @@ fn get_exchange(cmd: u8, var: u8, id: &str, value: Value) -> Exchange {
     )
 }
 
+/// A lone set command and SUMO's acknowledgement.
+fn set_exchange(cmd: u8, var: u8, id: &str, value: Value) -> Exchange {
+    (
+        message(|w| set(w, cmd, var, id, &value)),
+        message(|w| ok(w, cmd)),
+    )
+}
+
 /// The client's one-time question for step length and time before its first step.
 fn clock_exchange(delta: f64, time: f64) -> Exchange {
     (
@@ -555,29 +563,17 @@ fn traffic_light_state_guards() {
             "C",
             Value::from("GGrr"),
         ),
-        (
-            message(|w| {
-                set(
-                    w,
-                    CMD_SET_TL_VARIABLE,
-                    TL_RED_YELLOW_GREEN_STATE,
-                    "C",
-                    &Value::from("rrGG"),
-                )
-            }),
-            message(|w| ok(w, CMD_SET_TL_VARIABLE)),
+        set_exchange(
+            CMD_SET_TL_VARIABLE,
+            TL_RED_YELLOW_GREEN_STATE,
+            "C",
+            Value::from("rrGG"),
         ),
-        (
-            message(|w| {
-                set(
-                    w,
-                    CMD_SET_TL_VARIABLE,
-                    TL_RED_YELLOW_GREEN_STATE,
-                    "C",
-                    &Value::from("yyrr"),
-                )
-            }),
-            message(|w| ok(w, CMD_SET_TL_VARIABLE)),
+        set_exchange(
+            CMD_SET_TL_VARIABLE,
+            TL_RED_YELLOW_GREEN_STATE,
+            "C",
+            Value::from("yyrr"),
         ),
     ];
     let (mut conn, server) = fake_sumo(script, false);
