@@ -50,6 +50,51 @@ fn time_it(n: u32, warmup: u32, mut f: impl FnMut() -> Result<()>) -> Result<(f6
     Ok((min, times.iter().sum::<f64>() / times.len() as f64))
 }
 
+/// The actuated controller every timing of `bench` runs.
+fn actuated() -> Actuated {
+    Actuated {
+        threshold_veh: 50.0,
+    }
+}
+
+/// [`time_it`] of a day of [`actuated`] on `backend`.
+fn time_actuated(
+    args: &BenchArgs,
+    inputs: &Inputs,
+    backend: Backend,
+    sumo: Option<&std::path::Path>,
+) -> Result<(f64, f64)> {
+    time_it(args.repeat, args.warmup, || {
+        run_on(backend, sumo, inputs, &mut actuated(), args.seed).map(|_| ())
+    })
+}
+
+/// One row of timings: `label`, the fastest and the mean of `t` (s) to `digits` decimals, `note`.
+fn timing_row(label: &str, digits: usize, t: (f64, f64), note: &str) -> Result<()> {
+    outln!("  {label:<30}{:>9.digits$} s ({:.digits$}){note}", t.0, t.1)
+}
+
+/// The rows of `sumo` standalone running `program` and of the native engine's (fastest
+/// `native_s`) speed-up over it.
+fn standalone_rows(
+    program: &str,
+    digits: usize,
+    standalone: (f64, f64),
+    native_s: f64,
+    sumo: &std::path::Path,
+) -> Result<()> {
+    timing_row(
+        &format!("sumo standalone, {program}"),
+        digits,
+        standalone,
+        &format!("  {} with tripinfo + emissions", sumo.display()),
+    )?;
+    outln!(
+        "  speed-up native vs sumo       {:>9.1}×",
+        standalone.0 / native_s
+    )
+}
+
 pub fn bench(args: &BenchArgs) -> Result<()> {
     if args.repeat == 0 {
         anyhow::bail!("--repeat 0: expected at least one timed run per measurement");
@@ -75,18 +120,7 @@ pub fn bench(args: &BenchArgs) -> Result<()> {
         departed = run.metrics.throughput_veh;
         Ok(())
     })?;
-    let native_act = time_it(args.repeat, args.warmup, || {
-        run_on(
-            Backend::Native,
-            None,
-            &inputs,
-            &mut Actuated {
-                threshold_veh: 50.0,
-            },
-            args.seed,
-        )
-        .map(|_| ())
-    })?;
+    let native_act = time_actuated(args, &inputs, Backend::Native, None)?;
     // sumo standalone on the same day: same arrivals, the fixed-time plan as a static program
     let dir = greentime_sumo::reaper::TempFolder::new()?;
     let demand = inputs.demand(args.seed)?;
@@ -118,43 +152,16 @@ pub fn bench(args: &BenchArgs) -> Result<()> {
         args.repeat,
         args.warmup
     )?;
-    outln!(
-        "  native engine, fixed-time     {:>9.3} s ({:.3})",
-        native.0,
-        native.1
-    )?;
-    outln!(
-        "  native engine, actuated       {:>9.3} s ({:.3})",
-        native_act.0,
-        native_act.1
-    )?;
-    outln!(
-        "  sumo standalone, fixed-time   {:>9.3} s ({:.3})  {} with tripinfo + emissions",
-        standalone.0,
-        standalone.1,
-        sumo.display()
-    )?;
-    outln!(
-        "  speed-up native vs sumo       {:>9.1}×",
-        standalone.0 / native.0
-    )?;
+    timing_row("native engine, fixed-time", 3, native, "")?;
+    timing_row("native engine, actuated", 3, native_act, "")?;
+    standalone_rows("fixed-time", 3, standalone, native.0, &sumo)?;
     if args.traci {
-        let backend = time_it(args.repeat, args.warmup, || {
-            run_on(
-                Backend::Sumo,
-                Some(&sumo),
-                &inputs,
-                &mut Actuated {
-                    threshold_veh: 50.0,
-                },
-                args.seed,
-            )
-            .map(|_| ())
-        })?;
-        outln!(
-            "  SUMO backend (TraCI), actuated{:>9.3} s ({:.3})  SUMO and client on one core, the readings actuated uses",
-            backend.0,
-            backend.1
+        let backend = time_actuated(args, &inputs, Backend::Sumo, Some(&sumo))?;
+        timing_row(
+            "SUMO backend (TraCI), actuated",
+            3,
+            backend,
+            "  SUMO and client on one core, the readings actuated uses",
         )?;
         outln!(
             "  backend / standalone          {:>9.2}×",
@@ -168,10 +175,7 @@ pub fn bench(args: &BenchArgs) -> Result<()> {
             };
             let t = Instant::now();
             let mut sim = inputs.sumo(args.seed, &opts)?;
-            let mut actuated = Actuated {
-                threshold_veh: 50.0,
-            };
-            run_day(&mut sim, plan, &mut actuated, inputs.horizon_s)?;
+            run_day(&mut sim, plan, &mut actuated(), inputs.horizon_s)?;
             Ok(t.elapsed().as_secs_f64())
         };
         let all = variant(Sensors::ALL, CoreSharing::OneCore)?;
@@ -256,20 +260,7 @@ fn bench_routes(args: &BenchArgs, inputs: &Inputs, sumo: &std::path::Path) -> Re
         args.repeat,
         args.warmup
     )?;
-    outln!(
-        "  native engine, program        {:>9.4} s ({:.4})",
-        native.0,
-        native.1
-    )?;
-    outln!(
-        "  sumo standalone, program      {:>9.4} s ({:.4})  {} with tripinfo + emissions",
-        standalone.0,
-        standalone.1,
-        sumo.display()
-    )?;
-    outln!(
-        "  speed-up native vs sumo       {:>9.1}×",
-        standalone.0 / native.0
-    )?;
+    timing_row("native engine, program", 4, native, "")?;
+    standalone_rows("program", 4, standalone, native.0, sumo)?;
     Ok(())
 }
