@@ -15,7 +15,7 @@ use greentime_simulator::{Sensors, SimError, Simulator};
 
 use crate::controllers::Decision;
 use crate::decision_loop::{DecisionLoop, GreenRun};
-use crate::mdp::{DecisionStep, SignalTask, SimFactory};
+use crate::mdp::{DecisionStep, SignalTask, SimFactory, start_episode};
 use greentime_scenario::SignalPlan;
 
 /// Detector gaps above this are reported as this, s (a lane with no traffic for a minute is
@@ -110,15 +110,14 @@ impl<S: Simulator> ExtendMdp<S> {
 
     /// Starts a new episode on a fresh simulation with `seed`: runs to the first decision.
     pub fn reset(&mut self, seed: u64) -> Result<Vec<f32>, SimError> {
-        let sim = (self.factory)(seed)?;
-        if !sim.sensors().covers(EXTEND_SENSORS) {
-            return Err(SimError::Invalid(format!(
-                "the extend task observes vehicle counts and detector gaps, which the simulator was started without (it has {:?}); start it with {EXTEND_SENSORS:?}",
-                sim.sensors()
-            )));
-        }
-        let mut day = DecisionLoop::new(sim, &self.plan, self.horizon_s);
-        day.join_program()?;
+        let mut day = start_episode(
+            &mut self.factory,
+            seed,
+            EXTEND_SENSORS,
+            "the extend task observes vehicle counts and detector gaps",
+            &self.plan,
+            self.horizon_s,
+        )?;
         let (green, _) = next_decision(&mut day, None)?;
         let obs = extend_observation(&day.decision_in(&green));
         self.day = Some((day, green));

@@ -189,15 +189,14 @@ impl<S: Simulator> SignalEnv<S> {
 
     /// Starts a new episode on a fresh simulation with `seed`.
     pub fn reset(&mut self, seed: u64) -> Result<Vec<f32>, SimError> {
-        let sim = (self.factory)(seed)?;
-        if !sim.sensors().covers(ENV_SENSORS) {
-            return Err(SimError::Invalid(format!(
-                "the environment observes waiting times and rewards stop-line crossings, which the simulator was started without (it has {:?}); start it with {ENV_SENSORS:?}",
-                sim.sensors()
-            )));
-        }
-        let mut day = DecisionLoop::new(sim, &self.plan, self.horizon_s);
-        day.join_program()?;
+        let day = start_episode(
+            &mut self.factory,
+            seed,
+            ENV_SENSORS,
+            "the environment observes waiting times and rewards stop-line crossings",
+            &self.plan,
+            self.horizon_s,
+        )?;
         let obs = observe(&day);
         self.day = Some(day);
         Ok(obs)
@@ -233,6 +232,28 @@ impl<S: Simulator> SignalEnv<S> {
             green_s: iv.green_s,
         })
     }
+}
+
+/// An episode's decision loop on a fresh simulator from `factory`, joined to the program; an
+/// error naming `why` when the simulator lacks the `needs` readings.
+pub(crate) fn start_episode<S: Simulator>(
+    factory: &mut SimFactory<S>,
+    seed: u64,
+    needs: Sensors,
+    why: &str,
+    plan: &SignalPlan,
+    horizon_s: u32,
+) -> Result<DecisionLoop<S>, SimError> {
+    let sim = factory(seed)?;
+    if !sim.sensors().covers(needs) {
+        return Err(SimError::Invalid(format!(
+            "{why}, which the simulator was started without (it has {:?}); start it with {needs:?}",
+            sim.sensors()
+        )));
+    }
+    let mut day = DecisionLoop::new(sim, plan, horizon_s);
+    day.join_program()?;
+    Ok(day)
 }
 
 /// Observation size for `lanes` controlled lanes and `phases` phases.

@@ -28,6 +28,19 @@ pub struct LookaheadStats {
     pub out_of_step: u64,
 }
 
+/// The twin's decision process, joined to the program, and the window looked ahead, s (two
+/// program cycles unless the config says otherwise).
+pub(crate) fn start_twin(
+    twin: Engine,
+    plan: &SignalPlan,
+    end_s: u32,
+    config: &LookaheadConfig,
+) -> Result<(DecisionLoop<Engine>, u32), SimError> {
+    let mut twin = DecisionLoop::new(twin, plan, end_s);
+    twin.join_program()?;
+    Ok((twin, config.horizon_s.unwrap_or(2 * plan.cycle_s()).max(1)))
+}
+
 /// Lookahead control: at each green start, the candidate green with the least halting over
 /// the horizon, the later greens by the base controller.
 pub struct Lookahead {
@@ -54,14 +67,13 @@ impl Lookahead {
         config: LookaheadConfig,
     ) -> Result<Lookahead, SimError> {
         let base_name = base().name();
-        let mut shadow = DecisionLoop::new(shadow, plan, end_s);
-        shadow.join_program()?;
+        let (shadow, horizon_s) = start_twin(shadow, plan, end_s, &config)?;
         Ok(Lookahead {
             shadow,
             base,
             base_name,
             config,
-            horizon_s: config.horizon_s.unwrap_or(2 * plan.cycle_s()).max(1),
+            horizon_s,
             pending_s: None,
             stats: LookaheadStats::default(),
             error: None,

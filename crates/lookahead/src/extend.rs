@@ -9,7 +9,7 @@ use greentime_engine::Engine;
 use greentime_scenario::{SignalPlan, mix_seed};
 use greentime_simulator::{Sensors, SimError, Simulator};
 
-use crate::controller::{BaseFactory, LookaheadStats};
+use crate::controller::{BaseFactory, LookaheadStats, start_twin};
 use crate::search::{Arrivals, LookaheadConfig};
 
 /// Lookahead control of each second of a green after its minimum.
@@ -40,13 +40,12 @@ impl ExtendLookahead {
         base: BaseFactory,
         config: LookaheadConfig,
     ) -> Result<ExtendLookahead, SimError> {
-        let mut twin = DecisionLoop::new(twin, plan, end_s);
-        twin.join_program()?;
+        let (twin, horizon_s) = start_twin(twin, plan, end_s, &config)?;
         Ok(ExtendLookahead {
             twin,
             green: None,
             base,
-            horizon_s: config.horizon_s.unwrap_or(2 * plan.cycle_s()).max(1),
+            horizon_s,
             config,
             stats: LookaheadStats::default(),
             error: None,

@@ -38,6 +38,16 @@ pub enum Metric {
 }
 
 impl Metric {
+    /// The outcomes of a run (what tables compare controllers on), in [`Metrics`]' order.
+    pub const OUTCOMES: [Metric; 6] = [
+        Metric::DelaySPerVeh,
+        Metric::QueueVeh,
+        Metric::ThroughputVeh,
+        Metric::Co2GPerVeh,
+        Metric::FuelGPerVeh,
+        Metric::MeanGreenS,
+    ];
+
     /// Every metric, in [`Metrics`]' field order.
     pub const ALL: [Metric; 9] = [
         Metric::DelaySPerVeh,

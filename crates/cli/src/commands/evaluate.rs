@@ -129,14 +129,7 @@ pub fn evaluate_cmd(args: &EvaluateArgs) -> Result<()> {
             serde_json::Value::Object(summary(&r.runs)),
         );
     }
-    let keys = [
-        Metric::DelaySPerVeh,
-        Metric::QueueVeh,
-        Metric::ThroughputVeh,
-        Metric::Co2GPerVeh,
-        Metric::FuelGPerVeh,
-        Metric::MeanGreenS,
-    ];
+    let keys = Metric::OUTCOMES;
     let width = results
         .iter()
         .map(|r| r.controller.chars().count())
