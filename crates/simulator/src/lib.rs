@@ -7,8 +7,6 @@
 
 #![warn(missing_docs)]
 
-// the metrics' public items still lack docs: lift this once they have them
-#[allow(missing_docs)]
 mod metrics;
 
 pub use metrics::{HourMetrics, Metric, Metrics, MetricsRecorder};
