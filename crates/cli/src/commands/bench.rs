@@ -232,15 +232,8 @@ fn bench_routes(args: &BenchArgs, inputs: &Inputs, sumo: &std::path::Path) -> Re
                 "--end",
                 &inputs.horizon_s.to_string(),
             ])
-            .args([
-                "--seed",
-                &args.seed.to_string(),
-                "--no-step-log",
-                "true",
-                "--no-warnings",
-                "true",
-            ])
-            .args(["--duration-log.disable", "true"])
+            .args(["--seed", &args.seed.to_string()])
+            .args(greentime_sumo::reaper::QUIET_ARGS)
             .arg("--tripinfo-output")
             .arg(&tripinfo)
             .args(["--device.emissions.probability", "1"])
