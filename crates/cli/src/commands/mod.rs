@@ -1,4 +1,5 @@
-//! One module per subcommand (`tune` serves `tune-actuated` and `tune-max-pressure`).
+//! One module per subcommand (`tune` serves `tune-actuated`, `tune-max-pressure` and
+//! `tune-gap-actuated`).
 
 pub mod bench;
 pub mod evaluate;
