@@ -85,6 +85,9 @@ pub fn select(
     if validation_seeds.is_empty() {
         anyhow::bail!("no validation seed given");
     }
+    if runs.is_empty() {
+        anyhow::bail!("no training run given; give the directories `greentime train` wrote");
+    }
     let mut found = Vec::new();
     for run in runs {
         for (steps, dir) in checkpoints(run)? {
