@@ -89,6 +89,15 @@ impl ExtendLookahead {
     }
 
     fn decide(&mut self, d: &Decision<'_>) -> Result<bool, SimError> {
+        let hold = self.advise(d)?;
+        self.follow(hold)?;
+        Ok(hold)
+    }
+
+    /// What the lookahead would do at this second of the green (`d`, the real run's decision):
+    /// hold it? The twin is left where it is; [`ExtendLookahead::follow`] then applies what the
+    /// run did (so a learner can drive while the lookahead labels its states).
+    pub fn advise(&mut self, d: &Decision<'_>) -> Result<bool, SimError> {
         let Some(green) = self.green.as_ref() else {
             return Err(SimError::Invalid("asked to extend before a green".into()));
         };
@@ -103,13 +112,20 @@ impl ExtendLookahead {
         );
         self.stats.decisions += 1;
         self.stats.rollouts += 2 * u64::from(self.futures());
-        let hold = hold < end;
+        Ok(hold < end)
+    }
+
+    /// Applies to the twin what the run did at this second: held the green one more second,
+    /// or ended it (the twin then ends it at the next green's start, with the run).
+    pub fn follow(&mut self, hold: bool) -> Result<(), SimError> {
         if hold {
-            let mut green = self.green.take().expect("checked");
+            let Some(mut green) = self.green.take() else {
+                return Err(SimError::Invalid("asked to hold before a green".into()));
+            };
             self.twin.hold_green(&mut green)?;
             self.green = Some(green);
         }
-        Ok(hold)
+        Ok(())
     }
 }
 
