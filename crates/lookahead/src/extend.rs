@@ -98,6 +98,13 @@ impl ExtendLookahead {
     /// hold it? The twin is left where it is; [`ExtendLookahead::follow`] then applies what the
     /// run did (so a learner can drive while the lookahead labels its states).
     pub fn advise(&mut self, d: &Decision<'_>) -> Result<bool, SimError> {
+        let (end, hold) = self.option_costs(d)?;
+        Ok(hold < end)
+    }
+
+    /// The mean costs (network halting vehicle-seconds over the window) of ending the green
+    /// now and of holding it, at this second of the green (`d`); the twin is left where it is.
+    pub fn option_costs(&mut self, d: &Decision<'_>) -> Result<(f64, f64), SimError> {
         let Some(green) = self.green.as_ref() else {
             return Err(SimError::Invalid("asked to extend before a green".into()));
         };
@@ -112,7 +119,7 @@ impl ExtendLookahead {
         );
         self.stats.decisions += 1;
         self.stats.rollouts += 2 * u64::from(self.futures());
-        Ok(hold < end)
+        Ok((end, hold))
     }
 
     /// Applies to the twin what the run did at this second: held the green one more second,
