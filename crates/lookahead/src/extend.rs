@@ -6,7 +6,7 @@
 
 use greentime_control::{Controller, Decision, DecisionLoop, GreenRun};
 use greentime_engine::Engine;
-use greentime_scenario::{SignalPlan, mix_seed};
+use greentime_scenario::SignalPlan;
 use greentime_simulator::{Sensors, SimError, Simulator};
 
 use crate::controller::{BaseFactory, LookaheadStats, start_twin};
@@ -63,10 +63,7 @@ impl ExtendLookahead {
     }
 
     fn futures(&self) -> u32 {
-        match self.config.arrivals {
-            Arrivals::Clairvoyant => 1,
-            Arrivals::Sampled { futures, .. } => futures.max(1),
-        }
+        self.config.arrivals.futures()
     }
 
     /// The mean cost of `option` over the futures.
@@ -78,11 +75,8 @@ impl ExtendLookahead {
         let mut sum = 0.0;
         for k in 0..self.futures() {
             let mut fork = self.twin.fork(end);
-            if let Arrivals::Sampled { seed, .. } = self.config.arrivals {
-                // the same futures for both options (common random numbers)
-                fork.simulator_mut()
-                    .resample_future(mix_seed(mix_seed(seed, u64::from(now)), u64::from(k)));
-            }
+            // the same futures for both options (common random numbers)
+            self.config.arrivals.face(&mut fork, k);
             sum += rollout(fork, green.clone(), &self.base, option)?;
         }
         Ok(sum / f64::from(self.futures()))

@@ -26,6 +26,27 @@ pub enum Arrivals {
     },
 }
 
+impl Arrivals {
+    /// Futures each option is tried against.
+    pub fn futures(self) -> u32 {
+        match self {
+            Arrivals::Clairvoyant => 1,
+            Arrivals::Sampled { futures, .. } => futures.max(1),
+        }
+    }
+
+    /// Sets `fork` to face future `k` of the decision at its current time: unchanged when
+    /// clairvoyant, else redrawn from a seed of the decision's time and `k` (so that every
+    /// option of a decision faces the same futures: common random numbers).
+    pub(crate) fn face(self, fork: &mut DecisionLoop<Engine>, k: u32) {
+        if let Arrivals::Sampled { seed, .. } = self {
+            let t = u64::from(fork.simulator().time_s());
+            fork.simulator_mut()
+                .resample_future(mix_seed(mix_seed(seed, t), u64::from(k)));
+        }
+    }
+}
+
 /// How a [`crate::Lookahead`] searches.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct LookaheadConfig {
@@ -101,10 +122,7 @@ impl Search<'_> {
     }
 
     fn futures(&self) -> u32 {
-        match self.arrivals {
-            Arrivals::Clairvoyant => 1,
-            Arrivals::Sampled { futures, .. } => futures.max(1),
-        }
+        self.arrivals.futures()
     }
 
     /// (green, mean cost over the futures) of each candidate, in parallel. The forks are made
@@ -134,11 +152,7 @@ impl Search<'_> {
     /// A fork of the shadow until the window's end, facing future `k`.
     fn fork(&self, k: u32) -> DecisionLoop<Engine> {
         let mut fork = self.shadow.fork(self.window_end_s);
-        if let Arrivals::Sampled { seed, .. } = self.arrivals {
-            let t = u64::from(fork.simulator().time_s());
-            fork.simulator_mut()
-                .resample_future(mix_seed(mix_seed(seed, t), u64::from(k)));
-        }
+        self.arrivals.face(&mut fork, k);
         fork
     }
 }

@@ -15,19 +15,30 @@ pub fn lookahead(
     inputs: &Inputs,
     seed: u64,
     base: BaseFactory,
-    mut config: LookaheadConfig,
+    config: LookaheadConfig,
 ) -> Result<Lookahead> {
-    if let Arrivals::Sampled { seed: s, .. } = &mut config.arrivals {
-        *s = mix_seed(seed, 0x5a4d_504c);
-    }
-    let shadow = inputs.engine(seed, base().sensors())?;
+    let (twin, config) = twin_of(inputs, seed, &base, config)?;
     Ok(Lookahead::new(
-        shadow,
+        twin,
         &inputs.scenario.signal,
         inputs.horizon_s,
         base,
         config,
     )?)
+}
+
+/// The run's twin, with the base's readings, and the config with its sampling seeded from the
+/// run's seed (the draws never repeat the true future).
+fn twin_of(
+    inputs: &Inputs,
+    seed: u64,
+    base: &BaseFactory,
+    mut config: LookaheadConfig,
+) -> Result<(greentime_engine::Engine, LookaheadConfig)> {
+    if let Arrivals::Sampled { seed: s, .. } = &mut config.arrivals {
+        *s = mix_seed(seed, 0x5a4d_504c);
+    }
+    Ok((inputs.engine(seed, base().sensors())?, config))
 }
 
 /// A second-by-second lookahead ([`greentime_lookahead::ExtendLookahead`]) for the run of
@@ -36,12 +47,9 @@ pub fn extend_lookahead(
     inputs: &Inputs,
     seed: u64,
     base: BaseFactory,
-    mut config: LookaheadConfig,
+    config: LookaheadConfig,
 ) -> Result<greentime_lookahead::ExtendLookahead> {
-    if let Arrivals::Sampled { seed: s, .. } = &mut config.arrivals {
-        *s = mix_seed(seed, 0x5a4d_504c);
-    }
-    let twin = inputs.engine(seed, base().sensors())?;
+    let (twin, config) = twin_of(inputs, seed, &base, config)?;
     Ok(greentime_lookahead::ExtendLookahead::new(
         twin,
         &inputs.scenario.signal,
