@@ -20,13 +20,13 @@ pub struct Sibling {
     pub foe_diverged_at_m: f64,
 }
 
-type Pt = (f64, f64);
+pub(crate) type Pt = (f64, f64);
 
-fn seg_len(a: Pt, b: Pt) -> f64 {
+pub(crate) fn seg_len(a: Pt, b: Pt) -> f64 {
     (b.0 - a.0).hypot(b.1 - a.1)
 }
 
-fn poly_len(p: &[Pt]) -> f64 {
+pub(crate) fn poly_len(p: &[Pt]) -> f64 {
     p.windows(2).map(|w| seg_len(w[0], w[1])).sum()
 }
 

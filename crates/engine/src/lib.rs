@@ -33,6 +33,7 @@ mod lane;
 mod movement;
 mod plan;
 mod readings;
+pub mod right_of_way;
 mod snapshot;
 mod vehicle;
 

@@ -14,6 +14,9 @@ pub struct Request {
     pub response: Vec<bool>,
     /// Bit `j`: this link conflicts with link `j` (crossing or merging).
     pub foes: Vec<bool>,
+    /// Whether the link's vehicles may enter the junction and wait inside it, at an internal
+    /// junction (`cont="1"`: a turn that yields halfway, e.g. a permissive left).
+    pub cont: bool,
 }
 
 /// A `<junction>` of the net.
@@ -25,6 +28,21 @@ pub struct Junction {
     pub requests: Vec<Request>,
     /// For each row of `requests`, the index of its connection in [`crate::Net::connections`].
     pub links: Vec<usize>,
+    /// The junction's internal lanes (`intLanes`), one per link in row order.
+    pub int_lanes: Vec<LaneId>,
+}
+
+/// An internal junction (`type="internal"`): the point inside a junction where a turn that
+/// yields (a permissive left, say) waits for its foes.
+#[derive(Debug, Clone, PartialEq)]
+pub struct InternalJunction {
+    /// Junction id (`:C_12_0`).
+    pub id: String,
+    /// `incLanes`: first the internal lane that waits here, then the lanes whose links it
+    /// yields to.
+    pub inc_lanes: Vec<LaneId>,
+    /// `intLanes`: the internal lanes of the foes it waits for.
+    pub int_lanes: Vec<LaneId>,
 }
 
 /// A request row's bit string, rightmost character = link 0.
@@ -39,40 +57,46 @@ fn bits(s: &str) -> Option<Vec<bool>> {
         .collect()
 }
 
-/// Reads every `<junction>` of `root`; `lane_index` resolves lane ids.
+/// Reads every `<junction>` of `root` (the internal ones apart); `lane_index` resolves lane ids.
 pub(crate) fn parse_junctions(
     doc: &roxmltree::Document<'_>,
     root: roxmltree::Node<'_, '_>,
     origin: &str,
     lane_of: &dyn Fn(&str) -> Option<LaneId>,
     connections: &[Connection],
-) -> Result<Vec<Junction>, ScenarioError> {
+) -> Result<(Vec<Junction>, Vec<InternalJunction>), ScenarioError> {
     let err = |n: roxmltree::Node, message: String| ScenarioError::Net {
         path: origin.to_string(),
         line: Some(doc.text_pos_at(n.range().start).row as usize),
         message,
     };
     let mut out = Vec::new();
+    let mut internal = Vec::new();
     for j in root.children().filter(|n| n.has_tag_name("junction")) {
         let id = j
             .attribute("id")
             .ok_or_else(|| err(j, "<junction> lacks the attribute `id`".into()))?;
+        let lanes = |attr: &str, what: &str| -> Result<Vec<LaneId>, ScenarioError> {
+            j.attribute(attr)
+                .unwrap_or("")
+                .split_whitespace()
+                .map(|l| {
+                    lane_of(l).ok_or_else(|| {
+                        err(j, format!("junction `{id}` names the unknown {what} `{l}`"))
+                    })
+                })
+                .collect()
+        };
+        let inc_lanes = lanes("incLanes", "incoming lane")?;
+        let int_lanes = lanes("intLanes", "internal lane")?;
         if j.attribute("type") == Some("internal") {
+            internal.push(InternalJunction {
+                id: id.to_string(),
+                inc_lanes,
+                int_lanes,
+            });
             continue;
         }
-        let inc_lanes: Vec<LaneId> = j
-            .attribute("incLanes")
-            .unwrap_or("")
-            .split_whitespace()
-            .map(|l| {
-                lane_of(l).ok_or_else(|| {
-                    err(
-                        j,
-                        format!("junction `{id}` names the unknown incoming lane `{l}`"),
-                    )
-                })
-            })
-            .collect::<Result<_, _>>()?;
         let mut rows = Vec::new();
         for r in j.children().filter(|n| n.has_tag_name("request")) {
             let row = |name: &str| -> Result<Vec<bool>, ScenarioError> {
@@ -87,6 +111,7 @@ pub(crate) fn parse_junctions(
             let request = Request {
                 response: row("response")?,
                 foes: row("foes")?,
+                cont: r.attribute("cont") == Some("1"),
             };
             rows.push((r, request));
         }
@@ -141,9 +166,10 @@ pub(crate) fn parse_junctions(
             id: id.to_string(),
             requests,
             links,
+            int_lanes,
         });
     }
-    Ok(out)
+    Ok((out, internal))
 }
 
 impl Net {

@@ -8,7 +8,7 @@ use std::collections::HashMap;
 use std::path::Path;
 
 use crate::error::{ScenarioError, read_text};
-use crate::junction::{Junction, parse_junctions};
+use crate::junction::{InternalJunction, Junction, parse_junctions};
 use crate::tls::{TlProgram, parse_programs};
 
 /// Index of a lane in [`Net::lanes`].
@@ -81,6 +81,9 @@ pub struct Connection {
     /// SUMO link state when no signal controls it (`M` major, `m` minor, `=`, `s`, `w`, `o`,
     /// `O`, ...).
     pub state: String,
+    /// How far before the link a vehicle on a minor link sees its foes (`visibility`, SUMO's
+    /// default 4.5 m), m.
+    pub visibility_m: f64,
 }
 
 impl Connection {
@@ -105,6 +108,8 @@ pub struct Net {
     pub programs: Vec<TlProgram>,
     /// The junctions (not the internal ones), with their right-of-way tables.
     pub junctions: Vec<Junction>,
+    /// The internal junctions: where turns that yield wait inside a junction.
+    pub internal_junctions: Vec<InternalJunction>,
     /// The normal edges, in file order.
     pub edges: Vec<Edge>,
     lane_index: HashMap<String, LaneId>,
@@ -331,6 +336,10 @@ impl Net {
                 tl,
                 dir: c.attribute("dir").unwrap_or("s").to_string(),
                 state: c.attribute("state").unwrap_or("M").to_string(),
+                visibility_m: c
+                    .attribute("visibility")
+                    .and_then(|v| v.parse::<f64>().ok())
+                    .unwrap_or(4.5),
             });
             connection_nodes.push(c);
         }
@@ -350,7 +359,7 @@ impl Net {
             }
         }
         let programs = parse_programs(&doc, root, origin)?;
-        let junctions = parse_junctions(
+        let (junctions, internal_junctions) = parse_junctions(
             &doc,
             root,
             origin,
@@ -359,6 +368,7 @@ impl Net {
         )?;
         Ok(Net {
             junctions,
+            internal_junctions,
             edges,
             lanes,
             connections,

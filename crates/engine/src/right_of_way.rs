@@ -1,0 +1,512 @@
+//! Right of way: every link of the net (lane → next lane of a path) with the links whose
+//! approaching vehicles it must yield to, the foe internal lanes whose vehicles it treats as
+//! leaders, and where those lanes cross its own internal lane. This is what SUMO derives when it
+//! loads a net (`MSRightOfWayJunction::postloadInit`, `MSInternalJunction::postloadInit`,
+//! `MSLink::setRequestInformation` and `recheckSetRequestInformation`): the `<request>` rows of
+//! the junctions give the foes, the lane shapes the crossing points. The table is the static
+//! part of yielding; `docs/engine.md` ("Yielding") says what the engine does with it.
+
+use std::collections::HashMap;
+
+use greentime_scenario::{LaneId, Net};
+
+use crate::junction::{Pt, seg_len};
+
+/// Index of a link in [`RightOfWay::links`].
+pub type LinkId = usize;
+
+/// SUMO's `MSLink::NO_INTERSECTION`: the length behind a crossing that lies nowhere.
+pub const NO_INTERSECTION_M: f64 = 10000.0;
+
+/// How an internal lane meets a foe lane (SUMO's `ConflictFlag`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum ConflictKind {
+    /// The lanes cross where their shapes intersect.
+    Crossing,
+    /// The shapes do not intersect: the foe never binds.
+    NoIntersection,
+    /// Both end on the same lane and merge at its start.
+    Merge,
+    /// On the part of a split turn after its internal junction: every foe counts as met at
+    /// the internal junction itself.
+    AtInternalJunction,
+}
+
+/// A foe internal lane of a link that leaves an internal lane, with where the two meet.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Conflict {
+    /// The foe internal lane.
+    pub foe_lane: LaneId,
+    /// Length of the link's internal lane beyond the start of the conflict area, m (SUMO's
+    /// `lengthBehindCrossing`; see [`Conflict::behind_for_ego_m`]).
+    pub behind_crossing_m: f64,
+    /// Length of the conflict area along the link's internal lane, m.
+    pub size_m: f64,
+    /// How the lanes meet.
+    pub kind: ConflictKind,
+    /// The same two quantities seen from the foe lane (its exit link's entry for this lane),
+    /// or `None` when the foe lane does not list this one.
+    pub foe_behind_crossing_m: Option<f64>,
+    /// The conflict area's length along the foe lane, m.
+    pub foe_size_m: f64,
+}
+
+impl Conflict {
+    /// The length behind the crossing that a vehicle on the link's internal lane (of length
+    /// `lane_length_m`) measures to: after an internal junction, the whole lane (every foe is
+    /// met at the internal junction).
+    pub fn behind_for_ego_m(&self, lane_length_m: f64) -> f64 {
+        match self.kind {
+            ConflictKind::AtInternalJunction => lane_length_m,
+            _ => self.behind_crossing_m,
+        }
+    }
+}
+
+/// One link: from a lane to the next lane of a path (an internal lane, or the lane after the
+/// junction).
+#[derive(Debug, Clone, PartialEq)]
+pub struct Link {
+    /// The lane the link leaves.
+    pub from: LaneId,
+    /// The lane a vehicle is on next (the via lane, if any, else the target).
+    pub next: LaneId,
+    /// The normal or internal lane the connection ends on (SUMO's `myLane`).
+    pub target: LaneId,
+    /// The traffic-light link index, for signal-controlled links.
+    pub tl_index: Option<usize>,
+    /// The state of an uncontrolled link (`M` major, `m` minor, ...).
+    pub state: u8,
+    /// A turn that may enter and wait inside the junction (`cont`).
+    pub cont: bool,
+    /// The links whose approaching vehicles this one yields to.
+    pub foe_links: Vec<LinkId>,
+    /// For links that leave an internal lane: the foe lanes and their crossing points.
+    pub conflicts: Vec<Conflict>,
+    /// The link's length, m (its via lane's, or 0).
+    pub length_m: f64,
+    /// How far before the link a minor vehicle sees its foes, m.
+    pub visibility_m: f64,
+}
+
+/// Every link of a net, with its foes.
+#[derive(Debug, Clone, PartialEq)]
+pub struct RightOfWay {
+    /// The links, in the net's connection order.
+    pub links: Vec<Link>,
+    by_lanes: HashMap<(LaneId, LaneId), LinkId>,
+}
+
+impl RightOfWay {
+    /// The link from `from` to the next lane `next` of a path.
+    pub fn link(&self, from: LaneId, next: LaneId) -> Option<LinkId> {
+        self.by_lanes.get(&(from, next)).copied()
+    }
+
+    /// The right of way of `net`'s junctions.
+    pub fn new(net: &Net) -> RightOfWay {
+        let mut links: Vec<Link> = net
+            .connections
+            .iter()
+            .map(|c| Link {
+                from: c.from,
+                next: c.via.unwrap_or(c.to),
+                target: c.to,
+                tl_index: c.tl.as_ref().map(|(_, i)| *i),
+                state: c.state.bytes().next().unwrap_or(b'M'),
+                cont: false,
+                foe_links: Vec::new(),
+                conflicts: Vec::new(),
+                length_m: c.via.map_or(0.0, |v| net.lanes[v].length_m),
+                visibility_m: c.visibility_m,
+            })
+            .collect();
+        let by_lanes: HashMap<(LaneId, LaneId), LinkId> = links
+            .iter()
+            .enumerate()
+            .map(|(i, l)| ((l.from, l.next), i))
+            .collect();
+        // the link leaving an internal lane (SUMO: its `getLinkCont()[0]`)
+        let exit_of = |lane: LaneId| links.iter().position(|l| l.from == lane);
+        let exit: Vec<Option<LinkId>> = (0..net.lanes.len()).map(exit_of).collect();
+        // the lane before an internal lane (its single incoming lane)
+        let mut before: Vec<Option<LaneId>> = vec![None; net.lanes.len()];
+        for l in &links {
+            if net.lanes[l.next].internal {
+                before[l.next] = Some(l.from);
+            }
+        }
+        let mut foe_lanes_of: Vec<(LinkId, LaneId, Vec<LaneId>)> = Vec::new();
+        // signalised and priority junctions
+        for j in &net.junctions {
+            for (row, req) in j.requests.iter().enumerate() {
+                let link = j.links[row];
+                links[link].cont = req.cont;
+                let mut foe_links = Vec::new();
+                for (c, _) in req.response.iter().enumerate().filter(|(_, b)| **b) {
+                    let Some(&foe) = j.links.get(c) else { continue };
+                    foe_links.push(foe);
+                    // a foe that waits at an internal junction: also its link from there
+                    if let Some(e) = exit[links[foe].next]
+                        && net.connections[e].via.is_some()
+                    {
+                        foe_links.push(e);
+                    }
+                }
+                links[link].foe_links = foe_links;
+                let mut foe_lanes = Vec::new();
+                for (c, _) in req.foes.iter().enumerate().filter(|(_, b)| **b) {
+                    let Some(&lane) = j.int_lanes.get(c) else {
+                        continue;
+                    };
+                    foe_lanes.push(lane);
+                    if req.response.get(c) == Some(&true)
+                        && let Some(p) = before[lane]
+                        && net.lanes[p].internal
+                    {
+                        foe_lanes.push(p);
+                    }
+                }
+                let via = net.connections[link].via;
+                if let (Some(via), false) = (via, req.cont)
+                    && let Some(e) = exit[via]
+                {
+                    foe_lanes_of.push((e, via, foe_lanes));
+                }
+            }
+        }
+        // internal junctions: the turn waiting inside yields to the links crossing its path
+        for ij in &net.internal_junctions {
+            let Some(&special) = ij.inc_lanes.first() else {
+                continue;
+            };
+            let Some(this) = exit[special] else { continue };
+            let own_entry = before[special].and_then(|b| by_lanes.get(&(b, special)).copied());
+            let response = own_entry.and_then(|e| {
+                net.junctions
+                    .iter()
+                    .find_map(|j| j.links.iter().position(|&l| l == e).map(|r| &j.requests[r]))
+            });
+            let mut foe_lanes = Vec::new();
+            for &lane in &ij.int_lanes {
+                match exit[lane].and_then(|e| net.connections[e].via) {
+                    Some(second) => {
+                        let foe_entry = before[lane].and_then(|b| by_lanes.get(&(b, lane)));
+                        let index = foe_entry.and_then(|&fe| {
+                            net.junctions
+                                .iter()
+                                .find_map(|j| j.links.iter().position(|&l| l == fe))
+                        });
+                        if let (Some(r), Some(i)) = (response, index)
+                            && r.response.get(i) == Some(&true)
+                        {
+                            foe_lanes.push(lane);
+                        }
+                        foe_lanes.push(second);
+                    }
+                    None => foe_lanes.push(lane),
+                }
+            }
+            links[this].foe_links = ij.inc_lanes[1..]
+                .iter()
+                .flat_map(|&inc| {
+                    links
+                        .iter()
+                        .enumerate()
+                        .filter(move |(_, l)| l.from == inc && ij.int_lanes.contains(&l.next))
+                        .map(|(i, _)| i)
+                })
+                .collect();
+            foe_lanes_of.push((this, special, foe_lanes.clone()));
+            let second = links[this].next;
+            if let Some(e) = exit[second] {
+                foe_lanes_of.push((e, second, foe_lanes));
+            }
+        }
+        for &(link, lane, ref foes) in &foe_lanes_of {
+            let second_part = before[lane].is_some_and(|p| net.lanes[p].internal);
+            let before_internal_junction = net.lanes[links[link].next].internal;
+            links[link].conflicts = foes
+                .iter()
+                .map(|&foe| {
+                    let same_target =
+                        exit[foe].is_some_and(|e| links[e].target == links[link].target);
+                    conflict(
+                        net,
+                        lane,
+                        foe,
+                        second_part,
+                        same_target && !before_internal_junction,
+                    )
+                })
+                .collect();
+        }
+        // each conflict as the foe lane sees it (its exit link's entry for this lane, or the
+        // crossing recomputed along the foe lane: SUMO's `recheckSetRequestInformation`)
+        for &(link, lane, _) in &foe_lanes_of {
+            for k in 0..links[link].conflicts.len() {
+                let c = links[link].conflicts[k];
+                let listed = exit[c.foe_lane].and_then(|e| {
+                    links[e]
+                        .conflicts
+                        .iter()
+                        .find(|f| f.foe_lane == lane)
+                        .copied()
+                });
+                let (behind, size) = match listed {
+                    Some(f) => (Some(f.behind_crossing_m), f.size_m),
+                    None if c.kind == ConflictKind::Crossing
+                        || c.kind == ConflictKind::AtInternalJunction =>
+                    {
+                        recheck(net, lane, c.foe_lane, c.size_m)
+                    }
+                    None => (None, 0.0),
+                };
+                links[link].conflicts[k].foe_behind_crossing_m = behind;
+                links[link].conflicts[k].foe_size_m = size;
+            }
+        }
+        RightOfWay { links, by_lanes }
+    }
+}
+
+/// Positions along `a` (from its start) where `b` crosses it (`intersectsAtLengths2D`).
+fn crossings_along(a: &[Pt], b: &[Pt]) -> Vec<f64> {
+    let mut out = Vec::new();
+    for w in b.windows(2) {
+        let mut pos = 0.0;
+        for s in a.windows(2) {
+            if let Some(mu) = segment_crossing(s[0], s[1], w[0], w[1]) {
+                let x = (
+                    s[0].0 + mu * (s[1].0 - s[0].0),
+                    s[0].1 + mu * (s[1].1 - s[0].1),
+                );
+                out.push(seg_len(x, s[0]) + pos);
+            }
+            pos += seg_len(s[0], s[1]);
+        }
+    }
+    out
+}
+
+/// Where segment p11–p12 meets p21–p22, as a fraction of the first (SUMO's
+/// `PositionVector::intersects` without tolerance; collinear overlaps count at their middle).
+fn segment_crossing(p11: Pt, p12: Pt, p21: Pt, p22: Pt) -> Option<f64> {
+    let eps = f64::EPSILON;
+    let den = (p22.1 - p21.1) * (p12.0 - p11.0) - (p22.0 - p21.0) * (p12.1 - p11.1);
+    let num_a = (p22.0 - p21.0) * (p11.1 - p21.1) - (p22.1 - p21.1) * (p11.0 - p21.0);
+    let num_b = (p12.0 - p11.0) * (p11.1 - p21.1) - (p12.1 - p11.1) * (p11.0 - p21.0);
+    if num_a.abs() < eps && num_b.abs() < eps && den.abs() < eps {
+        // coincident lines: the middle of the overlap, if any
+        let by_x = p11.0 != p12.0;
+        let pick = |p: Pt| if by_x { p.0 } else { p.1 };
+        let (a1, a2) = (pick(p11).min(pick(p12)), pick(p11).max(pick(p12)));
+        let (a3, a4) = (pick(p21).min(pick(p22)), pick(p21).max(pick(p22)));
+        let mut a = None;
+        if a1 <= a3 && a3 <= a2 {
+            a = Some(if a4 < a2 {
+                (a3 + a4) / 2.0
+            } else {
+                (a2 + a3) / 2.0
+            });
+        }
+        if a3 <= a1 && a1 <= a4 {
+            a = Some(if a2 < a4 {
+                (a1 + a2) / 2.0
+            } else {
+                (a1 + a4) / 2.0
+            });
+        }
+        let span = pick(p12) - pick(p11);
+        return a.map(|a| {
+            if span == 0.0 {
+                0.0
+            } else {
+                (a - pick(p11)) / span
+            }
+        });
+    }
+    if den.abs() < eps {
+        return None;
+    }
+    let mu_a = num_a / den;
+    if (p12.0 - p22.0).abs() < eps && (p12.1 - p22.1).abs() < eps {
+        return Some(1.0);
+    }
+    let mu_b = num_b / den;
+    if !(0.0..=1.0).contains(&mu_a) || !(0.0..=1.0).contains(&mu_b) {
+        return None;
+    }
+    Some(mu_a)
+}
+
+/// The direction of `shape` at `offset`, in navigation degrees (0 = north, clockwise).
+fn heading_deg(shape: &[Pt], offset: f64) -> f64 {
+    let mut seen = 0.0;
+    let mut seg = (shape[shape.len() - 2], shape[shape.len() - 1]);
+    for w in shape.windows(2) {
+        let l = seg_len(w[0], w[1]);
+        if seen + l > offset {
+            seg = (w[0], w[1]);
+            break;
+        }
+        seen += l;
+    }
+    let rad = (seg.1.1 - seg.0.1).atan2(seg.1.0 - seg.0.0);
+    (90.0 - rad.to_degrees()).rem_euclid(360.0)
+}
+
+/// The smaller angle between two headings, degrees.
+fn angle_between_deg(a: f64, b: f64) -> f64 {
+    let d = (a - b).rem_euclid(360.0);
+    d.min(360.0 - d)
+}
+
+/// SUMO's width factor of a crossing at `angle_deg`: a shallow crossing is longer.
+fn width_factor(angle_deg: f64) -> f64 {
+    1.0 / angle_deg.to_radians().sin().max(0.2) * 2.0 - 1.0
+}
+
+/// How the internal lane `lane` meets `foe` (`setRequestInformation`'s crossing points).
+fn conflict(net: &Net, lane: LaneId, foe: LaneId, second_part: bool, merging: bool) -> Conflict {
+    let (l, f) = (&net.lanes[lane], &net.lanes[foe]);
+    let none = |kind| Conflict {
+        foe_lane: foe,
+        behind_crossing_m: l.length_m + NO_INTERSECTION_M,
+        size_m: f.width_m,
+        kind,
+        foe_behind_crossing_m: None,
+        foe_size_m: 0.0,
+    };
+    if merging && crossings_along(&l.shape, &f.shape).is_empty() {
+        // both end on the same lane: where they stop being apart (the merge case is left to
+        // the sibling logic's geometry, see docs/engine.md)
+        return Conflict {
+            behind_crossing_m: 0.0,
+            kind: ConflictKind::Merge,
+            ..none(ConflictKind::Merge)
+        };
+    }
+    let mut along = crossings_along(&l.shape, &f.shape);
+    if along.is_empty() {
+        return none(ConflictKind::NoIntersection);
+    }
+    along.sort_by(f64::total_cmp);
+    let mut along_foe = crossings_along(&f.shape, &l.shape);
+    along_foe.sort_by(f64::total_cmp);
+    let at = *along.last().expect("non-empty");
+    let at_foe = along_foe.last().copied().unwrap_or(0.0);
+    let angle = angle_between_deg(heading_deg(&l.shape, at), heading_deg(&f.shape, at_foe));
+    let size_m = (f.width_m * width_factor(angle)).min(l.length_m);
+    let geometry_factor = crate::junction::poly_len(&l.shape).max(0.1) / l.length_m;
+    let x = (at - size_m / 2.0).max(0.0) / geometry_factor;
+    Conflict {
+        foe_lane: foe,
+        behind_crossing_m: l.length_m - x,
+        size_m,
+        kind: if second_part {
+            ConflictKind::AtInternalJunction
+        } else {
+            ConflictKind::Crossing
+        },
+        foe_behind_crossing_m: None,
+        foe_size_m: 0.0,
+    }
+}
+
+/// The crossing seen from the foe lane when the foe's own exit link does not list `lane`
+/// (`recheckSetRequestInformation`): (length of `foe` behind the crossing, conflict size).
+fn recheck(net: &Net, lane: LaneId, foe: LaneId, size_m: f64) -> (Option<f64>, f64) {
+    let (l, f) = (&net.lanes[lane], &net.lanes[foe]);
+    let mut along = crossings_along(&f.shape, &l.shape);
+    if along.is_empty() {
+        return (None, 0.0);
+    }
+    along.sort_by(f64::total_cmp);
+    let size2 = l.width_m * (size_m / f.width_m);
+    let x = (along.last().expect("non-empty") - size2 / 2.0).max(0.0);
+    (Some(f.length_m - x), size2)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn fixture() -> Net {
+        let path = concat!(
+            env!("CARGO_MANIFEST_DIR"),
+            "/../../tests/fixtures/permissive/net.net.xml"
+        );
+        Net::from_file(std::path::Path::new(path)).unwrap()
+    }
+
+    /// The permissive left from the north (`N2C_1`, link 2): it enters the junction freely
+    /// (`cont`), and at its internal junction (`:C_2_0` → `:C_12_0`) yields to the oncoming
+    /// right turn and through movement from the south (links 6 and 7).
+    #[test]
+    fn the_permissive_left_yields_at_its_internal_junction() {
+        let net = fixture();
+        let row = RightOfWay::new(&net);
+        let lane = |id: &str| net.lane(id).unwrap();
+        let entry = row.link(lane("N2C_1"), lane(":C_2_0")).unwrap();
+        assert!(row.links[entry].cont);
+        assert_eq!(row.links[entry].tl_index, Some(2));
+        let inside = row.link(lane(":C_2_0"), lane(":C_12_0")).unwrap();
+        assert_eq!(row.links[inside].state, b'm');
+        let foes: Vec<(LaneId, LaneId)> = row.links[inside]
+            .foe_links
+            .iter()
+            .map(|&f| (row.links[f].from, row.links[f].next))
+            .collect();
+        assert_eq!(
+            foes,
+            [
+                (lane("S2C_0"), lane(":C_6_0")),
+                (lane("S2C_0"), lane(":C_7_0"))
+            ]
+        );
+        // the oncoming through lane crosses the waiting lane near its end; the lanes from the
+        // west cross nothing of it
+        let c = |link: LinkId, foe: &str| {
+            *row.links[link]
+                .conflicts
+                .iter()
+                .find(|c| c.foe_lane == lane(foe))
+                .unwrap()
+        };
+        // the waiting position lies before the oncoming lanes: the waiting lane crosses only the
+        // lane from the east (red while the left has `g`)
+        assert_eq!(c(inside, ":C_7_0").kind, ConflictKind::NoIntersection);
+        let east = c(inside, ":C_4_0");
+        assert_eq!(east.kind, ConflictKind::Crossing);
+        let len = net.lanes[lane(":C_2_0")].length_m;
+        assert!(
+            east.behind_crossing_m > 0.0 && east.behind_crossing_m < len,
+            "{east:?}"
+        );
+        // after the internal junction, every foe counts as met there
+        let exit = row.link(lane(":C_12_0"), lane("C2E_1")).unwrap();
+        let after = c(exit, ":C_7_0");
+        assert_eq!(after.kind, ConflictKind::AtInternalJunction);
+        let second = net.lanes[lane(":C_12_0")].length_m;
+        assert_eq!(after.behind_for_ego_m(second), second);
+        assert!(after.behind_crossing_m < second, "{after:?}");
+        assert!(after.foe_behind_crossing_m.is_some(), "{after:?}");
+        // the oncoming through movement's exit link treats the left turn's second part as a foe
+        let through_exit = row.link(lane(":C_7_0"), lane("C2N_0")).unwrap();
+        assert!(
+            row.links[through_exit]
+                .conflicts
+                .iter()
+                .any(|c| c.foe_lane == lane(":C_12_0") && c.kind == ConflictKind::Crossing)
+        );
+        // a protected movement yields to nobody
+        let straight = row.link(lane("S2C_0"), lane(":C_7_0")).unwrap();
+        assert!(
+            row.links[straight]
+                .foe_links
+                .iter()
+                .all(|&f| row.links[f].tl_index != Some(2))
+        );
+    }
+}
