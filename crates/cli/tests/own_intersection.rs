@@ -43,7 +43,7 @@ fn the_suite_agrees_with_sumo_within_the_tolerances() {
         out.path().to_str().unwrap(),
     ]);
     assert_eq!(code, 0, "{stdout}\n{err}");
-    assert!(stdout.contains("35 of 35 checks pass"), "{stdout}");
+    assert!(stdout.contains("40 of 40 checks pass"), "{stdout}");
     for case in [
         "all-red",
         "cross-1lane",
@@ -51,6 +51,7 @@ fn the_suite_agrees_with_sumo_within_the_tolerances() {
         "cross-3lane",
         "five-leg",
         "heavy-vehicles",
+        "permissive-left",
         "t-junction",
     ] {
         assert!(
@@ -59,7 +60,7 @@ fn the_suite_agrees_with_sumo_within_the_tolerances() {
         );
     }
     let csv = std::fs::read_to_string(out.path().join("validation.csv")).unwrap();
-    assert_eq!(csv.lines().filter(|l| l.ends_with(",PASS")).count(), 35);
+    assert_eq!(csv.lines().filter(|l| l.ends_with(",PASS")).count(), 40);
 }
 
 #[test]
@@ -168,7 +169,7 @@ fn a_permissive_left_is_refused_natively_and_long_ids_run_on_sumo() {
     let (code, _, err) = greentime(&args);
     assert_eq!(code, 2, "{err}");
     assert!(
-        err.starts_with("error: the native engine does not model this scenario as SUMO would: permissive green (`g`) that must yield: link 2 (E2C_1 > C2S_0)"),
+        err.starts_with("error: the native engine does not model this scenario as SUMO would: permissive green (`g`) that must yield, from a lane shared with other movements: link 2 (E2C_1 > C2S_0)"),
         "{err}"
     );
     assert!(err.contains("run it with `--backend sumo`"), "{err}");

@@ -11,12 +11,14 @@ use greentime_simulator::{LaneReading, RunTotals, Sensors, SimError, Simulator, 
 use rand::SeedableRng;
 use rand_pcg::Pcg64Mcg;
 
+use crate::approach::{Approach, LinkItem};
 use crate::departure::RouteDepartures;
 use crate::dispatch::has_x86_64_v3;
 use crate::emissions::Emitter;
 use crate::krauss::{Bounds, MinMax2, VehicleType};
 use crate::lane::{LaneState, build_lanes};
 use crate::readings::initial_readings;
+use crate::right_of_way::RightOfWay;
 use crate::vehicle::{Path, Pending, Vehicle};
 
 /// Engine settings.
@@ -162,6 +164,20 @@ pub struct Engine {
     pub(crate) sensors: Sensors,
     /// Whether the CPU has x86-64-v3's features (see [`Engine::advance_fastest`]).
     pub(crate) x86_64_v3: bool,
+    /// The net's links and their foes, when some link yields (permissive greens).
+    pub(crate) right_of_way: Option<std::sync::Arc<RightOfWay>>,
+    /// Whether some link must yield to foes at the same time green: the step then plans each
+    /// vehicle's links and lets it pass only those open to it (`crate::yielding`).
+    pub(crate) yielding: bool,
+    /// Every vehicle's plan of the links ahead this step, in the order the plan visits the
+    /// vehicles (lane by lane, front first), and each vehicle's span of it (cells, as the plan
+    /// reads the network).
+    pub(crate) link_items: std::cell::RefCell<Vec<LinkItem>>,
+    pub(crate) item_spans: std::cell::RefCell<Vec<(u32, u32)>>,
+    /// The approaches registered at each link this step.
+    pub(crate) approaches: Vec<Vec<Approach>>,
+    /// When each vehicle entered the junction (who leads inside it).
+    pub(crate) entry_times: crate::junction_leaders::EntryBook,
 }
 
 impl Engine {
@@ -211,7 +227,21 @@ impl Engine {
                 ..config.sensors
             },
             x86_64_v3: has_x86_64_v3(),
+            right_of_way: None,
+            yielding: false,
+            link_items: Default::default(),
+            item_spans: Default::default(),
+            approaches: Vec::new(),
+            entry_times: Default::default(),
         };
+        if !greentime_scenario::support::yielding_greens(scenario).is_empty() {
+            let row = RightOfWay::new(&scenario.net);
+            engine.approaches = vec![Vec::new(); row.links.len()];
+            engine.right_of_way = Some(std::sync::Arc::new(row));
+            engine.yielding = true;
+            // impatience grows with the waiting time
+            engine.sensors.waiting = true;
+        }
         engine.add_departures(scenario, departures, config.seed);
         engine
     }
@@ -221,6 +251,10 @@ impl Engine {
     #[inline(always)]
     pub(crate) fn advance(&mut self) -> StepStats {
         self.plan_all();
+        if self.yielding {
+            self.register_approaches();
+            self.yield_at_links();
+        }
         let moved = self.move_all();
         self.generate(self.time_s);
         let (departed, inserted_halting) = if self.routes.is_some() {
@@ -235,6 +269,13 @@ impl Engine {
             departed,
             arrived: moved.arrived,
         }
+    }
+
+    /// The right-of-way table of a yielding engine.
+    pub(crate) fn row(&self) -> &RightOfWay {
+        self.right_of_way
+            .as_deref()
+            .expect("only a yielding engine plans links")
     }
 
     /// The speed limit of a vehicle with `speed_factor` on `lane`.

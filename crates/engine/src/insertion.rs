@@ -72,9 +72,16 @@ impl Engine {
                     .filter(|(tl, _)| *tl == scenario.traffic_light)
                     .map(|(_, ix)| (0, *ix))
             });
+            let links = self.right_of_way.as_ref().map_or_else(Vec::new, |row| {
+                lanes
+                    .windows(2)
+                    .map(|w| row.link(w[0], w[1]).expect("paths follow the net's links"))
+                    .collect()
+            });
             self.paths.push(Path {
                 lanes: lanes.to_vec(),
                 signal,
+                links,
             });
             (self.paths.len() - 1) as u32
         })

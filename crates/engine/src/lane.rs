@@ -11,6 +11,8 @@ use crate::vehicle::{Pending, Vehicle};
 #[derive(Debug, Clone, Default)]
 pub(crate) struct LaneState {
     pub(crate) length_m: f64,
+    /// An internal junction lane.
+    pub(crate) internal: bool,
     pub(crate) speed_mps: f64,
     /// Vehicles whose front is on the lane, front first.
     pub(crate) vehicles: LaneQueue,
@@ -44,6 +46,7 @@ pub(crate) fn build_lanes(scenario: &Scenario) -> Vec<LaneState> {
         .iter()
         .map(|l| LaneState {
             length_m: l.length_m,
+            internal: l.internal,
             speed_mps: l.speed_mps,
             ..LaneState::default()
         })

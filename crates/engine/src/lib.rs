@@ -22,12 +22,14 @@
 
 #![warn(missing_docs)]
 
+mod approach;
 mod departure;
 mod dispatch;
 pub mod emissions;
 mod engine;
 mod insertion;
 pub mod junction;
+mod junction_leaders;
 pub mod krauss;
 mod lane;
 mod movement;
@@ -36,6 +38,7 @@ mod readings;
 pub mod right_of_way;
 mod snapshot;
 mod vehicle;
+mod yielding;
 
 pub use engine::{Departures, Engine, EngineConfig, ExplicitDeparture, VehicleState};
 pub use krauss::VehicleType;

@@ -187,6 +187,9 @@ impl Engine {
             if veh.idx == 0 && idx > 0 {
                 veh.entered_junction_s = self.time_s;
             }
+            if self.yielding {
+                self.note_junction_entry(&veh, veh.idx as usize, idx);
+            }
             veh.idx = idx as u16;
             veh.leave_at_m = leave_at(self.lanes[path.lanes[idx]].length_m, idx == last);
             veh.limit_mps = self.vehicle_limit(path.lanes[idx], &veh);

@@ -1,6 +1,7 @@
 //! The look-ahead (SUMO's `planMove`): each vehicle's safe upper bound on its next speed, from
 //! the previous step's state of the whole network (Jacobi), so the plan reads and never moves.
 
+use crate::approach::{LinkItem, LinkPlanner, speed_after};
 use crate::engine::Engine;
 use crate::krauss::{
     Bounds, EPS, Krauss, MinMax2, POSITION_EPS, SPEED_SNAP_MPS, VehicleType, brake_gap,
@@ -24,22 +25,36 @@ impl Engine {
     /// Plans every vehicle from the previous step's state (into [`Vehicle::v_plan`]).
     #[inline(always)]
     pub(crate) fn plan_all(&self) {
-        if self.mixed {
-            self.plan_lanes::<true>();
-        } else {
-            self.plan_lanes::<false>();
+        if self.yielding {
+            self.link_items.borrow_mut().clear();
+            self.item_spans.borrow_mut().clear();
+        }
+        match (self.mixed, self.yielding) {
+            (true, false) => self.plan_lanes::<true, false>(),
+            (false, false) => self.plan_lanes::<false, false>(),
+            (true, true) => self.plan_lanes::<true, true>(),
+            (false, true) => self.plan_lanes::<false, true>(),
         }
     }
 
     /// [`Engine::plan_all`] with one vehicle type (`MIXED` false: the engine's own) or a type
-    /// per vehicle.
+    /// per vehicle; with `YIELD`, each vehicle also plans the links ahead (into
+    /// [`Engine::link_items`]), for a net whose links yield.
     #[inline(always)]
-    fn plan_lanes<const MIXED: bool>(&self) {
+    fn plan_lanes<const MIXED: bool, const YIELD: bool>(&self) {
+        let mut items = Vec::new();
         for here in &self.lanes {
             let vehicles = here.vehicles.as_slice();
             let mut leader = None;
             for me in vehicles {
-                me.v_plan.set(self.plan::<MIXED>(here, me, leader));
+                me.v_plan
+                    .set(self.plan::<MIXED, YIELD>(here, me, leader, &mut items));
+                if YIELD {
+                    let mut all = self.link_items.borrow_mut();
+                    let start = all.len() as u32;
+                    all.append(&mut items);
+                    self.item_spans.borrow_mut().push((start, all.len() as u32));
+                }
                 leader = Some(me);
             }
         }
@@ -97,16 +112,18 @@ impl Engine {
     /// The safe upper bound on the next speed of `me` on the lane `here`, behind `leader` on the
     /// same lane (`None` for the lane's front vehicle).
     #[inline(always)]
-    fn plan<const MIXED: bool>(
+    fn plan<const MIXED: bool, const YIELD: bool>(
         &self,
         here: &LaneState,
         me: &Vehicle,
         leader: Option<&Vehicle>,
+        items: &mut Vec<LinkItem>,
     ) -> f64 {
         let t = self.type_of::<MIXED>(me);
         let v = me.speed_mps;
         if let Some(leader) = leader
             && v == 0.0
+            && !YIELD
         {
             let gap = leader.pos_m - self.length_of::<MIXED>(leader, t) - me.pos_m - t.min_gap_m;
             if leader.speed_mps == 0.0 && gap < EPS + SPEED_SNAP_MPS {
@@ -130,15 +147,48 @@ impl Engine {
             } else {
                 bounds.brake_gap_lower(leader.speed_mps)
             };
-            (gap < 0.0) | (gap + lower < bounds.stop_gap(bound))
+            YIELD | (gap < 0.0) | (gap + lower < bounds.stop_gap(bound))
         };
-        let mut v_pos = max_v.min2(me.limit_mps.max2(v_min_comfort));
+        let lane_max_v = me.limit_mps.max2(v_min_comfort);
+        let mut v_pos = max_v.min2(lane_max_v);
 
         let mut seen = here.length_m - me.pos_m;
+        // the running quantities of SUMO's look-ahead that only the link items need
+        let mut p = LinkPlanner {
+            t,
+            v,
+            now_ms: i64::from(self.time_s) * 1000,
+            v_link_pass: speed_after(t, seen, v_pos, t.accel_mps2).min2(lane_max_v),
+            look_ahead_m: max_v + crate::krauss::brake_gap(max_v, t.decel_mps2, t.tau_s),
+            on_internal: here.internal,
+            slowed_for_minor: false,
+            had_non_internal: false,
+            seen_internal_m: 0.0,
+            seen_non_internal_m: 0.0,
+            items,
+        };
+        if p.on_internal {
+            p.seen_internal_m = seen;
+        }
+        // a leader's safe speed bounds the running bound and the speed at the next link; the
+        // link before its lane expects to be left no faster than it allows
+        macro_rules! adapt_to_leader {
+            ($vsafe:expr, $gap:expr, $leader:expr) => {{
+                let vs = $vsafe;
+                v_pos = v_pos.min2(vs);
+                if YIELD {
+                    p.v_link_pass = p.v_link_pass.min2(vs);
+                    if let Some(last) = p.items.last_mut() {
+                        let accel_v = last.leave_speed();
+                        last.adapt_leave_speed(self.follow::<MIXED>(t, $gap, accel_v, $leader));
+                    }
+                }
+            }};
+        }
         if let Some(leader) = leader {
             let gap = leader.pos_m - self.length_of::<MIXED>(leader, t) - me.pos_m - t.min_gap_m;
             if binds(gap, leader, v_pos) {
-                v_pos = v_pos.min2(self.follow::<MIXED>(t, gap, v, leader));
+                adapt_to_leader!(self.follow::<MIXED>(t, gap, v, leader), gap, leader);
             }
         } else {
             // vehicles that have left this lane but still overhang it (partial occupation)
@@ -148,7 +198,7 @@ impl Engine {
                     if leader.pos_m < leader_len {
                         let gap = seen + leader.pos_m - leader_len - t.min_gap_m;
                         if binds(gap, leader, v_pos) {
-                            v_pos = v_pos.min2(self.follow::<MIXED>(t, gap, v, leader));
+                            adapt_to_leader!(self.follow::<MIXED>(t, gap, v, leader), gap, leader);
                         }
                     }
                 }
@@ -161,7 +211,11 @@ impl Engine {
                             let leader_len = self.length_of::<MIXED>(leader, t);
                             if leader.pos_m - leader_len < -s_len {
                                 let gap = seen + s_len + leader.pos_m - leader_len - t.min_gap_m;
-                                v_pos = v_pos.min2(self.follow::<MIXED>(t, gap, v, leader));
+                                adapt_to_leader!(
+                                    self.follow::<MIXED>(t, gap, v, leader),
+                                    gap,
+                                    leader
+                                );
                             }
                         }
                     }
@@ -179,10 +233,11 @@ impl Engine {
             + bounds.brake_gap_upper(max_v)
             + 1.0
             + if MIXED { self.max_length_m } else { 0.0 };
-        if seen >= far && here.siblings.is_empty() {
+        if !YIELD && seen >= far && here.siblings.is_empty() {
             return v_pos; // far from the lane's end (most vehicles on an approach)
         }
         let path = &self.paths[me.path as usize];
+        let here_lane = path.lanes[me.idx as usize];
         if !here.siblings.is_empty() {
             v_pos = self.adapt_to_siblings::<MIXED>(me, path, me.idx as usize, seen, v_pos, None);
         }
@@ -193,7 +248,21 @@ impl Engine {
         // distance to the stop line when the signal link ahead was passed open (for the floor below)
         let mut entry_seen = None;
         // nothing beyond `far` can bind (see the krauss tests), so the look-ahead stops there
-        while i + 1 < path.lanes.len() && seen < far {
+        while i + 1 < path.lanes.len() && (YIELD || seen < far) {
+            let mut look_ahead_ends = false;
+            if YIELD {
+                let (lane, next) = (path.lanes[i], path.lanes[i + 1]);
+                let l = path.links[i];
+                let lane_limit = if i == me.idx as usize {
+                    lane_max_v
+                } else {
+                    self.vehicle_limit(lane, me)
+                };
+                let next_limit = self.vehicle_limit(next, me);
+                look_ahead_ends = self.plan_link::<MIXED>(
+                    &mut p, me, here_lane, l, seen, &mut v_pos, lane_limit, next_limit,
+                );
+            }
             if let Some((at, link)) = path.signal
                 && at == i
             {
@@ -212,6 +281,9 @@ impl Engine {
                 }
                 entry_seen = Some((seen, brake_dist));
             }
+            if look_ahead_ends {
+                break;
+            }
             i += 1;
             let next = path.lanes[i];
             let limit = (self.lanes[next].speed_mps * me.speed_factor).min2(t.max_speed_mps);
@@ -220,10 +292,23 @@ impl Engine {
                 v_pos = v_pos.min2(t.free_speed(seen, limit).max2(v_min_comfort - EPS));
             }
             let nl = &self.lanes[next];
+            if YIELD {
+                p.v_link_pass = speed_after(t, nl.length_m, v_pos, t.accel_mps2).min2(limit);
+            }
             if let Some(leader) = nl.vehicles.back() {
                 let gap = seen + leader.pos_m - self.length_of::<MIXED>(leader, t) - t.min_gap_m;
                 if binds(gap, leader, v_pos) {
-                    v_pos = v_pos.min2(self.follow::<MIXED>(t, gap, v, leader));
+                    adapt_to_leader!(self.follow::<MIXED>(t, gap, v, leader), gap, leader);
+                }
+            }
+            if YIELD {
+                if let Some(last) = p.items.last_mut() {
+                    last.v_wait = last.v_wait.min2(v_pos);
+                }
+                if nl.internal {
+                    p.seen_internal_m += nl.length_m;
+                } else {
+                    p.seen_non_internal_m += nl.length_m;
                 }
             }
             seen += nl.length_m;

@@ -87,6 +87,18 @@ pub struct Link {
     pub length_m: f64,
     /// How far before the link a minor vehicle sees its foes, m.
     pub visibility_m: f64,
+    /// SUMO's turn direction (`s`, `r`, `l`, ...).
+    pub dir: u8,
+    /// Radius of the turn for a link out of an internal lane, m (infinite when straight or to
+    /// the right): a turning vehicle sweeps past a crossing by its sagitta.
+    pub radius_m: f64,
+}
+
+impl Link {
+    /// Out of an internal lane into another (the link at an internal junction).
+    pub fn at_internal_junction(&self) -> bool {
+        self.next != self.target
+    }
 }
 
 /// Every link of a net, with its foes.
@@ -94,6 +106,14 @@ pub struct Link {
 pub struct RightOfWay {
     /// The links, in the net's connection order.
     pub links: Vec<Link>,
+    /// For each internal lane, the lane before it.
+    pub before: Vec<Option<LaneId>>,
+    /// For each lane, the link leaving it (an internal lane has one).
+    pub exit: Vec<Option<LinkId>>,
+    /// For a link at an internal junction: the turn's entry link into the junction.
+    pub entry_of_turn: Vec<Option<LinkId>>,
+    /// Each link's row of its junction's table: the links it yields to.
+    yields_to: HashMap<LinkId, Vec<LinkId>>,
     by_lanes: HashMap<(LaneId, LaneId), LinkId>,
 }
 
@@ -119,6 +139,8 @@ impl RightOfWay {
                 conflicts: Vec::new(),
                 length_m: c.via.map_or(0.0, |v| net.lanes[v].length_m),
                 visibility_m: c.visibility_m,
+                dir: c.dir.bytes().next().unwrap_or(b's'),
+                radius_m: f64::INFINITY,
             })
             .collect();
         let by_lanes: HashMap<(LaneId, LaneId), LinkId> = links
@@ -176,47 +198,60 @@ impl RightOfWay {
             }
         }
         // internal junctions: the turn waiting inside yields to the links crossing its path
+        // that its entry link yields to (SUMO 1.28's `MSInternalJunction::postloadInit`)
         for ij in &net.internal_junctions {
             let Some(&special) = ij.inc_lanes.first() else {
                 continue;
             };
             let Some(this) = exit[special] else { continue };
             let own_entry = before[special].and_then(|b| by_lanes.get(&(b, special)).copied());
-            let response = own_entry.and_then(|e| {
+            // the parent junction's row of a link, by its (entry) connection
+            let row_of = |conn: usize| {
                 net.junctions
                     .iter()
-                    .find_map(|j| j.links.iter().position(|&l| l == e).map(|r| &j.requests[r]))
-            });
-            let mut foe_lanes = Vec::new();
+                    .find_map(|j| j.links.iter().position(|&l| l == conn).map(|r| (j, r)))
+            };
+            let Some((parent, own_row)) = own_entry.and_then(row_of) else {
+                continue;
+            };
+            let response = &parent.requests[own_row].response;
+            let yields_to = |conn: usize| {
+                row_of(conn).is_some_and(|(j, r)| std::ptr::eq(j, parent) && response[r])
+            };
+            let mut foe_lanes: Vec<LaneId> = Vec::new();
             for &lane in &ij.int_lanes {
                 match exit[lane].and_then(|e| net.connections[e].via) {
                     Some(second) => {
-                        let foe_entry = before[lane].and_then(|b| by_lanes.get(&(b, lane)));
-                        let index = foe_entry.and_then(|&fe| {
-                            net.junctions
-                                .iter()
-                                .find_map(|j| j.links.iter().position(|&l| l == fe))
-                        });
-                        if let (Some(r), Some(i)) = (response, index)
-                            && r.response.get(i) == Some(&true)
-                        {
+                        let entry = before[lane].and_then(|b| by_lanes.get(&(b, lane)).copied());
+                        if entry.is_some_and(yields_to) {
                             foe_lanes.push(lane);
                         }
-                        foe_lanes.push(second);
+                        if !foe_lanes.contains(&second) {
+                            foe_lanes.push(second);
+                        }
                     }
-                    None => foe_lanes.push(lane),
+                    None => {
+                        if !foe_lanes.contains(&lane) {
+                            foe_lanes.push(lane);
+                        }
+                    }
                 }
             }
-            links[this].foe_links = ij.inc_lanes[1..]
-                .iter()
-                .flat_map(|&inc| {
-                    links
-                        .iter()
-                        .enumerate()
-                        .filter(move |(_, l)| l.from == inc && ij.int_lanes.contains(&l.next))
-                        .map(|(i, _)| i)
-                })
-                .collect();
+            let mut foe_links = Vec::new();
+            for &inc in &ij.inc_lanes[1..] {
+                for (c, l) in links.iter().enumerate().filter(|(_, l)| l.from == inc) {
+                    if !yields_to(c) {
+                        continue;
+                    }
+                    foe_links.push(c);
+                    if let Some(e) = exit[l.next]
+                        && net.connections[e].via.is_some()
+                    {
+                        foe_links.push(e);
+                    }
+                }
+            }
+            links[this].foe_links = foe_links;
             foe_lanes_of.push((this, special, foe_lanes.clone()));
             let second = links[this].next;
             if let Some(e) = exit[second] {
@@ -266,8 +301,98 @@ impl RightOfWay {
                 links[link].conflicts[k].foe_size_m = size;
             }
         }
-        RightOfWay { links, by_lanes }
+        for link in &mut links {
+            link.radius_m = radius(net, link, &before);
+        }
+        let mut yields_to = HashMap::new();
+        for j in &net.junctions {
+            for (row, req) in j.requests.iter().enumerate() {
+                let to: Vec<LinkId> = req
+                    .response
+                    .iter()
+                    .enumerate()
+                    .filter(|(_, b)| **b)
+                    .filter_map(|(c, _)| j.links.get(c).copied())
+                    .collect();
+                yields_to.insert(j.links[row], to);
+            }
+        }
+        let entry_of_turn = links
+            .iter()
+            .map(|l| {
+                if !net.lanes[l.from].internal || !l.at_internal_junction() {
+                    return None;
+                }
+                links.iter().position(|e| e.next == l.from)
+            })
+            .collect();
+        RightOfWay {
+            links,
+            before,
+            exit,
+            entry_of_turn,
+            yields_to,
+            by_lanes,
+        }
     }
+
+    /// Whether link `a` yields to link `b` by their junction's table.
+    pub fn yields(&self, a: LinkId, b: LinkId) -> bool {
+        self.yields_to.get(&a).is_some_and(|to| to.contains(&b))
+    }
+
+    /// The first normal lane before `lane` (itself if normal).
+    pub fn normal_before(&self, net_internal: impl Fn(LaneId) -> bool, lane: LaneId) -> LaneId {
+        let mut l = lane;
+        while net_internal(l) {
+            match self.before[l] {
+                Some(b) => l = b,
+                None => break,
+            }
+        }
+        l
+    }
+}
+
+/// `MSLink`'s turn radius: the turn's length inside the junction over its change of heading.
+fn radius(net: &Net, link: &Link, before: &[Option<LaneId>]) -> f64 {
+    let from = &net.lanes[link.from];
+    if !from.internal || link.dir == b's' || link.dir == b'r' {
+        return f64::INFINITY;
+    }
+    let mut normal = link.from;
+    while net.lanes[normal].internal {
+        match before[normal] {
+            Some(b) => normal = b,
+            None => return f64::INFINITY,
+        }
+    }
+    let heading = |a: Pt, b: Pt| (b.1 - a.1).atan2(b.0 - a.0);
+    let p = &net.lanes[normal].shape;
+    let q = &net.lanes[link.target].shape;
+    let (a1, a2) = (heading(p[p.len() - 2], p[p.len() - 1]), heading(q[0], q[1]));
+    let mut d = a2 - a1;
+    while d > std::f64::consts::PI {
+        d -= 2.0 * std::f64::consts::PI;
+    }
+    while d <= -std::f64::consts::PI {
+        d += 2.0 * std::f64::consts::PI;
+    }
+    let angle = d.abs();
+    if angle <= 0.0 {
+        return f64::INFINITY;
+    }
+    let mut length = crate::junction::poly_len(&from.shape);
+    match before[link.from] {
+        Some(b) if net.lanes[b].internal => {
+            length += crate::junction::poly_len(&net.lanes[b].shape)
+        }
+        _ if link.at_internal_junction() => {
+            length += crate::junction::poly_len(&net.lanes[link.next].shape)
+        }
+        _ => {}
+    }
+    length / angle
 }
 
 /// Positions along `a` (from its start) where `b` crosses it (`intersectsAtLengths2D`).
@@ -442,7 +567,8 @@ mod tests {
 
     /// The permissive left from the north (`N2C_1`, link 2): it enters the junction freely
     /// (`cont`), and at its internal junction (`:C_2_0` → `:C_12_0`) yields to the oncoming
-    /// right turn and through movement from the south (links 6 and 7).
+    /// through movement from the south (link 7), not to the right turn beside it, which does
+    /// not cross its path (SUMO checked: a right turner never delays the left turner).
     #[test]
     fn the_permissive_left_yields_at_its_internal_junction() {
         let net = fixture();
@@ -458,13 +584,7 @@ mod tests {
             .iter()
             .map(|&f| (row.links[f].from, row.links[f].next))
             .collect();
-        assert_eq!(
-            foes,
-            [
-                (lane("S2C_0"), lane(":C_6_0")),
-                (lane("S2C_0"), lane(":C_7_0"))
-            ]
-        );
+        assert_eq!(foes, [(lane("S2C_0"), lane(":C_7_0"))]);
         // the oncoming through lane crosses the waiting lane near its end; the lanes from the
         // west cross nothing of it
         let c = |link: LinkId, foe: &str| {

@@ -12,6 +12,8 @@ pub(crate) struct Path {
     pub(crate) lanes: Vec<LaneId>,
     /// (position in `lanes` of the lane before the link, link index).
     pub(crate) signal: Option<(usize, usize)>,
+    /// With yielding links: the link from each lane to the next (one fewer than `lanes`).
+    pub(crate) links: Vec<crate::right_of_way::LinkId>,
 }
 
 /// A vehicle waiting to be inserted: the draws made at its departure, kept until it enters.

@@ -1,11 +1,9 @@
-//! Permissive left turns (`g` links that yield to the oncoming `G` through traffic) on `sumo`
-//! (the net's own program, with a protected left phase after each permissive one), dawdling and
-//! speed spread off: the left turners enter the junction, wait at the internal junction when an
-//! oncoming vehicle is near and cross in a gap. The native engine does not yield yet (issue 13;
-//! its right-of-way table is built, `greentime_engine::right_of_way`), so it must refuse the
-//! scenario rather than run it wrongly; the trajectories below are the target it will be held to
-//! (every vehicle-step of SUMO's `--fcd-output` within 1e-6), and how far off it is today when
-//! forced is printed.
+//! Permissive left turns (`g` links that yield to the oncoming `G` through traffic) on the
+//! native engine and on `sumo` (the net's own program, with a protected left phase after each
+//! permissive one), dawdling and speed spread off: the left turners slow down to look for foes,
+//! enter the junction, wait at the internal junction while an oncoming vehicle is near or
+//! inside, and cross in a gap. Every vehicle-step of SUMO's `--fcd-output` must match to 1e-6.
+//! A permissive left in a lane shared with other movements is not modelled yet and refused.
 
 mod common;
 
@@ -26,7 +24,7 @@ fn fixture(f: &str) -> PathBuf {
 }
 
 #[test]
-fn sumo_yields_inside_the_junction_and_the_native_engine_refuses_until_it_does() {
+fn permissive_lefts_yield_as_in_sumo() {
     let sumo = find_sumo(None).unwrap_or_else(|e| panic!("this test needs SUMO: {e}"));
     let (s, _) = Scenario::from_net(&fixture("net.net.xml"), "C").unwrap();
     let set = RouteSet::from_files(&[&fixture("demand.rou.xml")], &s.net, 0).unwrap();
@@ -34,15 +32,7 @@ fn sumo_yields_inside_the_junction_and_the_native_engine_refuses_until_it_does()
     let refusals = greentime_scenario::support::demand_refusals(&s, &set, &real);
     assert!(refusals.is_empty(), "{refusals:?}");
     let refusals = greentime_scenario::support::signal_refusals(&s);
-    // the two permissive lefts of each green, each against its oncoming through movement
-    assert_eq!(refusals.len(), 4, "{refusals:?}");
-    assert!(
-        refusals[0].element.contains("link 2 (N2C_1 > C2E_1)")
-            && refusals[0]
-                .element
-                .contains("yields to link 7 (S2C_0 > C2N_0)"),
-        "{refusals:?}"
-    );
+    assert!(refusals.is_empty(), "{refusals:?}");
 
     let dir = tempfile::tempdir().unwrap();
     let routes = dir.path().join("routes.rou.xml");
@@ -79,35 +69,74 @@ fn sumo_yields_inside_the_junction_and_the_native_engine_refuses_until_it_does()
         format!("{:?}", d.map(|d| (d.depart_ms, d.lane, d.pos, d.speed)))
     });
 
-    // the situations the test claims, in SUMO's own trajectories: a left turner standing at
-    // the waiting position inside the junction while the oncoming traffic has green, and
-    // crossing later in a gap
+    // the situations the test claims, in SUMO's own trajectories: left turners standing at the
+    // waiting position inside the junction while the oncoming through movement has green, and
+    // left turners that cross (enter the part after the internal junction) while it is green
+    let through_green = |t: u32, left: &str| {
+        let state = state_at(t).as_bytes();
+        // the oncoming through link of the north left (link 2) is 7, of the south left (8) is 1
+        if left.starts_with("nl.") {
+            state[7] == b'G'
+        } else {
+            state[1] == b'G'
+        }
+    };
+    let lefts = |id: &str| id.starts_with("nl.") || id.starts_with("sl.");
     let waited_inside = sumo_rows
         .iter()
-        .filter(|((_, id), (lane, _, v))| {
-            (id.starts_with("nl.") || id.starts_with("sl.")) && lane.starts_with(":C_") && *v < 0.1
+        .filter(|((t, id), (lane, _, v))| {
+            lefts(id) && (lane == ":C_2_0" || lane == ":C_8_0") && *v < 0.1 && through_green(*t, id)
         })
         .count();
     assert!(
         waited_inside >= 10,
         "left turners waiting inside the junction: {waited_inside} vehicle-steps"
     );
-    // forced to run, the native engine treats the `g` as protected: the left turners do not
-    // slow down to look for foes, and the trajectories part at the first of them
-    let differ = sumo_rows
+    let crossed_in_gaps = sumo_rows
         .iter()
-        .filter(|(k, (lane, pos, speed))| {
-            native_rows.get(*k).is_none_or(|(nl, np, ns)| {
-                nl != lane || (np - pos).abs() > 1e-6 || (ns - speed).abs() > 1e-6
-            })
+        .filter(|((t, id), (lane, _, _))| {
+            lefts(id) && (lane == ":C_12_0" || lane == ":C_14_0") && through_green(*t, id)
         })
         .count();
-    eprintln!(
-        "native vs SUMO: {differ} of {} vehicle-steps differ",
-        sumo_rows.len()
-    );
     assert!(
-        differ > 0,
-        "the native engine would already yield as SUMO does: lift the refusal"
+        crossed_in_gaps >= 10,
+        "left turners crossing while the oncoming traffic has green: {crossed_in_gaps}"
+    );
+    common::assert_rows_match(&sumo_rows, &native_rows, END_S);
+}
+
+/// A permissive left whose lane also carries the through and right movements (netconvert's
+/// default two-phase program on single-lane approaches) is refused, naming the shared lane.
+#[test]
+fn a_permissive_left_in_a_shared_lane_is_refused() {
+    let dir = tempfile::tempdir().unwrap();
+    let edges = std::fs::read_to_string(fixture("net.edg.xml"))
+        .unwrap()
+        .replace("numLanes=\"2\"", "numLanes=\"1\"");
+    std::fs::write(dir.path().join("net.edg.xml"), edges).unwrap();
+    let netconvert = find_sumo(None).unwrap().with_file_name("netconvert");
+    let out = Command::new(netconvert)
+        .arg("-n")
+        .arg(fixture("net.nod.xml"))
+        .arg("-e")
+        .arg(dir.path().join("net.edg.xml"))
+        .args(["--no-turnarounds", "true", "-o"])
+        .arg(dir.path().join("net.net.xml"))
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let (s, _) = Scenario::from_net(&dir.path().join("net.net.xml"), "C").unwrap();
+    let refusals = greentime_scenario::support::signal_refusals(&s);
+    assert_eq!(refusals.len(), 4, "{refusals:?}");
+    assert!(
+        refusals[0]
+            .feature
+            .contains("from a lane shared with other movements")
+            && refusals[0].element.contains("link 2 (N2C_0 > C2E_0)"),
+        "{refusals:?}"
     );
 }

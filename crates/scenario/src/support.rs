@@ -66,7 +66,6 @@ pub fn signal_refusals(s: &Scenario) -> Vec<Refusal> {
     for p in &s.signal.phases {
         let states = std::iter::once(&p.green).chain(p.transition.iter().map(|t| &t.state));
         for state in states {
-            let bytes = state.as_bytes();
             if let Some(c) = state.chars().find(|c| "usoO".contains(*c)) {
                 let what = match c {
                     'u' => "red-yellow (`u`)",
@@ -81,29 +80,85 @@ pub fn signal_refusals(s: &Scenario) -> Vec<Refusal> {
                 });
                 continue;
             }
-            for (ix, &c) in bytes.iter().enumerate() {
-                if c != b'g' {
+            for (ix, foes) in yielding_in(s, state) {
+                let Some(why) = unmodelled_yield(s, ix) else {
                     continue;
-                }
-                let (_, yields_to) = s.net.tl_link_conflicts(&s.traffic_light, ix);
-                let green_foes: Vec<usize> = yields_to
-                    .into_iter()
-                    .filter(|&j| matches!(bytes.get(j), Some(b'G' | b'g')))
-                    .collect();
-                if !green_foes.is_empty() {
-                    let foes: Vec<String> = green_foes.iter().map(|&j| link_name(j)).collect();
-                    out.push(Refusal {
-                        feature: "permissive green (`g`) that must yield".into(),
-                        element: format!(
-                            "{} in phase `{}` (state \"{state}\") yields to {}, green at the same time",
-                            link_name(ix),
-                            p.name,
-                            foes.join(", ")
-                        ),
-                        fix: format!(
-                            "{USE_SUMO} (the native engine models protected movements only; yielding comes with issue 8), or give the movement its own protected phase"
-                        ),
-                    });
+                };
+                let foes: Vec<String> = foes.iter().map(|&j| link_name(j)).collect();
+                out.push(Refusal {
+                    feature: format!("permissive green (`g`) that must yield, {why}"),
+                    element: format!(
+                        "{} in phase `{}` (state \"{state}\") yields to {}, green at the same time",
+                        link_name(ix),
+                        p.name,
+                        foes.join(", ")
+                    ),
+                    fix: format!(
+                        "{USE_SUMO} (the native engine models a permissive turn that waits at its internal junction in a lane of its own; shared lanes come with issue 13), or give the turn a lane of its own or its own protected phase"
+                    ),
+                });
+            }
+        }
+    }
+    out
+}
+
+/// Why the native engine cannot yet yield on traffic-light link `ix` as SUMO does (`None`
+/// when it can: a turn that enters the junction and waits at its internal junction, `cont`,
+/// from a lane with no other movement).
+fn unmodelled_yield(s: &Scenario, ix: usize) -> Option<&'static str> {
+    let net = &s.net;
+    let conn = net.connections.iter().position(|c| {
+        c.tl.as_ref()
+            .is_some_and(|(t, i)| *t == s.traffic_light && *i == ix)
+    })?;
+    let from = net.connections[conn].from;
+    let cont = net.junctions.iter().any(|j| {
+        j.links
+            .iter()
+            .position(|&l| l == conn)
+            .is_some_and(|r| j.requests.get(r).is_some_and(|q| q.cont))
+    });
+    if !cont {
+        return Some("without an internal junction to wait at");
+    }
+    if net.connections.iter().filter(|c| c.from == from).count() > 1 {
+        return Some("from a lane shared with other movements");
+    }
+    None
+}
+
+/// The permissive greens of `state`: each `g` link that yields to a link green at the same
+/// time, with those links.
+fn yielding_in(s: &Scenario, state: &str) -> Vec<(usize, Vec<usize>)> {
+    let bytes = state.as_bytes();
+    let mut out = Vec::new();
+    for (ix, &c) in bytes.iter().enumerate() {
+        if c != b'g' {
+            continue;
+        }
+        let (_, yields_to) = s.net.tl_link_conflicts(&s.traffic_light, ix);
+        let green_foes: Vec<usize> = yields_to
+            .into_iter()
+            .filter(|&j| matches!(bytes.get(j), Some(b'G' | b'g')))
+            .collect();
+        if !green_foes.is_empty() {
+            out.push((ix, green_foes));
+        }
+    }
+    out
+}
+
+/// The permissive greens of the signal plan that must yield (phase index, link index): empty
+/// for a plan of protected movements only.
+pub fn yielding_greens(s: &Scenario) -> Vec<(usize, usize)> {
+    let mut out = Vec::new();
+    for (k, p) in s.signal.phases.iter().enumerate() {
+        let states = std::iter::once(&p.green).chain(p.transition.iter().map(|t| &t.state));
+        for state in states {
+            for (ix, _) in yielding_in(s, state) {
+                if !out.contains(&(k, ix)) {
+                    out.push((k, ix));
                 }
             }
         }

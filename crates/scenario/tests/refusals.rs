@@ -52,7 +52,11 @@ fn a_permissive_left_that_must_yield_is_refused() {
     .0;
     let r = signal_refusals(&s);
     assert_eq!(r.len(), 1, "{r:?}");
-    assert_eq!(r[0].feature, "permissive green (`g`) that must yield");
+    // its lane also carries the through movement: not modelled yet
+    assert_eq!(
+        r[0].feature,
+        "permissive green (`g`) that must yield, from a lane shared with other movements"
+    );
     assert!(
         r[0].element.starts_with("link 2 (E2C_1 > C2S_0) in phase `phase 0` (state \"GGgrrGGG\") yields to link 5 (approach_from_the_west_into_the_cluster_junction_cut_from_the_city_000001_0 > C2S_0), link 6"),
         "{}",
@@ -64,7 +68,7 @@ fn a_permissive_left_that_must_yield_is_refused() {
         r[0].fix
     );
     let m = refusal_message(&r);
-    assert!(m.starts_with("the native engine does not model this scenario as SUMO would: permissive green (`g`) that must yield: link 2"), "{m}");
+    assert!(m.starts_with("the native engine does not model this scenario as SUMO would: permissive green (`g`) that must yield, from a lane shared with other movements: link 2"), "{m}");
 }
 
 #[test]

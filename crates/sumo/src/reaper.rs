@@ -37,6 +37,8 @@ struct Registry {
     children: HashMap<u32, Option<OwnedFd>>,
     /// Temporary folders not yet removed.
     dirs: Vec<PathBuf>,
+    /// Set by [`cleanup`] (the process is about to exit): no new folder may be made.
+    closed: bool,
 }
 
 static REGISTRY: Mutex<Option<Registry>> = Mutex::new(None);
@@ -239,6 +241,10 @@ impl TempFolder {
     /// A new folder in the system's temporary directory (`TMPDIR`), named `greentime-...`.
     pub fn new() -> io::Result<TempFolder> {
         let mut guard = registry();
+        if guard.as_ref().is_some_and(|r| r.closed) {
+            // a folder made now would outlive the exit that cleaned up
+            return Err(io::Error::other("greentime is exiting"));
+        }
         let dir = tempfile::Builder::new().prefix("greentime-").tempdir()?;
         guard
             .get_or_insert_with(Registry::default)
@@ -270,9 +276,8 @@ impl Drop for TempFolder {
 /// (signals, a closed stdout); safe to call from any thread, more than once.
 pub fn cleanup() {
     let mut guard = registry();
-    let Some(r) = guard.as_mut() else {
-        return;
-    };
+    let r = guard.get_or_insert_with(Registry::default);
+    r.closed = true;
     for (&pid, fd) in &r.children {
         kill_registered(pid, fd.as_ref());
     }
@@ -285,7 +290,15 @@ pub fn cleanup() {
         std::thread::sleep(Duration::from_millis(50));
     }
     for d in r.dirs.drain(..) {
-        let _ = std::fs::remove_dir_all(&d);
+        // the process's other threads run on while this one cleans up: one of them may be
+        // writing a file into the folder as it is removed (the removal then finds it not
+        // empty), so try again for a moment
+        for _ in 0..50 {
+            if std::fs::remove_dir_all(&d).is_ok() || !d.exists() {
+                break;
+            }
+            std::thread::sleep(Duration::from_millis(10));
+        }
     }
     // the children stay registered: their owners may still reap them
 }
@@ -302,6 +315,10 @@ mod tests {
         let mut child = SumoChild::spawn(Command::new("sleep").arg("30")).unwrap();
         cleanup();
         assert!(!path.exists());
+        // the process is exiting: a folder made now would be left behind
+        let late = TempFolder::new().err().map(|e| e.to_string());
+        assert_eq!(late.as_deref(), Some("greentime is exiting"));
+        with_registry(|r| r.closed = false);
         let status = child.wait().unwrap();
         assert!(!status.success(), "{status}");
         drop(dir);
