@@ -230,14 +230,22 @@ impl Engine {
             arrival_speed = arrival_speed.min2(speed_after(t, vis, v_at_vis, t.accel_mps2));
             p.slowed_for_minor = true;
         }
-        let arrival_ms = p.now_ms - 1000 + min_arrival_ms(t, seen, v_pos, arrival_speed);
-        let arrival_speed_braking = if seen < brake_gap(v_pos, t.decel_mps2, t.tau_s) {
-            min_arrival_speed(t, seen, v_pos).min2(arrival_speed)
-        } else {
-            0.0
-        };
-        let leave_speed =
-            next_limit.min2(speed_after(t, link.length_m, arrival_speed, t.accel_mps2));
+        // when and how fast it arrives and leaves: read only at links whose approaches others
+        // watch, and at the vehicle's own links that may be closed to it
+        let (arrival_ms, arrival_speed_braking, leave_speed) =
+            if self.row().watched[l] || !major || link.cont {
+                let arrival_ms = p.now_ms - 1000 + min_arrival_ms(t, seen, v_pos, arrival_speed);
+                let braking = if seen < brake_gap(v_pos, t.decel_mps2, t.tau_s) {
+                    min_arrival_speed(t, seen, v_pos).min2(arrival_speed)
+                } else {
+                    0.0
+                };
+                let leave =
+                    next_limit.min2(speed_after(t, link.length_m, arrival_speed, t.accel_mps2));
+                (arrival_ms, braking, leave)
+            } else {
+                (0, 0.0, next_limit)
+            };
         p.items.push(LinkItem {
             link: l,
             v_pass: v_pos,

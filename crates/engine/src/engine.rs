@@ -178,6 +178,10 @@ pub struct Engine {
     pub(crate) approaches: Vec<Vec<Approach>>,
     /// When each vehicle entered the junction (who leads inside it).
     pub(crate) entry_times: crate::junction_leaders::EntryBook,
+    /// Beyond the no-binding distance, how much farther a vehicle must be from its lane's end
+    /// for the links past the first to be left out of its plan: what the junction's lanes,
+    /// crossings and the longest vehicle can take off a gap, m.
+    pub(crate) yield_margin_m: f64,
 }
 
 impl Engine {
@@ -233,16 +237,36 @@ impl Engine {
             item_spans: Default::default(),
             approaches: Vec::new(),
             entry_times: Default::default(),
+            yield_margin_m: 0.0,
         };
-        if !greentime_scenario::support::yielding_greens(scenario).is_empty() {
-            let row = RightOfWay::new(&scenario.net);
+        let permissive = greentime_scenario::support::yielding_greens(scenario);
+        if !permissive.is_empty() {
+            let tl: Vec<usize> = permissive.iter().map(|&(_, ix)| ix).collect();
+            let row = RightOfWay::new(&scenario.net, &tl);
             engine.approaches = vec![Vec::new(); row.links.len()];
             engine.right_of_way = Some(std::sync::Arc::new(row));
             engine.yielding = true;
+            let longest_internal = scenario
+                .net
+                .lanes
+                .iter()
+                .filter(|l| l.internal)
+                .map(|l| l.length_m)
+                .fold(0.0, f64::max);
+            // (the longest vehicle is added once the types are known, below)
+            engine.yield_margin_m = 3.0 * longest_internal + 1.0;
             // impatience grows with the waiting time
             engine.sensors.waiting = true;
         }
         engine.add_departures(scenario, departures, config.seed);
+        if engine.yielding {
+            let min_gap = engine
+                .types
+                .iter()
+                .map(|t| t.params.min_gap_m)
+                .fold(engine.vtype.min_gap_m, f64::max);
+            engine.yield_margin_m += engine.max_length_m + min_gap;
+        }
         engine
     }
 

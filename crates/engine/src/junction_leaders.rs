@@ -34,8 +34,8 @@ impl Default for EntryTimes {
     }
 }
 
-/// The junction entry times of every vehicle, by name.
-pub(crate) type EntryBook = RefCell<std::collections::HashMap<u32, EntryTimes>>;
+/// The junction entry times of every vehicle, indexed by name.
+pub(crate) type EntryBook = RefCell<Vec<EntryTimes>>;
 
 /// A foe found on a crossing lane.
 struct JunctionLeader<'a> {
@@ -51,7 +51,7 @@ impl Engine {
     fn entry_of(&self, veh: &Vehicle) -> EntryTimes {
         self.entry_times
             .borrow()
-            .get(&veh.name)
+            .get(veh.name as usize)
             .copied()
             .unwrap_or_default()
     }
@@ -61,11 +61,13 @@ impl Engine {
         let path = &self.paths[veh.path as usize];
         let now_ms = i64::from(self.time_s) * 1000;
         let mut book = self.entry_times.borrow_mut();
-        let e = book.entry(veh.name).or_default();
+        let n = veh.name as usize;
+        if book.len() <= n {
+            book.resize(n + 1, EntryTimes::default());
+        }
+        let e = &mut book[n];
         for k in from_idx..to_idx {
-            let Some(l) = self.row().link(path.lanes[k], path.lanes[k + 1]) else {
-                continue;
-            };
+            let l = path.links[k];
             let link = &self.row().links[l];
             let from_internal = self.lanes[link.from].internal;
             let entry = !from_internal && self.lanes[link.next].internal;
@@ -86,7 +88,7 @@ impl Engine {
     /// Forgets that `veh` entered the junction (it yields: SUMO resets the times when a
     /// vehicle inside the junction does not ask to pass its next link).
     pub(crate) fn yield_junction_entry(&self, veh: &Vehicle) {
-        if let Some(e) = self.entry_times.borrow_mut().get_mut(&veh.name) {
+        if let Some(e) = self.entry_times.borrow_mut().get_mut(veh.name as usize) {
             e.entry_ms = NEVER_MS;
             e.conflict_ms = NEVER_MS;
         }
@@ -330,15 +332,7 @@ impl Engine {
 
     /// The junction entry link of the turn whose internal lane is `lane`.
     fn cont_entry_of(&self, lane: usize) -> Option<LinkId> {
-        let row = self.row();
-        let mut l = lane;
-        while let Some(b) = row.before[l] {
-            if !self.lanes[b].internal {
-                return row.link(b, l);
-            }
-            l = b;
-        }
-        None
+        self.row().entry_into[lane]
     }
 
     /// `MSVehicle::isLeader`: whether the foe leads the ego at link `l`.

@@ -123,7 +123,7 @@ impl Engine {
         let v = me.speed_mps;
         if let Some(leader) = leader
             && v == 0.0
-            && !YIELD
+            && !(YIELD && here.internal)
         {
             let gap = leader.pos_m - self.length_of::<MIXED>(leader, t) - me.pos_m - t.min_gap_m;
             if leader.speed_mps == 0.0 && gap < EPS + SPEED_SNAP_MPS {
@@ -237,6 +237,37 @@ impl Engine {
             return v_pos; // far from the lane's end (most vehicles on an approach)
         }
         let path = &self.paths[me.path as usize];
+        if YIELD && !here.internal && v_pos <= crate::krauss::SPEED_SNAP_MPS {
+            // standing (in a queue): it asks to pass no link, so its approaches are never
+            // read, and it stops at the first link (SUMO's wait speed there is as low)
+            return v_pos;
+        }
+        if YIELD
+            && !here.internal
+            && here.siblings.is_empty()
+            && me.idx as usize + 1 < path.lanes.len()
+        {
+            // far from the junction only the first link is ever read (by the foes that yield
+            // to it), and nothing beyond it can bind: neither the bound nor the speed the
+            // link expects to be left with, which is at most the next lane's limit
+            let i = me.idx as usize;
+            let next_limit = self.vehicle_limit(path.lanes[i + 1], me);
+            let cap = max_v.max2(next_limit);
+            let far_yield = cap + bounds.brake_gap_upper(cap) + 1.0 + self.yield_margin_m;
+            if seen >= far_yield {
+                self.plan_link::<MIXED>(
+                    &mut p,
+                    me,
+                    path.lanes[i],
+                    path.links[i],
+                    seen,
+                    &mut v_pos,
+                    lane_max_v,
+                    next_limit,
+                );
+                return v_pos;
+            }
+        }
         let here_lane = path.lanes[me.idx as usize];
         if !here.siblings.is_empty() {
             v_pos = self.adapt_to_siblings::<MIXED>(me, path, me.idx as usize, seen, v_pos, None);

@@ -112,6 +112,11 @@ pub struct RightOfWay {
     pub exit: Vec<Option<LinkId>>,
     /// For a link at an internal junction: the turn's entry link into the junction.
     pub entry_of_turn: Vec<Option<LinkId>>,
+    /// For each internal lane: the link by which its turn entered the junction.
+    pub entry_into: Vec<Option<LinkId>>,
+    /// Links whose registered approaches someone reads: the foes of a link that yields, and
+    /// the links out of the lanes that cross another's.
+    pub watched: Vec<bool>,
     /// Each link's row of its junction's table: the links it yields to.
     yields_to: HashMap<LinkId, Vec<LinkId>>,
     by_lanes: HashMap<(LaneId, LaneId), LinkId>,
@@ -123,8 +128,9 @@ impl RightOfWay {
         self.by_lanes.get(&(from, next)).copied()
     }
 
-    /// The right of way of `net`'s junctions.
-    pub fn new(net: &Net) -> RightOfWay {
+    /// The right of way of `net`'s junctions; `permissive_tl` lists the traffic-light link
+    /// indices that ever show a permissive green (`g`) that must yield.
+    pub fn new(net: &Net, permissive_tl: &[usize]) -> RightOfWay {
         let mut links: Vec<Link> = net
             .connections
             .iter()
@@ -326,11 +332,44 @@ impl RightOfWay {
                 links.iter().position(|e| e.next == l.from)
             })
             .collect();
+        let entry_into: Vec<Option<LinkId>> = (0..net.lanes.len())
+            .map(|lane| {
+                let mut l = lane;
+                while let Some(b) = before[l] {
+                    if !net.lanes[b].internal {
+                        return by_lanes.get(&(b, l)).copied();
+                    }
+                    l = b;
+                }
+                None
+            })
+            .collect();
+        let mut watched = vec![false; links.len()];
+        for link in &links {
+            // a link checks its foes' approaches only when it may be minor and is not `cont`
+            let may_yield = !link.cont
+                && match link.tl_index {
+                    Some(ix) => permissive_tl.contains(&ix),
+                    None => !link.state.is_ascii_uppercase(),
+                };
+            if may_yield {
+                for &f in &link.foe_links {
+                    watched[f] = true;
+                }
+            }
+            for c in &link.conflicts {
+                if let Some(e) = exit[c.foe_lane] {
+                    watched[e] = true;
+                }
+            }
+        }
         RightOfWay {
             links,
             before,
             exit,
             entry_of_turn,
+            entry_into,
+            watched,
             yields_to,
             by_lanes,
         }
@@ -572,7 +611,7 @@ mod tests {
     #[test]
     fn the_permissive_left_yields_at_its_internal_junction() {
         let net = fixture();
-        let row = RightOfWay::new(&net);
+        let row = RightOfWay::new(&net, &[2, 5, 8, 11]);
         let lane = |id: &str| net.lane(id).unwrap();
         let entry = row.link(lane("N2C_1"), lane(":C_2_0")).unwrap();
         assert!(row.links[entry].cont);

@@ -44,10 +44,16 @@ impl Engine {
         let mut k = 0;
         for lane in &self.lanes {
             for veh in lane.vehicles.as_slice() {
-                let t = self.type_of_any(veh);
                 let (a, b) = spans[k];
                 k += 1;
+                if a == b {
+                    continue;
+                }
+                let t = self.type_of_any(veh);
                 for item in &items[a as usize..b as usize] {
+                    if !self.row().watched[item.link] {
+                        continue; // nobody reads this link's approaches
+                    }
                     let len = self.row().links[item.link].length_m;
                     let leave_ms = item.arrival_ms
                         + to_ms(
@@ -84,18 +90,20 @@ impl Engine {
             for veh in lane.vehicles.as_slice() {
                 let (a, b) = spans[k];
                 k += 1;
-                let v = self.pass_links(veh, &items[a as usize..b as usize]);
-                veh.v_plan.set(v);
+                if a < b {
+                    let v = self.pass_links(veh, &items[a as usize..b as usize]);
+                    veh.v_plan.set(v);
+                }
             }
         }
     }
 
     /// The type of `veh`, whatever the run.
-    pub(crate) fn type_of_any(&self, veh: &Vehicle) -> VehicleType {
+    pub(crate) fn type_of_any(&self, veh: &Vehicle) -> &VehicleType {
         if self.mixed {
-            self.types[veh.vt as usize].params
+            &self.types[veh.vt as usize].params
         } else {
-            self.vtype
+            &self.vtype
         }
     }
 
@@ -116,6 +124,9 @@ impl Engine {
             let l = item.link;
             let link = &self.row().links[l];
             let state = self.link_state(l);
+            if matches!(state, b'G' | b'M' | b'O') {
+                continue; // a priority link is open (and needs no sight of foes)
+            }
             let yellow = state == b'y' || state == b'Y';
             let can_brake = item.dist_m > brake_gap(v, t.decel_mps2, 0.0) || v < t.decel_mps2;
             let beyond_stop_line = item.dist_m < 0.0;
@@ -126,7 +137,7 @@ impl Engine {
                 || self.opened(
                     l,
                     item,
-                    &t,
+                    t,
                     veh.name,
                     if can_brake { impatience } else { 1.0 },
                     beyond_stop_line,
