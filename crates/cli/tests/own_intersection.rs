@@ -185,3 +185,43 @@ fn a_permissive_left_is_refused_natively_and_long_ids_run_on_sumo() {
         );
     }
 }
+
+/// Issue 13: a PPO policy trained on the native engine at an intersection whose left turns
+/// yield (`scenarios/suite/permissive-left`) evaluates on SUMO within 3% of its native delay.
+#[test]
+fn a_policy_trained_natively_with_permissive_lefts_evaluates_alike_on_sumo() {
+    let dir = tempfile::tempdir().unwrap();
+    let policy = dir.path().join("policy");
+    let cfg = "scenarios/suite/permissive-left/run.sumocfg";
+    let (code, _, err) = greentime(&[
+        "train",
+        "--sumocfg",
+        cfg,
+        "--timesteps",
+        "20000",
+        "--out",
+        policy.to_str().unwrap(),
+    ]);
+    assert_eq!(code, 0, "{err}");
+    let delay = |backend: &str| {
+        let m = json(&[
+            "evaluate",
+            "--policy",
+            policy.to_str().unwrap(),
+            "--sumocfg",
+            cfg,
+            "--seeds",
+            "0-2",
+            "--backend",
+            backend,
+            "--format",
+            "json",
+        ]);
+        m["policy"]["delay_s_per_veh"].as_f64().unwrap()
+    };
+    let (native, sumo) = (delay("native"), delay("sumo"));
+    assert!(
+        (native - sumo).abs() / sumo < 0.03,
+        "policy delay native {native:.3} vs SUMO {sumo:.3} s/veh"
+    );
+}
