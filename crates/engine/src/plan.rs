@@ -147,7 +147,7 @@ impl Engine {
             } else {
                 bounds.brake_gap_lower(leader.speed_mps)
             };
-            YIELD | (gap < 0.0) | (gap + lower < bounds.stop_gap(bound))
+            (gap < 0.0) | (gap + lower < bounds.stop_gap(bound))
         };
         let lane_max_v = me.limit_mps.max2(v_min_comfort);
         let mut v_pos = max_v.min2(lane_max_v);
@@ -170,6 +170,19 @@ impl Engine {
         if p.on_internal {
             p.seen_internal_m = seen;
         }
+        // the speed below which a leader must not be able to bind for its test to be skipped:
+        // with links planned, also the speed at the next link and the last link's leave speed
+        macro_rules! bound {
+            () => {
+                if YIELD {
+                    v_pos
+                        .max2(p.v_link_pass)
+                        .max2(p.items.last().map_or(0.0, |l| l.leave_speed()))
+                } else {
+                    v_pos
+                }
+            };
+        }
         // a leader's safe speed bounds the running bound and the speed at the next link; the
         // link before its lane expects to be left no faster than it allows
         macro_rules! adapt_to_leader {
@@ -187,7 +200,7 @@ impl Engine {
         }
         if let Some(leader) = leader {
             let gap = leader.pos_m - self.length_of::<MIXED>(leader, t) - me.pos_m - t.min_gap_m;
-            if binds(gap, leader, v_pos) {
+            if binds(gap, leader, bound!()) {
                 adapt_to_leader!(self.follow::<MIXED>(t, gap, v, leader), gap, leader);
             }
         } else {
@@ -197,7 +210,7 @@ impl Engine {
                     let leader_len = self.length_of::<MIXED>(leader, t);
                     if leader.pos_m < leader_len {
                         let gap = seen + leader.pos_m - leader_len - t.min_gap_m;
-                        if binds(gap, leader, v_pos) {
+                        if binds(gap, leader, bound!()) {
                             adapt_to_leader!(self.follow::<MIXED>(t, gap, v, leader), gap, leader);
                         }
                     }
@@ -328,7 +341,7 @@ impl Engine {
             }
             if let Some(leader) = nl.vehicles.back() {
                 let gap = seen + leader.pos_m - self.length_of::<MIXED>(leader, t) - t.min_gap_m;
-                if binds(gap, leader, v_pos) {
+                if binds(gap, leader, bound!()) {
                     adapt_to_leader!(self.follow::<MIXED>(t, gap, v, leader), gap, leader);
                 }
             }
