@@ -205,6 +205,15 @@ impl Engine {
                 continue;
             }
             let foe_lane = c.foe_lane;
+            let on_foe = &self.lanes[foe_lane];
+            if on_foe.vehicles.is_empty()
+                && on_foe
+                    .successors
+                    .iter()
+                    .all(|&o| self.lanes[o].vehicles.is_empty())
+            {
+                continue; // nobody on the foe lane, nor overhanging it
+            }
             let Some(foe_exit) = row.exit[foe_lane] else {
                 continue;
             };
