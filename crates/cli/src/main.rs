@@ -14,8 +14,8 @@ mod inputs;
 
 use clap::{Parser, Subcommand};
 use commands::{
-    bench, evaluate, export_sumo, learning_curve, reproduce, saturation_flow, scenario, select,
-    simulate, train, tune, validate,
+    bench, evaluate, export_sumo, field, learning_curve, reproduce, saturation_flow, scenario,
+    select, serve, simulate, train, tune, validate,
 };
 use greentime_study::evaluate::ThresholdRule;
 
@@ -55,6 +55,10 @@ enum Command {
     Validate(validate::ValidateArgs),
     /// Write a scenario file from a SUMO net, or show what a scenario holds.
     Scenario(scenario::ScenarioCmd),
+    /// Run controllers live: readings in and signal commands out over MQTT, an HTTP API.
+    Serve(serve::ServeArgs),
+    /// A simulated intersection in the field, against `serve`, with injected sensing faults.
+    Field(field::FieldArgs),
     /// Write a self-contained SUMO scenario (net, routes, fixed-time program, .sumocfg).
     ExportSumo(export_sumo::ExportArgs),
 }
@@ -81,6 +85,8 @@ fn main() {
         Command::Evaluate(a) => evaluate::evaluate_cmd(&a),
         Command::LearningCurve(a) => learning_curve::curve_cmd(&a),
         Command::Select(a) => select::select_cmd(&a),
+        Command::Serve(a) => serve::serve_cmd(&a),
+        Command::Field(a) => field::field_cmd(&a),
     };
     if let Err(e) = result {
         out::error(&e);

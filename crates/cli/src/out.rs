@@ -63,6 +63,20 @@ pub fn exit(status: i32) -> ! {
     std::process::exit(status)
 }
 
+static ON_TERMINATE: std::sync::OnceLock<Box<dyn Fn() + Send + Sync>> = std::sync::OnceLock::new();
+static STOP_ASKED: std::sync::atomic::AtomicBool = std::sync::atomic::AtomicBool::new(false);
+
+/// On the first SIGINT, SIGTERM or SIGHUP, call `stop` instead of exiting: the command then
+/// finishes what it is doing and returns (exit status 0). A second signal exits as usual.
+pub fn on_terminate(stop: impl Fn() + Send + Sync + 'static) {
+    let _ = ON_TERMINATE.set(Box::new(stop));
+}
+
+/// Writes one log line to stderr.
+pub fn log(line: &str) {
+    let _ = writeln!(std::io::stderr(), "{line}");
+}
+
 /// From here on SIGINT, SIGTERM and SIGHUP are taken by a thread of their own, which cleans up
 /// ([`greentime_sumo::reaper::cleanup`]) and exits with 128 + the signal. Call it before any
 /// other thread starts: the signals are blocked in this thread and so in every thread started
@@ -85,6 +99,14 @@ pub fn install_signal_handling() {
                 let mut sig = 0;
                 // SAFETY: waits for one of the blocked signals of `set`.
                 if unsafe { libc::sigwait(&set, &mut sig) } == 0 {
+                    // a command that stops gracefully (`serve`) is asked once; a second
+                    // signal ends it at once
+                    if let Some(stop) = ON_TERMINATE.get()
+                        && !STOP_ASKED.swap(true, std::sync::atomic::Ordering::SeqCst)
+                    {
+                        stop();
+                        continue;
+                    }
                     TERMINATING.store(true, std::sync::atomic::Ordering::SeqCst);
                     greentime_sumo::reaper::cleanup();
                     // SAFETY: ends the process at once; nothing else needs to run.

@@ -13,8 +13,12 @@
 pub mod envelope;
 pub mod faults;
 pub mod field;
+pub mod http;
 mod intersection;
+pub mod mqtt;
 pub mod reject;
+pub mod runtime;
 pub mod schema;
+pub mod server;
 
 pub use intersection::{EnvelopeConfig, Handled, Intersection, Stats};

@@ -116,7 +116,7 @@ fn webster_plan_csv(webster: &greentime_control::Webster) -> Result<Vec<u8>> {
     Ok(w.into_inner()?)
 }
 
-fn print_metrics(title: &str, m: &Metrics) -> Result<()> {
+pub fn print_metrics(title: &str, m: &Metrics) -> Result<()> {
     out::print(&format!(
         "{title}
   delay       {:>10.2} s/veh
