@@ -78,20 +78,26 @@ fn no_faults_decide_as_offline() {
 }
 
 #[test]
-fn faults_keep_greens_in_bounds_and_fall_back() {
-    let inputs = inputs(4 * 3600);
+fn a_faulty_day_keeps_greens_in_bounds_and_falls_back() {
+    // the case: 20% loss, 1-s latency and a failed lane (06:00-12:00), a whole day
+    let inputs = inputs(86_400);
     let faults = Faults {
         drop: 0.2,
         delay_ms: 1000,
-        duplicate: 0.05,
-        reorder: 0.05,
-        corrupt: 0.05,
-        noise: 0.1,
-        failed: vec!["E2C_1@3600-7200".parse::<FailedLane>().unwrap()],
+        duplicate: 0.02,
+        reorder: 0.02,
+        corrupt: 0.02,
+        failed: vec!["E2C_1@21600-43200".parse::<FailedLane>().unwrap()],
+        ..Faults::default()
     };
     let run = field(&inputs, policy(&inputs), faults, 1);
+    let mut clean = policy(&inputs);
+    let offline = run_on(Backend::Native, None, &inputs, clean.as_mut(), 1).unwrap();
     let e = &run.envelope;
-    eprintln!("{e:?} delay {}", run.day.metrics.delay_s_per_veh);
+    let penalty = run.day.metrics.delay_s_per_veh - offline.metrics.delay_s_per_veh;
+    eprintln!("{e:?}; delay penalty {penalty:.2} s/veh");
+    assert!(penalty.is_finite());
+    assert_eq!(run.day.metrics.sim_seconds, 86_400.0);
     assert_eq!(e.greens_out_of_bounds, 0);
     assert!(e.fallback_entries > 0 && e.fallback_releases > 0, "{e:?}");
     assert!(e.greens_gap > 0, "{e:?}");
