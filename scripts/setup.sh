@@ -11,3 +11,11 @@ home=$(python3 -c "import sumo; print(sumo.SUMO_HOME)")
 # not `| head -n 1`: with pipefail, sumo may die of SIGPIPE and fail the script
 version=$("$home/bin/sumo" --version)
 echo "${version%%$'\n'*}"
+# Mosquitto, the external MQTT broker of `serve`'s tests (Debian's package); skipped when present
+if ! command -v mosquitto >/dev/null 2>&1 && [ ! -x /usr/sbin/mosquitto ]; then
+  if ! apt-get install -y -qq mosquitto >/dev/null 2>&1; then
+    apt-get update -qq >/dev/null
+    apt-get install -y -qq mosquitto >/dev/null
+  fi
+fi
+echo "mosquitto $(dpkg-query -W -f='${Version}' mosquitto 2>/dev/null || echo '?')"

@@ -1,0 +1,233 @@
+//! `serve` and `field` end to end over real brokers: the embedded one and Mosquitto (Debian's
+//! package, installed by scripts/setup.sh). Servers bind 127.0.0.1 on free ports, and every
+//! child is killed when its guard drops, so none outlives a test.
+
+use std::io::{BufRead, BufReader, Read, Write};
+use std::net::TcpStream;
+use std::process::{Child, Command, Stdio};
+use std::sync::mpsc;
+use std::time::Duration;
+
+/// A child process killed (and reaped) on drop.
+struct Guard(Child);
+
+impl Drop for Guard {
+    fn drop(&mut self) {
+        let _ = self.0.kill();
+        let _ = self.0.wait();
+    }
+}
+
+fn bin() -> &'static str {
+    env!("CARGO_BIN_EXE_greentime")
+}
+
+fn free_port() -> u16 {
+    std::net::TcpListener::bind("127.0.0.1:0")
+        .unwrap()
+        .local_addr()
+        .unwrap()
+        .port()
+}
+
+/// Starts `serve` with `args` and waits for its subscription; returns it, its HTTP address and
+/// the rest of its stderr lines.
+fn start_serve(args: &[&str]) -> (Guard, String, mpsc::Receiver<String>) {
+    let mut child = Command::new(bin())
+        .arg("serve")
+        .args(["--http", "127.0.0.1:0"])
+        .args(args)
+        .stdout(Stdio::null())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    let stderr = child.stderr.take().unwrap();
+    let guard = Guard(child);
+    let (tx, rx) = mpsc::channel();
+    std::thread::spawn(move || {
+        for line in BufReader::new(stderr).lines().map_while(Result::ok) {
+            if tx.send(line).is_err() {
+                return;
+            }
+        }
+    });
+    let mut http = None;
+    loop {
+        let line = rx
+            .recv_timeout(Duration::from_secs(20))
+            .expect("serve came up");
+        if let Some(a) = line.strip_prefix("http: listening on ") {
+            http = Some(a.to_string());
+        }
+        if line.starts_with("mqtt: subscribed") {
+            break;
+        }
+    }
+    (guard, http.expect("an HTTP address"), rx)
+}
+
+fn get(addr: &str, path: &str) -> String {
+    let mut s = TcpStream::connect(addr).unwrap();
+    s.set_read_timeout(Some(Duration::from_secs(5))).unwrap();
+    write!(s, "GET {path} HTTP/1.0\r\nHost: x\r\n\r\n").unwrap();
+    let mut out = String::new();
+    s.read_to_string(&mut out).unwrap();
+    out
+}
+
+fn json_of(args: &[&str]) -> serde_json::Value {
+    let out = Command::new(bin()).args(args).output().unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let mut v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    v.as_object_mut().unwrap().remove("wall_seconds");
+    v
+}
+
+/// `field` against the serve on `broker` gives `simulate`'s metrics; returns its envelope.
+fn loopback(broker: &str, backend: &str, controller: &[&str], horizon: &str) -> serde_json::Value {
+    let common = ["--horizon", horizon, "--seed", "4", "--format", "json"];
+    let mut field = json_of(
+        &[
+            &["field", "--broker", broker, "--backend", backend][..],
+            &common,
+        ]
+        .concat(),
+    );
+    let want = json_of(&[&["simulate", "--backend", backend][..], controller, &common].concat());
+    let envelope = field.as_object_mut().unwrap().remove("envelope").unwrap();
+    assert_eq!(field, want, "{backend} {controller:?}");
+    assert_eq!(envelope["fallback_green_s"], 0);
+    envelope
+}
+
+#[test]
+fn embedded_broker_loopback_decides_as_simulate_and_stops_on_sigterm() {
+    let port = free_port();
+    let listen = format!("127.0.0.1:{port}");
+    let controller = [
+        "--controller",
+        "policy",
+        "--policy",
+        "../../policies/weekday-per-second",
+    ];
+    let (mut serve, http, _log) =
+        start_serve(&[&["--mqtt-listen", listen.as_str()][..], &controller].concat());
+    let broker = format!("mqtt://{listen}");
+    loopback(&broker, "native", &controller, "7200");
+    let health = get(&http, "/health");
+    assert!(health.contains("\"status\":\"ok\""), "{health}");
+    let metrics = get(&http, "/metrics");
+    assert!(
+        metrics.contains("greentime_requests_total{intersection=\"c1\"}"),
+        "{metrics}"
+    );
+    assert!(metrics.contains("greentime_decision_latency_seconds_count"));
+    let decisions = get(&http, "/intersections/c1/decisions");
+    assert!(decisions.contains("\"current\":{"), "{decisions}");
+    assert!(get(&http, "/intersections/nowhere").starts_with("HTTP/1.0 404"));
+    // SIGTERM: finishes, flushes, exits 0
+    let pid = serve.0.id() as i32;
+    assert_eq!(unsafe { libc::kill(pid, libc::SIGTERM) }, 0);
+    let status = serve.0.wait().unwrap();
+    assert_eq!(status.code(), Some(0));
+}
+
+#[test]
+fn faults_over_mqtt_are_rejected_and_serve_keeps_running() {
+    let listen = format!("127.0.0.1:{}", free_port());
+    let (_serve, http, log) = start_serve(&["--mqtt-listen", &listen, "--controller", "actuated"]);
+    let out = Command::new(bin())
+        .args([
+            "field",
+            "--broker",
+            &format!("mqtt://{listen}"),
+            "--horizon",
+            "3600",
+        ])
+        .args([
+            "--drop",
+            "0.2",
+            "--delay-ms",
+            "1000",
+            "--corrupt",
+            "0.05",
+            "--duplicate",
+            "0.05",
+        ])
+        .args([
+            "--reorder",
+            "0.05",
+            "--fail-lane",
+            "E2C_1@600-1800",
+            "--format",
+            "json",
+        ])
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    let e = &v["envelope"];
+    assert_eq!(e["greens_out_of_bounds"], 0, "{e}");
+    assert!(e["rejected_messages"].as_u64().unwrap() > 0, "{e}");
+    assert!(e["fallback_entries"].as_u64().unwrap() > 0, "{e}");
+    assert!(e["fallback_releases"].as_u64().unwrap() > 0, "{e}");
+    let lines: Vec<String> = log.try_iter().collect();
+    assert!(lines.iter().any(|l| l.contains("rejected (")), "{lines:?}");
+    assert!(lines.iter().any(|l| l.contains("fallback to")), "{lines:?}");
+    assert!(get(&http, "/health").contains("\"status\":\"ok\""));
+}
+
+#[test]
+fn mosquitto_as_the_external_broker() {
+    let mosquitto = ["/usr/sbin/mosquitto", "/usr/bin/mosquitto"]
+        .into_iter()
+        .find(|p| std::path::Path::new(p).exists())
+        .expect("mosquitto (scripts/setup.sh installs it)");
+    let dir = tempfile::tempdir().unwrap();
+    let port = free_port();
+    let conf = dir.path().join("mosquitto.conf");
+    // Nagle's algorithm off: the decisions are small messages answered one by one
+    std::fs::write(
+        &conf,
+        format!("listener {port} 127.0.0.1\nallow_anonymous true\nset_tcp_nodelay true\n"),
+    )
+    .unwrap();
+    let _broker = Guard(
+        Command::new(mosquitto)
+            .arg("-c")
+            .arg(&conf)
+            .stdout(Stdio::null())
+            .stderr(Stdio::null())
+            .spawn()
+            .unwrap(),
+    );
+    let addr = format!("127.0.0.1:{port}");
+    for _ in 0..100 {
+        if TcpStream::connect(&addr).is_ok() {
+            break;
+        }
+        std::thread::sleep(Duration::from_millis(50));
+    }
+    let broker = format!("mqtt://{addr}");
+    let controller = ["--controller", "gap-actuated"];
+    let (_serve, _http, _log) =
+        start_serve(&[&["--broker", broker.as_str()][..], &controller].concat());
+    loopback(&broker, "native", &controller, "3600");
+}
+
+#[test]
+fn sumo_backend_loopback_decides_as_simulate() {
+    let listen = format!("127.0.0.1:{}", free_port());
+    let controller = ["--controller", "actuated"];
+    let (_serve, _http, _log) =
+        start_serve(&[&["--mqtt-listen", listen.as_str()][..], &controller].concat());
+    loopback(&format!("mqtt://{listen}"), "sumo", &controller, "1800");
+}
