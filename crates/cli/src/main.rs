@@ -14,8 +14,8 @@ mod inputs;
 
 use clap::{Parser, Subcommand};
 use commands::{
-    bench, evaluate, export_sumo, field, learning_curve, reproduce, saturation_flow, scenario,
-    select, serve, simulate, train, tune, validate,
+    bench, bench_serve, evaluate, export_sumo, field, learning_curve, reproduce, saturation_flow,
+    scenario, select, serve, simulate, train, tune, validate,
 };
 use greentime_study::evaluate::ThresholdRule;
 
@@ -41,6 +41,8 @@ enum Command {
     SaturationFlow(saturation_flow::SaturationArgs),
     /// Time the same day on the native engine and on `sumo` standalone.
     Bench(bench::BenchArgs),
+    /// One `serve` runtime under the load of many intersections: decision latency, memory.
+    BenchServe(bench_serve::BenchServeArgs),
     /// Reproduce the study: experiments 1-4, report, tables and figures.
     Reproduce(reproduce::ReproduceArgs),
     /// Train a PPO green-time controller on the native engine.
@@ -77,6 +79,7 @@ fn main() {
         Command::TuneGapActuated(a) => tune::tune(&(&a).into(), ThresholdRule::GapActuated),
         Command::SaturationFlow(a) => saturation_flow::saturation_flow(&a),
         Command::Bench(a) => bench::bench(&a),
+        Command::BenchServe(a) => bench_serve::bench_serve_cmd(&a),
         Command::ExportSumo(a) => export_sumo::export_sumo(&a),
         Command::Scenario(a) => scenario::scenario_cmd(&a),
         Command::Validate(a) => validate::validate(&a),

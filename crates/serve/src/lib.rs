@@ -10,6 +10,7 @@
 
 #![warn(missing_docs)]
 
+pub mod bench;
 pub mod envelope;
 pub mod faults;
 pub mod field;

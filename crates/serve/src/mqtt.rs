@@ -66,13 +66,22 @@ const MAX_PACKET_BYTES: usize = 4 * MAX_PAYLOAD_BYTES;
 /// `serve`'s own connection to the embedded broker: in process, so no TCP (and no Nagle
 /// delay) between the router and the runtime.
 pub struct LocalLink {
-    tx: rumqttd::local::LinkTx,
-    rx: rumqttd::local::LinkRx,
+    /// Publishes and subscribes.
+    pub tx: rumqttd::local::LinkTx,
+    /// Receives what the subscriptions match.
+    pub rx: rumqttd::local::LinkRx,
 }
 
 /// Starts the embedded broker on `listen` in threads of its own, waits until it accepts
 /// connections, and returns `serve`'s in-process link to it.
 pub fn start_embedded_broker(listen: SocketAddr) -> Result<LocalLink> {
+    let mut links = start_embedded_broker_with(listen, &["greentime-serve"])?;
+    Ok(links.remove(0))
+}
+
+/// As [`start_embedded_broker`], with one in-process link per client id (the bench's load
+/// generator has one of its own).
+pub fn start_embedded_broker_with(listen: SocketAddr, ids: &[&str]) -> Result<Vec<LocalLink>> {
     use rumqttd::{Config, ConnectionSettings, RouterConfig, ServerSettings};
     let server = ServerSettings {
         name: "v4".into(),
@@ -101,9 +110,13 @@ pub fn start_embedded_broker(listen: SocketAddr) -> Result<LocalLink> {
         ..Config::default()
     };
     let mut broker = rumqttd::Broker::new(config);
-    let (tx, rx) = broker
-        .link("greentime-serve")
-        .map_err(|e| anyhow::anyhow!("the embedded broker's link: {e}"))?;
+    let mut links = Vec::new();
+    for id in ids {
+        let (tx, rx) = broker
+            .link(id)
+            .map_err(|e| anyhow::anyhow!("the embedded broker's link: {e}"))?;
+        links.push(LocalLink { tx, rx });
+    }
     std::thread::Builder::new()
         .name("mqtt-broker".into())
         .spawn(move || {
@@ -116,7 +129,7 @@ pub fn start_embedded_broker(listen: SocketAddr) -> Result<LocalLink> {
         }
         std::thread::sleep(Duration::from_millis(20));
     }
-    Ok(LocalLink { tx, rx })
+    Ok(links)
 }
 
 /// As [`serve_loop`], over the embedded broker's in-process link (blocking: run it in a thread

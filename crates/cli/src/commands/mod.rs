@@ -2,6 +2,7 @@
 //! `tune-gap-actuated`).
 
 pub mod bench;
+pub mod bench_serve;
 pub mod evaluate;
 pub mod export_sumo;
 pub mod field;
