@@ -185,23 +185,21 @@ fn faults_over_mqtt_are_rejected_and_serve_keeps_running() {
     assert!(get(&http, "/health").contains("\"status\":\"ok\""));
 }
 
-#[test]
-fn mosquitto_as_the_external_broker() {
-    let mosquitto = ["/usr/sbin/mosquitto", "/usr/bin/mosquitto"]
+/// Mosquitto on 127.0.0.1:`port` with its configuration in `dir`, up.
+fn mosquitto(dir: &std::path::Path, port: u16) -> Guard {
+    let bin = ["/usr/sbin/mosquitto", "/usr/bin/mosquitto"]
         .into_iter()
         .find(|p| std::path::Path::new(p).exists())
         .expect("mosquitto (scripts/setup.sh installs it)");
-    let dir = tempfile::tempdir().unwrap();
-    let port = free_port();
-    let conf = dir.path().join("mosquitto.conf");
+    let conf = dir.join("mosquitto.conf");
     // Nagle's algorithm off: the decisions are small messages answered one by one
     std::fs::write(
         &conf,
         format!("listener {port} 127.0.0.1\nallow_anonymous true\nset_tcp_nodelay true\n"),
     )
     .unwrap();
-    let _broker = Guard(
-        Command::new(mosquitto)
+    let guard = Guard(
+        Command::new(bin)
             .arg("-c")
             .arg(&conf)
             .stdout(Stdio::null())
@@ -216,11 +214,51 @@ fn mosquitto_as_the_external_broker() {
         }
         std::thread::sleep(Duration::from_millis(50));
     }
-    let broker = format!("mqtt://{addr}");
+    guard
+}
+
+#[test]
+fn mosquitto_as_the_external_broker() {
+    let dir = tempfile::tempdir().unwrap();
+    let port = free_port();
+    let _broker = mosquitto(dir.path(), port);
+    let broker = format!("mqtt://127.0.0.1:{port}");
     let controller = ["--controller", "gap-actuated"];
     let (_serve, _http, _log) =
         start_serve(&[&["--broker", broker.as_str()][..], &controller].concat());
     loopback(&broker, "native", &controller, "3600");
+}
+
+#[test]
+fn a_lost_broker_is_reconnected() {
+    let dir = tempfile::tempdir().unwrap();
+    let port = free_port();
+    let broker = format!("mqtt://127.0.0.1:{port}");
+    let first = mosquitto(dir.path(), port);
+    let controller = ["--controller", "actuated"];
+    let (_serve, http, log) =
+        start_serve(&[&["--broker", broker.as_str()][..], &controller].concat());
+    drop(first);
+    loop {
+        let line = log
+            .recv_timeout(Duration::from_secs(20))
+            .expect("serve noticed the loss");
+        if line.starts_with("mqtt: lost") {
+            break;
+        }
+    }
+    assert!(get(&http, "/health").contains("\"broker_connected\":false"));
+    let _second = mosquitto(dir.path(), port);
+    loop {
+        let line = log
+            .recv_timeout(Duration::from_secs(20))
+            .expect("serve reconnected");
+        if line.starts_with("mqtt: subscribed") {
+            break;
+        }
+    }
+    assert!(get(&http, "/health").contains("\"broker_connected\":true"));
+    loopback(&broker, "native", &controller, "1800");
 }
 
 #[test]

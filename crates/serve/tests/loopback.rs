@@ -104,3 +104,39 @@ fn a_faulty_day_keeps_greens_in_bounds_and_falls_back() {
     assert!(e.rejected_messages > 0, "{e:?}");
     assert!(e.fallback_share > 0.0 && e.fallback_share < 1.0, "{e:?}");
 }
+
+/// A link over which no command ever comes (the broker is gone).
+struct Silent;
+
+impl greentime_serve::field::Link for Silent {
+    fn send(&mut self, _: Vec<u8>) -> anyhow::Result<()> {
+        Ok(())
+    }
+    fn command(
+        &mut self,
+        _: u64,
+        _: Duration,
+    ) -> anyhow::Result<Option<greentime_serve::schema::Command>> {
+        Ok(None)
+    }
+}
+
+#[test]
+fn without_commands_the_cabinet_runs_the_program() {
+    let inputs = inputs(3600);
+    let engine = inputs.engine(0, Sensors::ALL).unwrap();
+    let run = run_field(
+        engine,
+        &inputs.scenario,
+        "c1",
+        Injector::new(Faults::default(), 0),
+        &mut Silent,
+        inputs.horizon_s,
+        Duration::ZERO,
+    )
+    .unwrap();
+    let mut program = greentime_control::Program;
+    let want = run_on(Backend::Native, None, &inputs, &mut program, 0).unwrap();
+    assert_eq!(run.day.greens, want.greens);
+    assert!(run.envelope.command_timeouts > 0);
+}
