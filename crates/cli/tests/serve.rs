@@ -269,3 +269,49 @@ fn sumo_backend_loopback_decides_as_simulate() {
         start_serve(&[&["--mqtt-listen", listen.as_str()][..], &controller].concat());
     loopback(&format!("mqtt://{listen}"), "sumo", &controller, "1800");
 }
+
+#[test]
+fn many_intersections_from_a_config_file() {
+    let listen = format!("127.0.0.1:{}", free_port());
+    let (_serve, http, _log) = start_serve(&[
+        "--mqtt-listen",
+        &listen,
+        "--config",
+        "../../scenarios/intersections.toml",
+    ]);
+    let status = get(&http, "/status");
+    assert!(status.contains("\"id\":\"ring-2-east\""), "{status}");
+    assert!(
+        status.contains("\"controller\":\"gap-actuated\""),
+        "{status}"
+    );
+    let broker = format!("mqtt://{listen}");
+    let want = json_of(&[
+        "simulate",
+        "--controller",
+        "gap-actuated",
+        "--max-gap",
+        "2.5",
+        "--horizon",
+        "1800",
+        "--seed",
+        "1",
+        "--format",
+        "json",
+    ]);
+    let mut got = json_of(&[
+        "field",
+        "--broker",
+        &broker,
+        "--id",
+        "ring-2-west",
+        "--horizon",
+        "1800",
+        "--seed",
+        "1",
+        "--format",
+        "json",
+    ]);
+    got.as_object_mut().unwrap().remove("envelope");
+    assert_eq!(got, want);
+}
