@@ -118,6 +118,8 @@ fn embedded_broker_loopback_decides_as_simulate_and_stops_on_sigterm() {
         start_serve(&[&["--mqtt-listen", listen.as_str()][..], &controller].concat());
     let broker = format!("mqtt://{listen}");
     loopback(&broker, "native", &controller, "7200");
+    // a second run of the field is a new session: the same again
+    loopback(&broker, "native", &controller, "3600");
     let health = get(&http, "/health");
     assert!(health.contains("\"status\":\"ok\""), "{health}");
     let metrics = get(&http, "/metrics");

@@ -179,7 +179,7 @@ pub fn bench_serve(
     }
     let load_s = start.elapsed().as_secs_f64();
     // the last answers
-    let deadline = Instant::now() + Duration::from_secs(2);
+    let deadline = Instant::now() + Duration::from_secs(10);
     while !receiver.is_finished() && Instant::now() < deadline {
         std::thread::sleep(Duration::from_millis(10));
     }

@@ -32,6 +32,7 @@ pub struct Sensed<S: Simulator> {
     id: String,
     lane_ids: Vec<String>,
     out_ids: Vec<String>,
+    session: u64,
     seq: u64,
     injector: Injector,
     /// (release time, payload), in release order.
@@ -55,6 +56,7 @@ impl<S: Simulator> Sensed<S> {
                 .into_iter()
                 .map(String::from)
                 .collect(),
+            session: session_id(),
             seq: 0,
             injector,
             queue: Vec::new(),
@@ -111,6 +113,7 @@ impl<S: Simulator> Sensed<S> {
         let msg = Uplink::Reading(Reading {
             v: SCHEMA_VERSION,
             id: self.id.clone(),
+            session: self.session,
             seq: self.seq,
             time_s: t,
             lanes,
@@ -133,6 +136,13 @@ impl<S: Simulator> Sensed<S> {
     pub fn injected(&self) -> &Injected {
         &self.injector.injected
     }
+}
+
+/// A session id: the time now, µs since the Unix epoch (a restarted field gets a new one).
+fn session_id() -> u64 {
+    std::time::SystemTime::now()
+        .duration_since(std::time::UNIX_EPOCH)
+        .map_or(1, |d| d.as_micros() as u64)
 }
 
 impl<S: Simulator> Simulator for Sensed<S> {
@@ -233,9 +243,11 @@ impl<L: Link> Cabinet<'_, L> {
         let phase = day.decision().phase;
         let seq = self.seq;
         self.seq += 1;
+        let session = day.simulator().session;
         let req = Uplink::Request(Request {
             v: SCHEMA_VERSION,
             id: self.id.clone(),
+            session,
             seq,
             time_s: now,
             phase,

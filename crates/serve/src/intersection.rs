@@ -105,6 +105,7 @@ pub struct Intersection {
     downstream: Vec<LaneState>,
     readings: Vec<LaneReading>,
     out_readings: Vec<LaneReading>,
+    session: Option<u64>,
     clock_s: Option<u32>,
     newest_reading: Option<(u64, u32)>,
     seen_readings: VecDeque<u64>,
@@ -174,6 +175,7 @@ impl Intersection {
             downstream: vec![LaneState::default(); m],
             readings: vec![LaneReading::default(); n],
             out_readings: vec![LaneReading::default(); m],
+            session: None,
             clock_s: None,
             newest_reading: None,
             seen_readings: VecDeque::new(),
@@ -238,9 +240,39 @@ impl Intersection {
             .push(format!("{}: rejected ({}): {e}", self.id, e.kind()));
     }
 
+    /// A message of a new session (the sender restarted): forget its sequence numbers, its
+    /// clock, the lanes' values and the green in progress.
+    fn join_session(&mut self, session: u64, h: &mut Handled) {
+        if self.session == Some(session) {
+            return;
+        }
+        if let Some(old) = self.session {
+            h.log.push(format!(
+                "{}: new session {session} (was {old}): sequence numbers and clock restart",
+                self.id
+            ));
+            self.clock_s = None;
+            self.newest_reading = None;
+            self.seen_readings.clear();
+            self.newest_request = None;
+            self.green = None;
+            self.last_phase = None;
+            self.last_green_end.iter_mut().for_each(|t| *t = None);
+            self.fault_at_s = None;
+            self.lanes
+                .iter_mut()
+                .for_each(|l| *l = LaneState::default());
+            self.downstream
+                .iter_mut()
+                .for_each(|l| *l = LaneState::default());
+        }
+        self.session = Some(session);
+    }
+
     /// Handles a reading: whole-message checks (sequence, age), then each lane's values.
     pub fn on_reading(&mut self, r: &Reading) -> Handled {
         let mut h = Handled::default();
+        self.join_session(r.session, &mut h);
         if let Err(e) = self.check_reading(r) {
             self.reject(&mut h, &e);
             return h;
@@ -350,6 +382,7 @@ impl Intersection {
     /// Answers a request: the command, from the primary controller or the fallback chain.
     pub fn on_request(&mut self, r: &Request) -> Handled {
         let mut h = Handled::default();
+        self.join_session(r.session, &mut h);
         if let Err(e) = self.check_request(r) {
             self.reject(&mut h, &e);
             return h;

@@ -101,6 +101,10 @@ pub struct Reading {
     pub v: u32,
     /// The intersection's id (as in the topic).
     pub id: String,
+    /// One run of the sender (e.g. its start time): a new session resets the sequence numbers
+    /// and the clock the intersection keeps (a restarted field). 0 when absent.
+    #[serde(default)]
+    pub session: u64,
     /// The sender's sequence number of readings, +1 each reading.
     pub seq: u64,
     /// When the readings were measured, s of the controllers' clock (seconds since the start
@@ -131,6 +135,9 @@ pub struct Request {
     pub v: u32,
     /// The intersection's id.
     pub id: String,
+    /// One run of the cabinet, as for readings.
+    #[serde(default)]
+    pub session: u64,
     /// The cabinet's sequence number of requests.
     pub seq: u64,
     /// Now, s of the controllers' clock.
@@ -303,6 +310,7 @@ mod tests {
         let r = Reading {
             v: 1,
             id: "c".into(),
+            session: 1,
             seq: 7,
             time_s: 3600,
             lanes: vec![LaneValues {
