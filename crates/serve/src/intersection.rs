@@ -116,6 +116,7 @@ pub struct Intersection {
     fault_at_s: Option<u32>,
     mode: Mode,
     command_seq: u64,
+    session_rejected: u64,
     stats: Stats,
     recent: VecDeque<Command>,
 }
@@ -186,6 +187,7 @@ impl Intersection {
             fault_at_s: None,
             mode: Mode::Primary,
             command_seq: 0,
+            session_rejected: 0,
             stats: Stats::default(),
             recent: VecDeque::new(),
         }
@@ -236,6 +238,7 @@ impl Intersection {
 
     fn reject(&mut self, h: &mut Handled, e: &Reject) {
         *self.stats.rejected.entry(e.kind()).or_default() += 1;
+        self.session_rejected += 1;
         h.log
             .push(format!("{}: rejected ({}): {e}", self.id, e.kind()));
     }
@@ -416,7 +419,7 @@ impl Intersection {
             green_s,
             mode,
             reasons,
-            rejected: self.stats.rejected.values().sum(),
+            rejected: self.session_rejected,
         };
         self.recent.push_back(command.clone());
         if self.recent.len() > RECENT_COMMANDS {

@@ -212,7 +212,7 @@ pub struct Command {
     /// Why it is a fallback (empty for the primary controller).
     #[serde(default, skip_serializing_if = "Vec::is_empty")]
     pub reasons: Vec<String>,
-    /// The intersection's messages rejected so far (whole or in part).
+    /// The intersection's messages rejected so far in this session (whole or in part).
     #[serde(default)]
     pub rejected: u64,
 }
