@@ -6,6 +6,8 @@ use rand::{Rng, RngExt, SeedableRng};
 use rand_pcg::Pcg64Mcg;
 use serde::Serialize;
 
+use crate::schema::Outgoing;
+
 /// A lane whose detector fails, from `from_s` until `until_s` (simulation time).
 #[derive(Debug, Clone, PartialEq)]
 pub struct FailedLane {
@@ -122,7 +124,7 @@ pub struct Injector {
     faults: Faults,
     rng: Pcg64Mcg,
     /// A reading held back to be sent after the next.
-    held: Option<Vec<u8>>,
+    held: Option<Outgoing>,
     /// Counts of what was injected.
     pub injected: Injected,
 }
@@ -165,7 +167,7 @@ impl Injector {
 
     /// The payloads to send for one reading (none when lost, two when duplicated, a held one
     /// after it when reordered), corrupted as drawn.
-    pub fn payloads(&mut self, payload: Vec<u8>) -> Vec<Vec<u8>> {
+    pub fn payloads(&mut self, payload: Outgoing) -> Vec<Outgoing> {
         self.injected.readings += 1;
         let f = &self.faults;
         let (drop, dup, reorder, corrupt) = (f.drop, f.duplicate, f.reorder, f.corrupt);
@@ -175,7 +177,7 @@ impl Injector {
         }
         let payload = if corrupt > 0.0 && self.rng.random::<f64>() < corrupt {
             self.injected.corrupted += 1;
-            corrupted(payload, &mut self.rng)
+            Outgoing::Bytes(corrupted(payload.into_bytes(), &mut self.rng))
         } else {
             payload
         };

@@ -13,13 +13,14 @@ use serde::Serialize;
 
 use crate::faults::{Injected, Injector};
 use crate::schema::{
-    Action, Command, LaneValues, Mode, Num, Reading, Request, RequestKind, SCHEMA_VERSION, Uplink,
+    Action, Command, LaneValues, Mode, Num, Outgoing, Reading, Request, RequestKind,
+    SCHEMA_VERSION, Uplink,
 };
 
 /// The field's connection to `serve`: publish on the field topic, wait for a command.
 pub trait Link {
-    /// Publishes one payload on the intersection's field topic.
-    fn send(&mut self, payload: Vec<u8>) -> anyhow::Result<()>;
+    /// Publishes one message on the intersection's field topic.
+    fn send(&mut self, message: Outgoing) -> anyhow::Result<()>;
     /// The command answering request `request_seq`, or `None` when none came within
     /// `timeout`.
     fn command(&mut self, request_seq: u64, timeout: Duration) -> anyhow::Result<Option<Command>>;
@@ -36,7 +37,7 @@ pub struct Sensed<S: Simulator> {
     seq: u64,
     injector: Injector,
     /// (release time, payload), in release order.
-    queue: Vec<(u32, Vec<u8>)>,
+    queue: Vec<(u32, Outgoing)>,
 }
 
 impl<S: Simulator> Sensed<S> {
@@ -121,13 +122,13 @@ impl<S: Simulator> Sensed<S> {
         });
         self.seq += 1;
         let release = t + self.injector.faults().delay_s();
-        for p in self.injector.payloads(msg.to_json()) {
+        for p in self.injector.payloads(Outgoing::Message(msg)) {
             self.queue.push((release, p));
         }
     }
 
-    /// The payloads due by `now_s`, in order.
-    pub fn due(&mut self, now_s: u32) -> Vec<Vec<u8>> {
+    /// The messages due by `now_s`, in order.
+    pub fn due(&mut self, now_s: u32) -> Vec<Outgoing> {
         let n = self.queue.partition_point(|(t, _)| *t <= now_s);
         self.queue.drain(..n).map(|(_, p)| p).collect()
     }
@@ -254,7 +255,7 @@ impl<L: Link> Cabinet<'_, L> {
             kind,
             green_elapsed_s: elapsed_s,
         });
-        self.link.send(req.to_json())?;
+        self.link.send(Outgoing::Message(req))?;
         let cmd = self.link.command(seq, self.timeout)?;
         match &cmd {
             None => self.report.command_timeouts += 1,
@@ -381,8 +382,11 @@ impl Direct {
 }
 
 impl Link for Direct {
-    fn send(&mut self, payload: Vec<u8>) -> anyhow::Result<()> {
-        let h = self.intersection.on_payload(&payload);
+    fn send(&mut self, message: Outgoing) -> anyhow::Result<()> {
+        let h = match message {
+            Outgoing::Message(m) => self.intersection.on_uplink(&m),
+            Outgoing::Bytes(b) => self.intersection.on_payload(&b),
+        };
         self.log.extend(h.log);
         if let Some(c) = h.command {
             self.answer = Some(c);

@@ -236,6 +236,15 @@ impl Intersection {
         }
     }
 
+    /// Handles a message already parsed (an in-process sender): as [`Intersection::on_payload`]
+    /// without the JSON.
+    pub fn on_uplink(&mut self, message: &Uplink) -> Handled {
+        match message {
+            Uplink::Reading(r) => self.on_reading(r),
+            Uplink::Request(r) => self.on_request(r),
+        }
+    }
+
     fn reject(&mut self, h: &mut Handled, e: &Reject) {
         *self.stats.rejected.entry(e.kind()).or_default() += 1;
         self.session_rejected += 1;

@@ -14,7 +14,9 @@ use rumqttc::{Event, MqttOptions, Packet, QoS};
 
 use crate::field::Link;
 use crate::runtime::Runtime;
-use crate::schema::{Command, FIELD_FILTER, MAX_PAYLOAD_BYTES, field_topic, signal_topic};
+use crate::schema::{
+    Command, FIELD_FILTER, MAX_PAYLOAD_BYTES, Outgoing, field_topic, signal_topic,
+};
 
 /// Where the broker is: `mqtt://host:port` (or `host:port`).
 #[derive(Debug, Clone, PartialEq, Eq)]
@@ -330,7 +332,8 @@ impl MqttLink {
 }
 
 impl Link for MqttLink {
-    fn send(&mut self, payload: Vec<u8>) -> Result<()> {
+    fn send(&mut self, message: Outgoing) -> Result<()> {
+        let payload = message.into_bytes();
         self.client
             // telemetry's QoS: a reading late is worth less than the next one, and the broker's
             // acknowledgements would sit behind Nagle's algorithm on its side

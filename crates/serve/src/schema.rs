@@ -226,6 +226,25 @@ pub enum Uplink {
     Request(Request),
 }
 
+/// A message on its way to the field topic: as sent, or as bytes (a corrupted one).
+#[derive(Debug, Clone, PartialEq)]
+pub enum Outgoing {
+    /// A well-formed message, serialized only by a transport that needs bytes.
+    Message(Uplink),
+    /// Raw bytes.
+    Bytes(Vec<u8>),
+}
+
+impl Outgoing {
+    /// The payload.
+    pub fn into_bytes(self) -> Vec<u8> {
+        match self {
+            Outgoing::Message(m) => m.to_json(),
+            Outgoing::Bytes(b) => b,
+        }
+    }
+}
+
 impl Uplink {
     /// The message as JSON.
     pub fn to_json(&self) -> Vec<u8> {

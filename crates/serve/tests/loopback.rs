@@ -109,7 +109,7 @@ fn a_faulty_day_keeps_greens_in_bounds_and_falls_back() {
 struct Silent;
 
 impl greentime_serve::field::Link for Silent {
-    fn send(&mut self, _: Vec<u8>) -> anyhow::Result<()> {
+    fn send(&mut self, _: greentime_serve::schema::Outgoing) -> anyhow::Result<()> {
         Ok(())
     }
     fn command(
