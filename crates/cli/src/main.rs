@@ -43,7 +43,7 @@ enum Command {
     Bench(bench::BenchArgs),
     /// One `serve` runtime under the load of many intersections: decision latency, memory.
     BenchServe(bench_serve::BenchServeArgs),
-    /// Reproduce the study: experiments 1-4, report, tables and figures.
+    /// Reproduce the study: experiments 1-5, report, tables and figures.
     Reproduce(reproduce::ReproduceArgs),
     /// Train a PPO green-time controller on the native engine.
     Train(train::TrainArgs),

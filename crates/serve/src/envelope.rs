@@ -145,3 +145,33 @@ pub fn health(
         reasons,
     }
 }
+
+/// The envelope's settings.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct EnvelopeConfig {
+    /// A lane's values older than this at a decision are stale, s (`--max-age`).
+    pub max_age_s: u32,
+    /// After a fault, seconds of good readings before the primary controller returns.
+    pub recover_s: u32,
+    /// The gap-actuated fallback's max gap, s.
+    pub max_gap_s: f64,
+    /// Readings timestamped further than this ahead of the clock are rejected, s.
+    pub max_ahead_s: u32,
+}
+
+impl Default for EnvelopeConfig {
+    fn default() -> Self {
+        EnvelopeConfig {
+            max_age_s: 3,
+            recover_s: 10,
+            max_gap_s: 3.0,
+            max_ahead_s: 60,
+        }
+    }
+}
+
+/// A lane's capacity, vehicles: generous (a vehicle and its gap take more than 3 m), so that
+/// only corruption exceeds it.
+pub(crate) fn capacity_of(length_m: f64) -> f64 {
+    (length_m / 3.0).ceil() + 2.0
+}

@@ -22,4 +22,5 @@ pub mod runtime;
 pub mod schema;
 pub mod server;
 
-pub use intersection::{EnvelopeConfig, Handled, Intersection, Stats};
+pub use envelope::EnvelopeConfig;
+pub use intersection::{Handled, Intersection, Stats};

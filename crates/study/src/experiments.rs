@@ -178,6 +178,8 @@ pub struct Study {
     pub exp4: Ablation,
     /// Each policy's training curve (steps in thousands, episode delay).
     pub curves: Vec<Series>,
+    /// Experiment 5: sensing faults behind the safety envelope.
+    pub sensing: crate::sensing::Sensing,
     /// Experiments 1 and 2 on both backends (with `confirm_on_sumo`).
     pub sumo: Vec<SumoCase>,
     /// Wall seconds of each stage.

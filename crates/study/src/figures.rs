@@ -251,3 +251,52 @@ pub fn bar_chart(
         Ok(())
     })
 }
+
+/// Bars grouped by `groups` (x labels), one bar per series in each group, with a legend.
+pub fn grouped_bar_chart(
+    path: &Path,
+    title: &str,
+    y_label: &str,
+    groups: &[String],
+    series: &[(String, Vec<f64>)],
+) -> Result<()> {
+    let y1 = series
+        .iter()
+        .flat_map(|s| s.1.iter().copied())
+        .filter(|y| y.is_finite())
+        .fold(0.0, f64::max);
+    let n = groups.len().max(1);
+    let k = series.len().max(1);
+    let y = 0.0..(y1 * 1.2).max(1e-6);
+    svg_chart(path, (1100, 500), title, 0.0..n as f64, y, |chart| {
+        chart
+            .configure_mesh()
+            .disable_x_mesh()
+            .x_labels(n * 2 + 1)
+            .x_label_formatter(&|x| {
+                let i = (*x - 0.5).round();
+                if (x - 0.5 - i).abs() < 1e-6 && i >= 0.0 {
+                    groups.get(i as usize).cloned().unwrap_or_default()
+                } else {
+                    String::new()
+                }
+            })
+            .y_desc(y_label)
+            .label_style(("sans-serif", 13))
+            .draw()?;
+        let width = 0.8 / k as f64;
+        for (j, (label, values)) in series.iter().enumerate() {
+            let color = COLORS[j % COLORS.len()];
+            chart
+                .draw_series(values.iter().enumerate().map(|(i, v)| {
+                    let x = i as f64 + 0.1 + j as f64 * width;
+                    Rectangle::new([(x, 0.0), (x + width * 0.9, *v)], color.filled())
+                }))?
+                .label(label.clone())
+                .legend(move |(x, y)| {
+                    Rectangle::new([(x, y - 5), (x + 14, y + 5)], color.filled())
+                });
+        }
+        draw_legend(chart, Some(SeriesLabelPosition::UpperLeft))
+    })
+}

@@ -9,9 +9,10 @@
 //!   ([`policy_controller`]).
 //! * Evaluation: a policy next to the baselines on the same seeds, threshold grid searches
 //!   ([`evaluate`]); saturation flows measured on a backend, Webster's input ([`saturation`]).
-//! * The reproduction of the study's four experiments ([`reproduce`]), typed results
+//! * The reproduction of the study's four experiments and experiment 5 ([`reproduce`]), typed results
 //!   ([`experiments`]) held against the study's published numbers ([`published`]) and written
-//!   as a report ([`report`]: Markdown, SVG figures from [`figures`], JSON, CSV, manifest).
+//!   as a report ([`report`]: Markdown, SVG figures from [`figures`], JSON, CSV, manifest);
+//!   experiment 5, sensing faults behind `serve`'s safety envelope ([`sensing`]).
 //! * Outputs: files written whole, with their provenance ([`output`]).
 
 #![warn(missing_docs)]
@@ -29,6 +30,7 @@ pub mod reproduce;
 pub mod run;
 pub mod saturation;
 pub mod select;
+pub mod sensing;
 pub mod teacher;
 pub mod traffic_env;
 pub mod train;

@@ -154,6 +154,7 @@ pub fn write(spec: &ReproduceSpec, study: &Study) -> Result<PathBuf> {
     }
     md += &baselines_section(study);
     md += &experiment4(&figures, study)?;
+    md += &experiment5(&figures, study)?;
     md += &training(&figures, study)?;
     md += &sumo_section(study);
     let _ = writeln!(md, "\n## Stage times\n\n| stage | s |\n|---|---|");
@@ -486,6 +487,72 @@ fn summaries(runs: &[ControllerRuns]) -> Value {
     )
 }
 
+/// Experiment 5's section: delay, penalty and fallback share under each sensing fault.
+fn experiment5(figures: &Path, study: &Study) -> Result<String> {
+    let e = &study.sensing;
+    if e.rows.is_empty() {
+        return Ok(String::new());
+    }
+    let mut md = String::from(
+        "## Experiment 5: sensing faults (behind `serve`'s safety envelope)\n\nEach controller runs on the field rig behind the envelope of `greentime serve` (`docs/serve.md`) on the average weekday: detector noise (counts and waiting times scaled by a factor uniform in ±x), a share of the controlled lanes' detectors silent all day (drawn per seed), every reading late (the envelope's maximum age raised by the latency), or readings lost. Delay in s/veh (mean over the evaluation seeds), its change from the controller's fault-free run, and the share of green time the fallback (gap-actuated on the live detectors, or the program) decided.\n\n| fault |",
+    );
+    for c in &e.controllers {
+        let _ = write!(md, " {c} |");
+    }
+    md += "\n|---|";
+    md += &"---|".repeat(e.controllers.len());
+    md.push('\n');
+    for f in &e.faults {
+        let _ = write!(md, "| {f} |");
+        for c in &e.controllers {
+            let r = e
+                .rows
+                .iter()
+                .find(|r| &r.fault == f && &r.controller == c)
+                .expect("every cell");
+            let _ = write!(
+                md,
+                " {:.2} ({:+.2}) · {:.0}% |",
+                r.delay_s_per_veh,
+                r.penalty_s_per_veh,
+                100.0 * r.fallback_share
+            );
+        }
+        md.push('\n');
+    }
+    let out_of_bounds: u64 = e.rows.iter().map(|r| r.greens_out_of_bounds).sum();
+    let _ = writeln!(
+        md,
+        "\nGreens outside their phase's bounds over every run: {out_of_bounds}.\n"
+    );
+    let series: Vec<(String, Vec<f64>)> = e
+        .controllers
+        .iter()
+        .map(|c| {
+            let v = e
+                .faults
+                .iter()
+                .map(|f| {
+                    e.rows
+                        .iter()
+                        .find(|r| &r.fault == f && &r.controller == c)
+                        .map_or(f64::NAN, |r| r.delay_s_per_veh)
+                })
+                .collect();
+            (c.clone(), v)
+        })
+        .collect();
+    crate::figures::grouped_bar_chart(
+        &figures.join("exp5_sensing.svg"),
+        "Experiment 5: delay under sensing faults",
+        "delay (s/veh)",
+        &e.faults,
+        &series,
+    )?;
+    let _ = writeln!(md, "![](figures/exp5_sensing.svg)\n");
+    Ok(md)
+}
+
 /// Every number of the tables as one JSON tree (`results.json`).
 fn results(study: &Study) -> Value {
     let by_key = |cases: &[PublishedCase]| {
@@ -516,7 +583,28 @@ fn results(study: &Study) -> Value {
         "experiment2": by_key(&study.exp2),
         "experiment3": by_key(&study.exp3),
         "experiment4": exp4,
+        "experiment5": sensing_results(&study.sensing),
     })
+}
+
+/// Experiment 5's numbers by fault, then controller.
+fn sensing_results(e: &crate::sensing::Sensing) -> Value {
+    let mut by_fault = serde_json::Map::new();
+    for r in &e.rows {
+        let cell = json!({
+            Metric::DelaySPerVeh.name(): r.delay_s_per_veh,
+            "delay_std_s_per_veh": r.delay_std_s_per_veh,
+            "penalty_s_per_veh": r.penalty_s_per_veh,
+            "fallback_share": r.fallback_share,
+        });
+        by_fault
+            .entry(r.fault.clone())
+            .or_insert_with(|| json!({}))
+            .as_object_mut()
+            .expect("an object")
+            .insert(r.controller.clone(), cell);
+    }
+    Value::Object(by_fault)
 }
 
 /// What ran: versions, fingerprints, seeds, settings, the policies and the stage times.

@@ -1,4 +1,4 @@
-//! `reproduce`: the study's four experiments on the default scenario, run into typed results
+//! `reproduce`: the study's four experiments and experiment 5 (sensing faults) on the default scenario, run into typed results
 //! ([`Study`], see [`crate::experiments`]) that [`crate::report`] writes as a report to hold against the paper's tables and
 //! figures.
 
@@ -26,6 +26,7 @@ use crate::figures::Series;
 use crate::output::write_atomic;
 use crate::published;
 use crate::run::{Backend, Inputs, mean_std};
+use crate::sensing::{SendFactory, run_sensing};
 use crate::train::{TrainSpec, train};
 use crate::train_log::{delay_curve, read_log};
 
@@ -219,7 +220,7 @@ pub fn reproduce(spec: &ReproduceSpec) -> Result<PathBuf> {
     crate::report::write(spec, &study)
 }
 
-/// Trains the policies and runs the four experiments (and the SUMO confirmation).
+/// Trains the policies and runs the five experiments (and the SUMO confirmation).
 pub fn run_study(spec: &ReproduceSpec) -> Result<Study> {
     let s = spec.settings();
     let base = Inputs::default_for(DaySpec::AverageWeekday, 1.0, s.horizon_s);
@@ -427,6 +428,35 @@ pub fn run_study(spec: &ReproduceSpec) -> Result<Study> {
     };
     stages.push(("experiment 4".into(), t0.elapsed().as_secs_f64()));
 
+    // ---- experiment 5 ----
+    let t0 = Instant::now();
+    bar.set_message("experiment 5: sensing faults");
+    let sensing = {
+        let ppo = full.clone();
+        let controllers: Vec<(String, SendFactory)> = vec![
+            (
+                Row::Ppo.name().to_string(),
+                Box::new(move |_| {
+                    Ok(Box::new(PolicyController::duration(ppo.clone(), Row::Ppo.name())) as _)
+                }),
+            ),
+            (
+                format!("actuated (T = {actuated_t} tuned)"),
+                Box::new(move |_| {
+                    Ok(Box::new(Actuated {
+                        threshold_veh: actuated_t,
+                    }) as _)
+                }),
+            ),
+            (
+                "gap-actuated".into(),
+                Box::new(|_| Ok(Box::new(GapActuated::default()) as _)),
+            ),
+        ];
+        run_sensing(&base, &controllers, seeds)?
+    };
+    stages.push(("experiment 5".into(), t0.elapsed().as_secs_f64()));
+
     // ---- training curves ----
     let mut curves = Vec::new();
     for (name, dirs) in &trained {
@@ -463,6 +493,7 @@ pub fn run_study(spec: &ReproduceSpec) -> Result<Study> {
         exp3,
         exp4,
         curves,
+        sensing,
         sumo,
         stages,
     })

@@ -103,6 +103,7 @@ fn quick_reproduction_writes_every_table_and_figure() {
         "exp3_hourly_delay_fri.svg",
         "exp3_hourly_queue_sat.svg",
         "exp4_ablation.svg",
+        "exp5_sensing.svg",
         "training_curves.svg",
     ] {
         let svg = std::fs::read_to_string(dir.path().join("figures").join(f)).unwrap();
@@ -119,6 +120,25 @@ fn quick_reproduction_writes_every_table_and_figure() {
         let d = e1[c]["delay_s_per_veh"].as_f64().unwrap();
         assert!(d.is_finite() && d > 0.0, "{c}: {d}");
     }
+    // experiment 5: every fault, every controller; no fallback without a fault, some with
+    // failed detectors
+    let e5 = results["experiment5"].as_object().unwrap();
+    assert_eq!(e5.len(), 8);
+    for (fault, by) in e5 {
+        for c in ["ppo", "gap-actuated"] {
+            let d = by[c]["delay_s_per_veh"].as_f64().unwrap();
+            assert!(d.is_finite() && d > 0.0, "{fault} {c}: {d}");
+            let share = by[c]["fallback_share"].as_f64().unwrap();
+            assert!((0.0..=1.0).contains(&share), "{fault} {c}: {share}");
+        }
+    }
+    assert_eq!(e5["none"]["ppo"]["fallback_share"], 0.0);
+    assert!(
+        e5["30% of lanes failed"]["ppo"]["fallback_share"]
+            .as_f64()
+            .unwrap()
+            > 0.0
+    );
     let manifest: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(dir.path().join("manifest.json")).unwrap())
             .unwrap();

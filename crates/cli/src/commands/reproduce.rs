@@ -1,4 +1,4 @@
-//! `reproduce`: the study's experiments 1-4 with their report, tables and figures.
+//! `reproduce`: the study's experiments 1-4 and experiment 5 (sensing faults) with their report, tables and figures.
 
 use std::path::PathBuf;
 
