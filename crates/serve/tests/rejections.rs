@@ -304,3 +304,26 @@ fn greens_stay_within_bounds_whatever_the_controller_says() {
         );
     }
 }
+
+#[test]
+fn a_new_session_restarts_sequence_numbers_clock_and_counts() {
+    let s = scenario();
+    let mut rt = primed();
+    // a rejection in the first session
+    send(&mut rt, &reading(&s, 3, 3));
+    let c = send(&mut rt, &request(1, 11, 1)).command.unwrap();
+    assert_eq!(c.rejected, 1);
+    // the field restarts: session 7, sequence numbers and time from 0 again
+    let mut r = reading(&s, 0, 0);
+    r["session"] = 7.into();
+    let h = send(&mut rt, &r);
+    assert!(
+        h.log.iter().any(|l| l.contains("new session 7")),
+        "{:?}",
+        h.log
+    );
+    let mut q = request(0, 0, 0);
+    q["session"] = 7.into();
+    let c = send(&mut rt, &q).command.unwrap();
+    assert_eq!((c.mode, c.rejected), (Mode::Primary, 0), "{c:?}");
+}

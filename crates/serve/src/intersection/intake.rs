@@ -28,6 +28,7 @@ impl Intersection {
             self.last_phase = None;
             self.last_green_end.iter_mut().for_each(|t| *t = None);
             self.fault_at_s = None;
+            self.session_rejected = 0;
             self.lanes
                 .iter_mut()
                 .for_each(|l| *l = LaneState::default());
