@@ -116,10 +116,14 @@ pub fn bench_serve(
         std::thread::spawn(move || {
             let mut lat = Vec::with_capacity(total);
             while !stop.load(Ordering::SeqCst) && lat.len() < total {
-                let Ok(Some(rumqttd::Notification::Forward(f))) =
-                    rx.recv_deadline(Instant::now() + Duration::from_millis(100))
-                else {
-                    continue;
+                let f = match rx.recv_deadline(Instant::now() + Duration::from_millis(100)) {
+                    Ok(Some(rumqttd::Notification::Forward(f))) => f,
+                    // paused by the router: ask for more (see `serve_local`)
+                    Ok(Some(rumqttd::Notification::Unschedule)) => {
+                        let _ = rx.ready();
+                        continue;
+                    }
+                    _ => continue,
                 };
                 let now = Instant::now();
                 let Ok(c) = Command::parse(&f.publish.payload) else {

@@ -148,8 +148,16 @@ pub fn serve_local(shared: &Shared, link: LocalLink, stop: &AtomicBool, log: &Lo
             Ok(None) | Err(rumqttd::local::LinkError::RecvTimeout(_)) => continue,
             Err(e) => bail!("the embedded broker's link failed: {e}"),
         };
-        let rumqttd::Notification::Forward(f) = n else {
-            continue;
+        let f = match n {
+            rumqttd::Notification::Forward(f) => f,
+            // the router paused this link (its buffer was full): ask for more, as its TCP
+            // connections do
+            rumqttd::Notification::Unschedule => {
+                rx.ready()
+                    .map_err(|e| anyhow::anyhow!("the embedded broker's link failed: {e}"))?;
+                continue;
+            }
+            _ => continue,
         };
         let topic = String::from_utf8_lossy(&f.publish.topic);
         let h = shared

@@ -93,9 +93,9 @@ pub struct LaneValues {
     pub since_detection_s: Option<Num>,
 }
 
-/// Detector readings of one intersection, measured at `time_s`.
+/// Detector readings of one intersection, measured at `time_s`. Unknown top-level fields are
+/// ignored (later minor additions to version 1); a lane's are not.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
 pub struct Reading {
     /// The schema version.
     pub v: u32,
@@ -127,9 +127,8 @@ pub enum RequestKind {
     Extend,
 }
 
-/// The signal cabinet asks for a decision.
+/// The signal cabinet asks for a decision (unknown top-level fields ignored, as for readings).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
 pub struct Request {
     /// The schema version.
     pub v: u32,
@@ -188,7 +187,6 @@ impl Mode {
 
 /// A signal command, the answer to one request.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
 pub struct Command {
     /// The schema version.
     pub v: u32,
@@ -264,34 +262,47 @@ impl Uplink {
             return Err(Reject::TooLarge(payload.len()));
         }
         let text = std::str::from_utf8(payload).map_err(|_| Reject::NotUtf8)?;
-        let mut value: serde_json::Value =
+        // the header first (the other fields skipped, unallocated), then the message itself
+        if !text.trim_start().starts_with('{') {
+            return Err(match serde_json::from_str::<serde::de::IgnoredAny>(text) {
+                Ok(_) => Reject::NotObject,
+                Err(e) => Reject::NotJson(e.to_string()),
+            });
+        }
+        let header: Header =
             serde_json::from_str(text).map_err(|e| Reject::NotJson(e.to_string()))?;
-        let Some(obj) = value.as_object_mut() else {
-            return Err(Reject::NotObject);
-        };
-        match obj.get("v") {
+        match &header.v {
             None => return Err(Reject::Version(None)),
             Some(v) if v.as_u64() != Some(u64::from(SCHEMA_VERSION)) => {
                 return Err(Reject::Version(Some(v.to_string())));
             }
             Some(_) => {}
         }
-        match obj.get("id").and_then(|v| v.as_str()) {
-            Some(id) if id != topic_id => {
-                return Err(Reject::IdMismatch(id.to_string()));
-            }
-            _ => {}
+        if let Some(id) = header.id.as_ref().and_then(|v| v.as_str())
+            && id != topic_id
+        {
+            return Err(Reject::IdMismatch(id.to_string()));
         }
-        let kind = obj.remove("type");
         let bad = |e: serde_json::Error| Reject::BadField(e.to_string());
-        match kind.as_ref().and_then(|k| k.as_str()) {
-            Some("reading") => Ok(Uplink::Reading(serde_json::from_value(value).map_err(bad)?)),
-            Some("request") => Ok(Uplink::Request(serde_json::from_value(value).map_err(bad)?)),
+        match header.kind.as_ref().and_then(|k| k.as_str()) {
+            Some("reading") => Ok(Uplink::Reading(serde_json::from_str(text).map_err(bad)?)),
+            Some("request") => Ok(Uplink::Request(serde_json::from_str(text).map_err(bad)?)),
             _ => Err(Reject::UnknownType(
-                kind.map(|k| k.to_string()).unwrap_or_default(),
+                header.kind.map(|k| k.to_string()).unwrap_or_default(),
             )),
         }
     }
+}
+
+/// The fields every message is checked for before it is parsed whole.
+#[derive(Deserialize)]
+struct Header {
+    #[serde(default)]
+    v: Option<serde_json::Value>,
+    #[serde(default)]
+    id: Option<serde_json::Value>,
+    #[serde(default, rename = "type")]
+    kind: Option<serde_json::Value>,
 }
 
 impl Command {
