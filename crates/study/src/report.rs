@@ -523,7 +523,7 @@ fn experiment5(figures: &Path, study: &Study) -> Result<String> {
     let out_of_bounds: u64 = e.rows.iter().map(|r| r.greens_out_of_bounds).sum();
     let _ = writeln!(
         md,
-        "\nGreens outside their phase's bounds over every run: {out_of_bounds}.\n"
+        "\nA silent detector sends every controller to the fallback for the whole day (the envelope runs the primary controller only on complete readings), so the rows of failed lanes are gap-actuated control on the live detectors, the same for every column. Greens outside their phase's bounds over every run: {out_of_bounds}.\n"
     );
     let series: Vec<(String, Vec<f64>)> = e
         .controllers
