@@ -317,3 +317,22 @@ fn many_intersections_from_a_config_file() {
     got.as_object_mut().unwrap().remove("envelope");
     assert_eq!(got, want);
 }
+
+#[test]
+fn serve_refuses_what_it_cannot_run() {
+    for (args, want) in [
+        (&["--controller", "lookahead"][..], "simulated twin"),
+        (&["--broker", "http://x:1"][..], "only mqtt://"),
+        (&["--config", "/no/such.toml"][..], "/no/such.toml"),
+        (&["--id", "a/b"][..], "no `/`"),
+    ] {
+        let out = Command::new(bin())
+            .arg("serve")
+            .args(args)
+            .output()
+            .unwrap();
+        assert_eq!(out.status.code(), Some(2), "{args:?}");
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert!(err.contains(want), "{args:?}: {err}");
+    }
+}

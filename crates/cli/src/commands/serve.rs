@@ -133,6 +133,11 @@ fn intersection(
     if id.is_empty() || id.contains(['/', '+', '#']) {
         anyhow::bail!("intersection id `{id}`: it names MQTT topics, so no `/`, `+` or `#`");
     }
+    if c.controller == ControllerKind::Lookahead {
+        anyhow::bail!(
+            "intersection `{id}`: --controller lookahead decides on a simulated twin of the run, not on the readings; serve runs fixed, program, actuated, webster, max-pressure, gap-actuated or policy"
+        );
+    }
     let inputs = inputs.load()?;
     let controller = c.build(&inputs, args.seed)?;
     Ok(Intersection::new(
