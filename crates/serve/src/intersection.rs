@@ -492,6 +492,13 @@ impl Intersection {
                 extend = self.gap_extends(r.phase, now, elapsed, hl);
             }
         }
+        if g.mode != Mode::Primary && reasons.is_empty() {
+            reasons = hl.reasons.clone();
+            if reasons.is_empty() {
+                // the readings came back within the green: its fallback stays to the end
+                reasons.push("fallback for the rest of the green".into());
+            }
+        }
         self.note_mode(g.mode, now, &reasons, h);
         if extend {
             g.length_s = elapsed + 1;
