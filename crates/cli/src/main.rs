@@ -14,8 +14,8 @@ mod inputs;
 
 use clap::{Parser, Subcommand};
 use commands::{
-    bench, evaluate, export_sumo, learning_curve, reproduce, saturation_flow, scenario, select,
-    simulate, train, tune, validate,
+    bench, bench_serve, evaluate, export_sumo, field, learning_curve, reproduce, saturation_flow,
+    scenario, select, serve, simulate, train, tune, validate,
 };
 use greentime_study::evaluate::ThresholdRule;
 
@@ -41,7 +41,9 @@ enum Command {
     SaturationFlow(saturation_flow::SaturationArgs),
     /// Time the same day on the native engine and on `sumo` standalone.
     Bench(bench::BenchArgs),
-    /// Reproduce the study: experiments 1-4, report, tables and figures.
+    /// One `serve` runtime under the load of many intersections: decision latency, memory.
+    BenchServe(bench_serve::BenchServeArgs),
+    /// Reproduce the study: experiments 1-5, report, tables and figures.
     Reproduce(reproduce::ReproduceArgs),
     /// Train a PPO green-time controller on the native engine.
     Train(train::TrainArgs),
@@ -55,6 +57,10 @@ enum Command {
     Validate(validate::ValidateArgs),
     /// Write a scenario file from a SUMO net, or show what a scenario holds.
     Scenario(scenario::ScenarioCmd),
+    /// Run controllers live: readings in and signal commands out over MQTT, an HTTP API.
+    Serve(serve::ServeArgs),
+    /// A simulated intersection in the field, against `serve`, with injected sensing faults.
+    Field(field::FieldArgs),
     /// Write a self-contained SUMO scenario (net, routes, fixed-time program, .sumocfg).
     ExportSumo(export_sumo::ExportArgs),
 }
@@ -73,6 +79,7 @@ fn main() {
         Command::TuneGapActuated(a) => tune::tune(&(&a).into(), ThresholdRule::GapActuated),
         Command::SaturationFlow(a) => saturation_flow::saturation_flow(&a),
         Command::Bench(a) => bench::bench(&a),
+        Command::BenchServe(a) => bench_serve::bench_serve_cmd(&a),
         Command::ExportSumo(a) => export_sumo::export_sumo(&a),
         Command::Scenario(a) => scenario::scenario_cmd(&a),
         Command::Validate(a) => validate::validate(&a),
@@ -81,6 +88,8 @@ fn main() {
         Command::Evaluate(a) => evaluate::evaluate_cmd(&a),
         Command::LearningCurve(a) => learning_curve::curve_cmd(&a),
         Command::Select(a) => select::select_cmd(&a),
+        Command::Serve(a) => serve::serve_cmd(&a),
+        Command::Field(a) => field::field_cmd(&a),
     };
     if let Err(e) = result {
         out::error(&e);
