@@ -18,7 +18,12 @@
 //! - `readings`: what the controllers read after the step;
 //! - `dispatch`: running the step as compiled for the CPU at hand;
 //! - `snapshot`: the whole state at one moment, to return to (lookahead control);
-//! - [`krauss`], [`emissions`], [`junction`]: the models and geometry the mechanisms use.
+//! - with permissive greens that must yield, between plan and move: `approach` (each
+//!   vehicle's plan of the links ahead, the approaches it registers), `yielding` (which links
+//!   are open to it) and `junction_leaders` (foes inside the junction as leaders), on the
+//!   table of [`right_of_way`];
+//! - [`krauss`], [`emissions`], [`junction`], [`right_of_way`]: the models and geometry the
+//!   mechanisms use.
 
 #![warn(missing_docs)]
 
