@@ -4,7 +4,8 @@
 //! junction: Krauss car-following with dawdling and the Jacobi (plan-all, then move-all) update,
 //! speed factors, internal junction lanes with their own lengths and limits, the red/yellow
 //! stopping rules, insertion with a per-lane backlog, halting and waiting bookkeeping, and
-//! HBEFA4 emissions. Vehicles keep their lane (no lane changes), as the scenario prescribes.
+//! HBEFA4 emissions, and permissive turns that yield to their foes as SUMO's junction model has
+//! them. Vehicles keep their lane (no lane changes), as the scenario prescribes.
 //!
 //! The engine knows nothing of controllers: it implements [`greentime_simulator::Simulator`].
 //!
@@ -22,12 +23,13 @@
 //!   vehicle's plan of the links ahead, the approaches it registers), `yielding` (which links
 //!   are open to it) and `junction_leaders` (foes inside the junction as leaders), on the
 //!   table of [`right_of_way`];
-//! - [`krauss`], [`emissions`], [`junction`], [`right_of_way`]: the models and geometry the
+//! - [`krauss`], [`emissions`], [`junction`], [`right_of_way`] (with `crossing`): the models and geometry the
 //!   mechanisms use.
 
 #![warn(missing_docs)]
 
 mod approach;
+mod crossing;
 mod departure;
 mod dispatch;
 pub mod emissions;
