@@ -28,6 +28,7 @@ pub const EXTEND_SENSORS: Sensors = Sensors {
     counts: true,
     detectors: true,
     outgoing: false,
+    approach: false,
 };
 
 /// Observation size for `lanes` controlled lanes and `phases` phases.

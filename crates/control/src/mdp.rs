@@ -147,6 +147,7 @@ pub const ENV_SENSORS: Sensors = Sensors {
     counts: true,
     detectors: false,
     outgoing: false,
+    approach: false,
 };
 
 /// Builds the simulator of an episode from its seed.

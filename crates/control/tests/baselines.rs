@@ -474,6 +474,7 @@ fn frozen(sensors: Sensors, poison: bool) -> Scripted {
             vehicles: if sensors.counts { i + 1 } else { vehicles },
             crossed: if sensors.counts { 5 } else { crossed },
             since_detection_s: if sensors.detectors { 2.0 } else { gap },
+            ..LaneReading::default()
         })
         .collect();
     sim.down = (0..12)

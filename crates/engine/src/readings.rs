@@ -1,8 +1,9 @@
 //! The readings a controller sees: copied from the lanes' bookkeeping once a step is done.
 
-use greentime_simulator::{LaneReading, Sensors};
+use greentime_simulator::{LaneReading, Sensors, approach_bin};
 
 use crate::engine::Engine;
+use crate::krauss::HALTING_SPEED_MPS;
 
 /// The readings of `n` controlled lanes before the first step: the ones not asked for are NaN
 /// (and stay so), so that a controller reading them sees it was not given them.
@@ -22,7 +23,11 @@ impl Engine {
     /// the insertions, which count too).
     #[inline(always)]
     pub(crate) fn publish_readings(&mut self) {
-        let (waiting, detectors) = (self.sensors.waiting, self.sensors.detectors);
+        let (waiting, detectors, approach) = (
+            self.sensors.waiting,
+            self.sensors.detectors,
+            self.sensors.approach,
+        );
         for (r, &lane) in self.readings.iter_mut().zip(&self.controlled) {
             let l = &self.lanes[lane];
             // (the readings not asked for stay NaN from the start)
@@ -38,6 +43,15 @@ impl Engine {
                 } else {
                     f64::from(self.time_s + 1) - l.detector_left_s
                 };
+            }
+            if approach {
+                r.approach_moving = Default::default();
+                for v in l.vehicles.as_slice() {
+                    // the SUMO backend bins each vehicle's lane position and speed alike
+                    if v.speed_mps >= HALTING_SPEED_MPS {
+                        r.approach_moving[approach_bin(l.length_m - v.pos_m)] += 1;
+                    }
+                }
             }
         }
         for (r, &lane) in self.outgoing_readings.iter_mut().zip(&self.outgoing) {

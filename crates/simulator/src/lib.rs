@@ -28,6 +28,30 @@ pub struct LaneReading {
     /// it; SUMO `inductionloop.getTimeSinceDetection`), when the simulator has
     /// [`Sensors::detectors`] (NaN otherwise).
     pub since_detection_s: f64,
+    /// Moving vehicles (speed ≥ 0.1 m/s, the complement of [`LaneReading::halting`]) whose front
+    /// is on the lane, by the distance of their front to the stop line in the bins of
+    /// [`APPROACH_BIN_EDGES_M`], when the simulator has [`Sensors::approach`] (0 otherwise).
+    pub approach_moving: [u32; APPROACH_BINS],
+}
+
+/// Upper edges of the distance bins of [`LaneReading::approach_moving`], m from the stop line:
+/// 0–30, 30–60, 60–120 and beyond 120 m.
+pub const APPROACH_BIN_EDGES_M: [f64; APPROACH_BINS - 1] = [30.0, 60.0, 120.0];
+
+/// Number of distance bins of [`LaneReading::approach_moving`].
+pub const APPROACH_BINS: usize = 4;
+
+/// Speed below which a vehicle counts as halting, m/s (SUMO's `SUMO_const_haltingSpeed`).
+pub const HALTING_SPEED_MPS: f64 = 0.1;
+
+/// The bin of [`LaneReading::approach_moving`] of a vehicle whose front is `distance_m` from
+/// the stop line (each bin holds its lower edge).
+#[inline]
+pub fn approach_bin(distance_m: f64) -> usize {
+    APPROACH_BIN_EDGES_M
+        .iter()
+        .position(|&edge| distance_m < edge)
+        .unwrap_or(APPROACH_BINS - 1)
 }
 
 impl LaneReading {
@@ -59,6 +83,9 @@ pub struct Sensors {
     pub detectors: bool,
     /// [`Simulator::outgoing_readings`].
     pub outgoing: bool,
+    /// [`LaneReading::approach_moving`]: where the moving vehicles are on each lane (the SUMO
+    /// backend reads every vehicle's lane, position and speed for it).
+    pub approach: bool,
 }
 
 impl Sensors {
@@ -68,6 +95,7 @@ impl Sensors {
         counts: true,
         detectors: true,
         outgoing: true,
+        approach: true,
     };
 
     /// Whether every reading `other` asks for is among these.
@@ -76,6 +104,7 @@ impl Sensors {
             && (self.counts || !other.counts)
             && (self.detectors || !other.detectors)
             && (self.outgoing || !other.outgoing)
+            && (self.approach || !other.approach)
     }
 }
 

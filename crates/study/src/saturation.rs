@@ -84,6 +84,7 @@ pub const SATURATION_SENSORS: Sensors = Sensors {
     counts: true,
     detectors: false,
     outgoing: false,
+    approach: false,
 };
 
 /// Runs the cycle with `setup`'s greens on `sim` (which must carry `setup.profile` as its

@@ -22,7 +22,8 @@ pub const TLS_STATE_CHARS: &str = "GgruYyoOs";
 /// The answer to one command of a [`Batch`].
 #[derive(Debug, Clone, PartialEq)]
 pub enum Reply {
-    /// A command answered by a status only (set, setOrder, close, unsubscribe).
+    /// A command answered by a status only (set, setOrder, close, unsubscribe), or a context
+    /// subscription (whose results come with each step).
     Ok,
     /// The answer to getVersion.
     Version {
@@ -47,6 +48,7 @@ pub(crate) enum Expect {
     Version,
     Value { cmd: u8, var: u8, id: String },
     Subscription { cmd: u8, id: String },
+    Context { cmd: u8, id: String },
     Step,
 }
 
@@ -55,7 +57,9 @@ impl Expect {
         match self {
             Expect::Status(cmd) => *cmd,
             Expect::Version => CMD_GETVERSION,
-            Expect::Value { cmd, .. } | Expect::Subscription { cmd, .. } => *cmd,
+            Expect::Value { cmd, .. }
+            | Expect::Subscription { cmd, .. }
+            | Expect::Context { cmd, .. } => *cmd,
             Expect::Step => CMD_SIMSTEP,
         }
     }
@@ -210,6 +214,59 @@ impl Batch {
         self.subscription_command(domain_sub_cmd, id, vars, begin, end, true)
     }
 
+    /// Adds a context subscription: `vars` of every object of `domain` (a get command such as
+    /// [`CMD_GET_VEHICLE_VARIABLE`]) within `range_m` of `id`, from `begin` to `end` (as for
+    /// [`Batch::subscribe`]). `domain_context_cmd` is 0x80..=0x8F. Its reply is
+    /// [`Reply::Ok`]; after each step the results hold one entry per object in range (see
+    /// [`SubscriptionResult::read_into`]).
+    #[allow(clippy::too_many_arguments)]
+    pub fn subscribe_context(
+        &mut self,
+        domain_context_cmd: u8,
+        id: &str,
+        domain: u8,
+        range_m: f64,
+        vars: &[u8],
+        begin: f64,
+        end: f64,
+    ) -> &mut Self {
+        let cmd = domain_context_cmd;
+        if !(0x80..=0x8F).contains(&cmd) {
+            return self.refuse(format!(
+                "0x{cmd:02X} is not a context subscription command (0x80..=0x8F)"
+            ));
+        }
+        let n = match u8::try_from(vars.len()) {
+            Ok(n) if n > 0 => n,
+            _ => {
+                return self.refuse(format!(
+                    "{} variables in one context subscription (1..=255)",
+                    vars.len()
+                ));
+            }
+        };
+        if !range_m.is_finite() || range_m < 0.0 {
+            return self.refuse(format!("invalid context range {range_m}"));
+        }
+        if let Err(why) = self.check_id(id) {
+            return self.refuse(why);
+        }
+        self.commands.command(cmd, |w| {
+            w.double(begin)
+                .double(end)
+                .string(id)
+                .ubyte(domain)
+                .double(range_m)
+                .ubyte(n)
+                .raw(vars);
+        });
+        self.expects.push(Expect::Context {
+            cmd,
+            id: id.to_owned(),
+        });
+        self
+    }
+
     /// Adds a command cancelling the variable subscription of `id` in `domain_sub_cmd`.
     pub fn unsubscribe(&mut self, domain_sub_cmd: u8, id: &str) -> &mut Self {
         self.subscription_command(
@@ -341,6 +398,7 @@ pub(crate) fn parse_replies(body: &[u8], expects: &[Expect]) -> Result<Replies> 
         if let Err(err) = status.into_result() {
             // A failed subscription is still followed by a response carrying the error.
             let response_follows = matches!(expect, Expect::Subscription { cmd, .. }
+                | Expect::Context { cmd, .. }
                 if r.peek_command_id() == Some(cmd.wrapping_add(RESPONSE_OFFSET)));
             if response_follows {
                 r.command()?;
@@ -381,6 +439,16 @@ pub(crate) fn parse_replies(body: &[u8], expects: &[Expect]) -> Result<Replies> 
                 }
                 Reply::Subscribed(sub)
             }
+            Expect::Context { cmd, id } => {
+                let want = cmd.wrapping_add(RESPONSE_OFFSET);
+                let (got, ego) = SubscriptionResult::read_into(&mut r, &mut Vec::new())?;
+                if got != want || ego != *id {
+                    return Err(TraciError::protocol(format!(
+                        "context subscription response 0x{got:02X} '{ego}' where 0x{want:02X} '{id}' was expected"
+                    )));
+                }
+                Reply::Ok
+            }
             Expect::Step => {
                 let n = r.int()?;
                 let n = usize::try_from(n).map_err(|_| {
@@ -389,7 +457,7 @@ pub(crate) fn parse_replies(body: &[u8], expects: &[Expect]) -> Result<Replies> 
                 // Each response takes at least 11 bytes (long header, empty id, count).
                 let mut results = Vec::with_capacity(n.min(r.remaining() / 11));
                 for _ in 0..n {
-                    results.push(SubscriptionResult::read(&mut r)?);
+                    SubscriptionResult::read_into(&mut r, &mut results)?;
                 }
                 step_results = Some(results);
                 Reply::Stepped

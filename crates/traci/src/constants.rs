@@ -158,3 +158,11 @@ pub const ID_LIST: u8 = 0x00;
 pub const VAR_SPEED: u8 = 0x40;
 /// Accumulated waiting time (s, double).
 pub const VAR_ACCUMULATED_WAITING_TIME: u8 = 0x87;
+/// Variable: the lane a vehicle's front is on (string).
+pub const VAR_LANE_ID: u8 = 0x51;
+/// Variable: a vehicle's front position on its lane, m from the lane's start.
+pub const VAR_LANEPOSITION: u8 = 0x56;
+/// Subscribe to the context of a junction (the objects within a range of it).
+pub const CMD_SUBSCRIBE_JUNCTION_CONTEXT: u8 = 0x89;
+/// Response to [`CMD_SUBSCRIBE_JUNCTION_CONTEXT`].
+pub const RESPONSE_SUBSCRIBE_JUNCTION_CONTEXT: u8 = 0x99;

@@ -24,25 +24,7 @@ impl SubscriptionResult {
         let (domain_response, mut body) = r.command()?;
         let id = body.string()?;
         let n = body.ubyte()?;
-        let mut values = Vec::with_capacity(usize::from(n));
-        for _ in 0..n {
-            let var = body.ubyte()?;
-            let status = body.ubyte()?;
-            let value = body.value()?;
-            let entry = match status {
-                RTYPE_OK => Ok(value),
-                RTYPE_ERR => Err(match value {
-                    Value::String(s) => s,
-                    other => format!("{other:?}"),
-                }),
-                other => {
-                    return Err(TraciError::protocol(format!(
-                        "unknown status 0x{other:02X} for variable 0x{var:02X} of '{id}'"
-                    )));
-                }
-            };
-            values.push((var, entry));
-        }
+        let values = read_values(&mut body, n, &id)?;
         if !body.is_empty() {
             return Err(TraciError::protocol(format!(
                 "{} trailing bytes in subscription response for '{id}'",
@@ -54,6 +36,43 @@ impl SubscriptionResult {
             id,
             values,
         })
+    }
+
+    /// Reads one response command, a variable subscription's or a context subscription's
+    /// (response ids 0x90..=0x9F: `u8 response | string ego | u8 domain | u8 n | i32 objects |
+    /// objects × (string id, n × (u8 var, u8 status, u8 type, value))`), into `out`: a context
+    /// gives one result per object in range, each with the context's response id and the
+    /// object's id. Returns the response id and the subscribed (ego) object's id.
+    pub fn read_into(r: &mut Reader<'_>, out: &mut Vec<Self>) -> Result<(u8, String)> {
+        if !r.peek_command_id().is_some_and(is_context_response) {
+            let sub = Self::read(r)?;
+            let key = (sub.domain_response, sub.id.clone());
+            out.push(sub);
+            return Ok(key);
+        }
+        let (domain_response, mut body) = r.command()?;
+        let ego = body.string()?;
+        let _domain = body.ubyte()?;
+        let n = body.ubyte()?;
+        let objects = body.int()?;
+        let objects = usize::try_from(objects)
+            .map_err(|_| TraciError::protocol(format!("negative object count {objects}")))?;
+        for _ in 0..objects {
+            let id = body.string()?;
+            let values = read_values(&mut body, n, &id)?;
+            out.push(SubscriptionResult {
+                domain_response,
+                id,
+                values,
+            });
+        }
+        if !body.is_empty() {
+            return Err(TraciError::protocol(format!(
+                "{} trailing bytes in context subscription response for '{ego}'",
+                body.remaining()
+            )));
+        }
+        Ok((domain_response, ego))
     }
 
     /// Writes this response in the long form, as SUMO does (used by tests and fake servers).
@@ -100,6 +119,35 @@ impl SubscriptionResult {
     }
 }
 
+/// Whether `id` is the response id of a context subscription (0x90..=0x9F).
+pub fn is_context_response(id: u8) -> bool {
+    (0x90..=0x9F).contains(&id)
+}
+
+/// `n` × (u8 var, u8 status, u8 type, value) of object `id`.
+fn read_values(body: &mut Reader<'_>, n: u8, id: &str) -> Result<Vec<(u8, Result<Value, String>)>> {
+    let mut values = Vec::with_capacity(usize::from(n));
+    for _ in 0..n {
+        let var = body.ubyte()?;
+        let status = body.ubyte()?;
+        let value = body.value()?;
+        let entry = match status {
+            RTYPE_OK => Ok(value),
+            RTYPE_ERR => Err(match value {
+                Value::String(s) => s,
+                other => format!("{other:?}"),
+            }),
+            other => {
+                return Err(TraciError::protocol(format!(
+                    "unknown status 0x{other:02X} for variable 0x{var:02X} of '{id}'"
+                )));
+            }
+        };
+        values.push((var, entry));
+    }
+    Ok(values)
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -143,5 +191,33 @@ mod tests {
         assert_eq!(back, sub);
         assert_eq!(back.get(0x99), None);
         assert!(back.entry(0x99).unwrap().is_err());
+    }
+
+    #[test]
+    fn a_context_response_gives_one_result_per_object() {
+        let mut body = Writer::new();
+        body.string("C").ubyte(0xA4).ubyte(2).int(2);
+        for (id, speed) in [("a.0", 3.5), ("b.1", 0.0)] {
+            body.string(id);
+            body.ubyte(0x40)
+                .ubyte(RTYPE_OK)
+                .value(&Value::Double(speed));
+            body.ubyte(0x51)
+                .ubyte(RTYPE_OK)
+                .value(&Value::String("W2C_0".into()));
+        }
+        let mut w = Writer::new();
+        w.command_long(0x99, body.as_bytes());
+        let mut out = Vec::new();
+        let key = SubscriptionResult::read_into(&mut Reader::new(w.as_bytes()), &mut out).unwrap();
+        assert_eq!(key, (0x99, "C".to_string()));
+        assert_eq!(out.len(), 2);
+        assert_eq!((out[1].domain_response, out[1].id.as_str()), (0x99, "b.1"));
+        assert_eq!(out[0].f64(0x40), Some(3.5));
+        assert_eq!(out[1].get(0x51).and_then(Value::as_str), Some("W2C_0"));
+        // a variable response reads as before
+        let mut out = Vec::new();
+        SubscriptionResult::read_into(&mut Reader::new(&LANE_SUB), &mut out).unwrap();
+        assert_eq!(out[0].id, "W2C_0");
     }
 }

@@ -102,6 +102,9 @@ pub struct SumoSim {
     on_lane: Vec<u32>,
     /// Index of each controlled lane id.
     lane_index: HashMap<String, usize>,
+    /// Length of each controlled lane, m (a vehicle's distance to the stop line is this minus
+    /// its lane position).
+    controlled_length_m: Vec<f64>,
     outgoing: Vec<String>,
     outgoing_readings: Vec<LaneReading>,
     sensors: Sensors,

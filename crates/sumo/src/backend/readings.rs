@@ -1,12 +1,13 @@
 //! A step's statistics and per-lane readings, from the subscription results SUMO sent after it.
 
-use greentime_simulator::StepStats;
+use greentime_simulator::{HALTING_SPEED_MPS, StepStats, approach_bin};
 use greentime_traci::Value;
 use greentime_traci::constants::{
     LAST_STEP_TIME_SINCE_DETECTION, LAST_STEP_VEHICLE_HALTING_NUMBER, LAST_STEP_VEHICLE_NUMBER,
     RESPONSE_SUBSCRIBE_EDGE_VARIABLE, RESPONSE_SUBSCRIBE_INDUCTIONLOOP_VARIABLE,
-    RESPONSE_SUBSCRIBE_LANE_VARIABLE, RESPONSE_SUBSCRIBE_SIM_VARIABLE, VAR_ARRIVED_VEHICLES_NUMBER,
-    VAR_DEPARTED_VEHICLES_IDS, VAR_DEPARTED_VEHICLES_NUMBER, VAR_WAITING_TIME,
+    RESPONSE_SUBSCRIBE_JUNCTION_CONTEXT, RESPONSE_SUBSCRIBE_LANE_VARIABLE,
+    RESPONSE_SUBSCRIBE_SIM_VARIABLE, VAR_ARRIVED_VEHICLES_NUMBER, VAR_DEPARTED_VEHICLES_IDS,
+    VAR_DEPARTED_VEHICLES_NUMBER, VAR_LANE_ID, VAR_LANEPOSITION, VAR_SPEED, VAR_WAITING_TIME,
 };
 
 use super::SumoSim;
@@ -43,7 +44,25 @@ impl SumoSim {
             }
             stats.arrived = r.i32(VAR_ARRIVED_VEHICLES_NUMBER).unwrap_or(0).max(0) as u32;
         }
+        if self.sensors.approach {
+            for reading in &mut self.readings {
+                reading.approach_moving = Default::default();
+            }
+        }
         for r in results {
+            if r.domain_response == RESPONSE_SUBSCRIBE_JUNCTION_CONTEXT {
+                // one vehicle of the net: counted where its front is, if moving
+                let lane = r.get(VAR_LANE_ID).and_then(Value::as_str);
+                let i = lane.and_then(|l| self.lane_index.get(l)).copied();
+                if let (Some(i), Some(pos_m), Some(speed)) =
+                    (i, r.f64(VAR_LANEPOSITION), r.f64(VAR_SPEED))
+                    && speed >= HALTING_SPEED_MPS
+                {
+                    let bin = approach_bin(self.controlled_length_m[i] - pos_m);
+                    self.readings[i].approach_moving[bin] += 1;
+                }
+                continue;
+            }
             let vehicles = || r.i32(LAST_STEP_VEHICLE_NUMBER).unwrap_or(0).max(0) as u32;
             // 0 where not subscribed (an outgoing lane whose edge is counted as a whole)
             let halting = r.i32(LAST_STEP_VEHICLE_HALTING_NUMBER).unwrap_or(0).max(0) as u32;

@@ -6,10 +6,11 @@ use std::sync::Arc;
 use greentime_scenario::{Demand, Scenario};
 use greentime_simulator::{LaneReading, SimError};
 use greentime_traci::constants::{
-    CMD_SUBSCRIBE_EDGE_VARIABLE, CMD_SUBSCRIBE_INDUCTIONLOOP_VARIABLE, CMD_SUBSCRIBE_LANE_VARIABLE,
-    CMD_SUBSCRIBE_SIM_VARIABLE, INVALID_DOUBLE_VALUE, LAST_STEP_TIME_SINCE_DETECTION,
-    LAST_STEP_VEHICLE_HALTING_NUMBER, LAST_STEP_VEHICLE_NUMBER, VAR_ARRIVED_VEHICLES_NUMBER,
-    VAR_DEPARTED_VEHICLES_IDS, VAR_DEPARTED_VEHICLES_NUMBER, VAR_WAITING_TIME,
+    CMD_GET_VEHICLE_VARIABLE, CMD_SUBSCRIBE_EDGE_VARIABLE, CMD_SUBSCRIBE_INDUCTIONLOOP_VARIABLE,
+    CMD_SUBSCRIBE_JUNCTION_CONTEXT, CMD_SUBSCRIBE_LANE_VARIABLE, CMD_SUBSCRIBE_SIM_VARIABLE,
+    INVALID_DOUBLE_VALUE, LAST_STEP_TIME_SINCE_DETECTION, LAST_STEP_VEHICLE_HALTING_NUMBER,
+    LAST_STEP_VEHICLE_NUMBER, VAR_ARRIVED_VEHICLES_NUMBER, VAR_DEPARTED_VEHICLES_IDS,
+    VAR_DEPARTED_VEHICLES_NUMBER, VAR_LANE_ID, VAR_LANEPOSITION, VAR_SPEED, VAR_WAITING_TIME,
 };
 use greentime_traci::{Batch, Connection};
 
@@ -61,6 +62,8 @@ impl SumoSim {
                 ]
             })
             .chain(net.traffic_lights.iter().map(|(id, _)| id.clone()))
+            // the junctions, for the approach readings' context subscription
+            .chain(net.edges.iter().map(|e| e.to.clone()))
             .collect();
         let mut sim = SumoSim {
             known: Arc::new(known),
@@ -79,6 +82,11 @@ impl SumoSim {
             ],
             sensors,
             on_lane: vec![0; controlled.len()],
+            controlled_length_m: scenario
+                .controlled_lanes
+                .iter()
+                .map(|&l| net.lanes[l].length_m)
+                .collect(),
             lane_index: controlled
                 .iter()
                 .enumerate()
@@ -155,6 +163,21 @@ impl SumoSim {
                     end,
                 );
             }
+            if sensors.approach {
+                // every vehicle's lane, position and speed: an exact reading of where the
+                // moving vehicles are (lane-area detectors would count a vehicle in every bin
+                // its body overlaps); the range covers the whole net
+                let (junction, range_m) = approach_context(scenario)?;
+                batch.subscribe_context(
+                    CMD_SUBSCRIBE_JUNCTION_CONTEXT,
+                    &junction,
+                    CMD_GET_VEHICLE_VARIABLE,
+                    range_m,
+                    &[VAR_LANE_ID, VAR_LANEPOSITION, VAR_SPEED],
+                    begin,
+                    end,
+                );
+            }
             // the rest of the network's halting vehicles: SUMO evaluates every subscribed
             // variable every step (see `docs/engine.md`, "Speed"), so whole edges where it can
             let (edges, mut lanes) = uncontrolled_halting_sources(scenario, &sim.controlled);
@@ -200,6 +223,29 @@ impl SumoSim {
             Err(e) => Err(sim.fail(e)),
         }
     }
+}
+
+/// The junction the controlled lanes lead to, and a range around it that holds the whole net
+/// (the diagonal of the lanes' bounding box), m.
+fn approach_context(scenario: &Scenario) -> Result<(String, f64), SimError> {
+    let net = &scenario.net;
+    let lane = &net.lanes[*scenario
+        .controlled_lanes
+        .first()
+        .ok_or_else(|| SimError::Invalid("a scenario without controlled lanes".into()))?];
+    let junction = net
+        .edges
+        .iter()
+        .find(|e| e.id == lane.edge)
+        .map(|e| e.to.clone())
+        .ok_or_else(|| SimError::Invalid(format!("no edge {} in the net", lane.edge)))?;
+    let (mut lo, mut hi) = ((f64::MAX, f64::MAX), (f64::MIN, f64::MIN));
+    for &(x, y) in net.lanes.iter().flat_map(|l| &l.shape) {
+        lo = (lo.0.min(x), lo.1.min(y));
+        hi = (hi.0.max(x), hi.1.max(y));
+    }
+    let diagonal_m = (hi.0 - lo.0).hypot(hi.1 - lo.1);
+    Ok((junction, diagonal_m.max(0.0) + 100.0))
 }
 
 /// The controlled-lane index of every vehicle id prefix the route file uses (`{movement}_{lane}`,
