@@ -7,11 +7,14 @@
 //! the stop line), and the seconds since its upstream detector last saw a vehicle (capped);
 //! then over the served lanes their halting and moving vehicles and the shortest of their
 //! detector gaps, over the other lanes their halting vehicles; the phase one-hot; the seconds
-//! into the green. Action: one value, hold when positive. Reward: minus the network's halting
+//! into the green; with [`ExtendFeatures::Approach`], then per controlled lane its moving
+//! vehicles by distance to the stop line ([`LaneReading::approach_moving`]). Action: one value,
+//! hold when positive. Reward: minus the network's halting
 //! vehicle-seconds over the step (the delay metric's numerator), per controlled lane; the
 //! discount is per second.
 
-use greentime_simulator::{Sensors, SimError, Simulator};
+use greentime_simulator::{APPROACH_BINS, LaneReading, Sensors, SimError, Simulator};
+use serde::{Deserialize, Serialize};
 
 use crate::controllers::Decision;
 use crate::decision_loop::{DecisionLoop, GreenRun};
@@ -31,12 +34,64 @@ pub const EXTEND_SENSORS: Sensors = Sensors {
     approach: false,
 };
 
-/// Observation size for `lanes` controlled lanes and `phases` phases.
+/// What the extend task's observation holds beyond the detector readings.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum ExtendFeatures {
+    /// The detector readings only (see the module's doc).
+    #[default]
+    Detectors,
+    /// Those, then each lane's moving vehicles by distance to the stop line.
+    Approach,
+}
+
+impl ExtendFeatures {
+    /// Whether these are the default features (manifests record only the others).
+    pub fn is_default(&self) -> bool {
+        *self == ExtendFeatures::default()
+    }
+
+    /// The readings the observation needs.
+    pub fn sensors(self) -> Sensors {
+        match self {
+            ExtendFeatures::Detectors => EXTEND_SENSORS,
+            ExtendFeatures::Approach => Sensors {
+                approach: true,
+                ..EXTEND_SENSORS
+            },
+        }
+    }
+
+    /// Observation size for `lanes` controlled lanes and `phases` phases.
+    pub fn dim(self, lanes: usize, phases: usize) -> usize {
+        extend_observation_dim(lanes, phases)
+            + match self {
+                ExtendFeatures::Detectors => 0,
+                ExtendFeatures::Approach => APPROACH_BINS * lanes,
+            }
+    }
+
+    /// The observation of a decision inside a green.
+    pub fn observe(self, d: &Decision<'_>) -> Vec<f32> {
+        let mut obs = extend_observation(d);
+        if self == ExtendFeatures::Approach {
+            obs.extend(
+                d.readings
+                    .iter()
+                    .flat_map(|r: &LaneReading| r.approach_moving.map(|k| k as f32)),
+            );
+        }
+        obs
+    }
+}
+
+/// Observation size for `lanes` controlled lanes and `phases` phases (the detector features).
 pub fn extend_observation_dim(lanes: usize, phases: usize) -> usize {
     3 * lanes + 4 + phases + 1
 }
 
-/// The observation of a decision inside a green (see the module's doc).
+/// The observation of a decision inside a green, with the detector features (see the
+/// module's doc).
 pub fn extend_observation(d: &Decision<'_>) -> Vec<f32> {
     let lanes = d.readings.len();
     let gap = |s: f64| {
@@ -81,6 +136,7 @@ pub struct ExtendMdp<S: Simulator> {
     horizon_s: u32,
     decision_interval_s: u32,
     lanes: usize,
+    features: ExtendFeatures,
     day: Option<(DecisionLoop<S>, GreenRun)>,
 }
 
@@ -100,13 +156,20 @@ impl<S: Simulator> ExtendMdp<S> {
             horizon_s,
             decision_interval_s: decision_interval_s.max(1),
             lanes,
+            features: ExtendFeatures::default(),
             day: None,
         }
     }
 
+    /// The task observing `features`.
+    pub fn with_features(mut self, features: ExtendFeatures) -> Self {
+        self.features = features;
+        self
+    }
+
     /// Observation size.
     pub fn obs_dim(&self) -> usize {
-        extend_observation_dim(self.lanes, self.plan.phases.len())
+        self.features.dim(self.lanes, self.plan.phases.len())
     }
 
     /// Starts a new episode on a fresh simulation with `seed`: runs to the first decision.
@@ -114,13 +177,13 @@ impl<S: Simulator> ExtendMdp<S> {
         let mut day = start_episode(
             &mut self.factory,
             seed,
-            EXTEND_SENSORS,
+            self.features.sensors(),
             "the extend task observes vehicle counts and detector gaps",
             &self.plan,
             self.horizon_s,
         )?;
         let (green, _) = next_decision(&mut day, None)?;
-        let obs = extend_observation(&day.decision_in(&green));
+        let obs = self.features.observe(&day.decision_in(&green));
         self.day = Some((day, green));
         Ok(obs)
     }
@@ -156,7 +219,7 @@ impl<S: Simulator> ExtendMdp<S> {
         // `halting` now holds minus the halting vehicle-seconds of the step
         let reward = halting / self.lanes.max(1) as f64;
         let dt = f64::from((day.simulator().time_s() - start_s).max(1));
-        let obs = extend_observation(&day.decision_in(&green));
+        let obs = self.features.observe(&day.decision_in(&green));
         if day.done() {
             let run = day.finish()?;
             return Ok(DecisionStep {

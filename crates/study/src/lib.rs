@@ -17,6 +17,7 @@
 #![warn(missing_docs)]
 
 pub mod baselines;
+pub mod dagger;
 pub mod evaluate;
 pub mod experiments;
 pub mod figures;

@@ -2,7 +2,7 @@
 //! was trained for — a green's duration at its start (the study's task) or, in the extend task,
 //! hold or end every few seconds after the minimum.
 
-use greentime_control::extend_mdp::{EXTEND_SENSORS, extend_observation, extend_observation_dim};
+use greentime_control::extend_mdp::ExtendFeatures;
 use greentime_control::mdp::{action_to_green, observation, observation_dim};
 use greentime_control::{Controller, Decision};
 use greentime_rl::Policy;
@@ -22,6 +22,9 @@ pub enum ActionMode {
     Extend {
         /// Seconds between decisions.
         decision_interval_s: u32,
+        /// What the observation holds (manifests from before record none: the detectors).
+        #[serde(default, skip_serializing_if = "ExtendFeatures::is_default")]
+        features: ExtendFeatures,
     },
 }
 
@@ -34,7 +37,7 @@ impl ActionMode {
         );
         match self {
             ActionMode::Duration => observation_dim(lanes, phases),
-            ActionMode::Extend { .. } => extend_observation_dim(lanes, phases),
+            ActionMode::Extend { features, .. } => features.dim(lanes, phases),
         }
     }
 
@@ -94,6 +97,7 @@ impl Controller for PolicyController {
     fn extend(&mut self, now: &Decision<'_>) -> bool {
         let ActionMode::Extend {
             decision_interval_s,
+            features,
         } = self.action
         else {
             return false;
@@ -106,19 +110,19 @@ impl Controller for PolicyController {
         // a loaded policy cannot fail on a well-sized observation; if it did, ending the
         // green is the safe answer
         self.policy
-            .act_deterministic(&extend_observation(now))
+            .act_deterministic(&features.observe(now))
             .is_ok_and(|a| a[0] > 0.0)
     }
 
     /// The duration task observes each lane's waiting time; the extend task the counts and
-    /// the detectors.
+    /// the detectors (and the approach bins with [`ExtendFeatures::Approach`]).
     fn sensors(&self) -> Sensors {
         match self.action {
             ActionMode::Duration => Sensors {
                 waiting: true,
                 ..Sensors::default()
             },
-            ActionMode::Extend { .. } => EXTEND_SENSORS,
+            ActionMode::Extend { features, .. } => features.sensors(),
         }
     }
 }

@@ -148,6 +148,8 @@ fn train_all(
                     form: job.form,
                     action: Default::default(),
                     imitate: None,
+                    dagger: None,
+                    on_progress: None,
                     ppo: PpoConfig {
                         total_timesteps: s.timesteps,
                         n_steps: s.n_steps,

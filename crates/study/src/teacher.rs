@@ -2,7 +2,7 @@
 //! it runs, recorded as (extend observation, action) pairs for [`greentime_rl::Ppo::imitate`].
 
 use anyhow::Result;
-use greentime_control::extend_mdp::extend_observation;
+use greentime_control::extend_mdp::ExtendFeatures;
 use greentime_control::{Controller, Decision, GapActuated, run_day};
 use greentime_rl::ImitationConfig;
 use greentime_simulator::Sensors;
@@ -37,6 +37,7 @@ impl Imitation {
 /// Records a controller's extend decisions as +1 (hold) / −1 (end).
 struct Recorder<C: Controller> {
     teacher: C,
+    features: ExtendFeatures,
     obs: Vec<f32>,
     actions: Vec<f32>,
 }
@@ -50,7 +51,7 @@ impl<C: Controller> Controller for Recorder<C> {
     }
     fn extend(&mut self, d: &Decision<'_>) -> bool {
         let hold = self.teacher.extend(d);
-        self.obs.extend(extend_observation(d));
+        self.obs.extend(self.features.observe(d));
         self.actions.push(if hold { 1.0 } else { -1.0 });
         hold
     }
@@ -59,9 +60,15 @@ impl<C: Controller> Controller for Recorder<C> {
     }
 }
 
-/// The teacher's decisions over its days on `inputs`: observations (row-major) and actions.
-pub fn teacher_decisions(inputs: &Inputs, imitation: &Imitation) -> Result<(Vec<f32>, Vec<f32>)> {
+/// The teacher's decisions over its days on `inputs`: observations of `features` (row-major)
+/// and actions.
+pub fn teacher_decisions(
+    inputs: &Inputs,
+    imitation: &Imitation,
+    features: ExtendFeatures,
+) -> Result<(Vec<f32>, Vec<f32>)> {
     let mut rec = Recorder {
+        features,
         teacher: GapActuated {
             max_gap_s: imitation.max_gap_s,
         },

@@ -2,7 +2,7 @@
 //! study's green durations or the extend task, a new simulation seed per episode, the day drawn
 //! per episode for a `weekdays` mix, truncation (not termination) at the horizon.
 
-use greentime_control::extend_mdp::{EXTEND_SENSORS, ExtendMdp};
+use greentime_control::extend_mdp::{ExtendFeatures, ExtendMdp};
 use greentime_control::mdp::{ENV_SENSORS, RewardConfig, SignalEnv, SignalTask};
 use greentime_engine::Engine;
 use greentime_rl::{Env, EpisodeInfo, Transition};
@@ -41,17 +41,18 @@ fn engine_factory(
 
 impl TrafficEnv<ExtendMdp<Engine>> {
     /// The extend task over `inputs`' scenario and demand, deciding every
-    /// `decision_interval_s` seconds.
-    pub fn extend(inputs: &Inputs, decision_interval_s: u32) -> Self {
+    /// `decision_interval_s` seconds, observing `features`.
+    pub fn extend(inputs: &Inputs, decision_interval_s: u32, features: ExtendFeatures) -> Self {
         let s = &inputs.scenario;
         TrafficEnv {
             inner: ExtendMdp::new(
-                engine_factory(inputs, EXTEND_SENSORS),
+                engine_factory(inputs, features.sensors()),
                 &s.signal,
                 s.controlled_lanes.len(),
                 inputs.horizon_s,
                 decision_interval_s,
-            ),
+            )
+            .with_features(features),
             episode_return: 0.0,
             length: 0,
         }

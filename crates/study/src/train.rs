@@ -1,8 +1,10 @@
 //! Training a PPO green-time controller on the native engine.
 
 use std::path::PathBuf;
+use std::time::Instant;
 
 use anyhow::{Context, Result};
+use greentime_control::extend_mdp::{ExtendFeatures, GAP_CAP_S};
 use greentime_control::mdp::{RewardConfig, RewardForm, RewardPreset};
 use greentime_rl::{
     Callback, CheckpointEvery, Control, Policy, Ppo, PpoConfig, RolloutLog, Timing, VecEnv,
@@ -11,6 +13,7 @@ use greentime_rl::{
 use indicatif::{ProgressBar, ProgressStyle};
 use serde::Serialize;
 
+use crate::dagger::{Dagger, IterationLog, distil};
 use crate::policy_controller::ActionMode;
 use crate::run::Inputs;
 use crate::teacher::{Imitation, teacher_decisions};
@@ -33,6 +36,10 @@ pub struct TrainSpec {
     pub action: ActionMode,
     /// A warm start by behaviour cloning before PPO (extend task only).
     pub imitate: Option<Imitation>,
+    /// Then cost-sensitive DAgger from the sampled lookahead (extend task only).
+    pub dagger: Option<Dagger>,
+    /// Where progress lines go (DAgger iterations), if anywhere.
+    pub on_progress: Option<fn(&str)>,
     /// The policy directory (weights, manifest, logs; checkpoints under `checkpoints/`).
     pub out: PathBuf,
     /// Checkpoint every this many steps (0: only at the end).
@@ -50,8 +57,12 @@ pub struct TrainOutcome {
     pub out: PathBuf,
     /// One log per rollout of this run.
     pub logs: Vec<RolloutLog>,
-    /// Where the wall time went.
+    /// Where PPO's wall time went.
     pub timing: Timing,
+    /// Where the whole run's wall time went.
+    pub split: TrainSplit,
+    /// One log per DAgger iteration.
+    pub dagger: Vec<IterationLog>,
     /// Env steps done in total (resumes included).
     pub num_timesteps: u64,
     /// The trained policy as it is in memory (what `out` holds once loaded).
@@ -59,6 +70,19 @@ pub struct TrainOutcome {
     pub policy: Policy,
     /// What the run should warn its user about (e.g. the training delay worsened).
     pub warnings: Vec<String>,
+}
+
+/// Wall time of a training run by stage, s.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Serialize)]
+pub struct TrainSplit {
+    /// The teachers' days: gap-actuation's for the warm start, the lookahead's for DAgger.
+    pub teacher_s: f64,
+    /// Fitting the policy to the teachers' labels.
+    pub fitting_s: f64,
+    /// PPO.
+    pub ppo_s: f64,
+    /// The whole run.
+    pub total_s: f64,
 }
 
 /// The manifest metadata that ties a policy to its scenario, data and reward.
@@ -84,17 +108,26 @@ pub fn metadata(spec: &TrainSpec) -> serde_json::Value {
         ),
         "action": "one value in [-1, 1] mapped linearly to the green in [min_green_s, max_green_s]",
     });
-    if let ActionMode::Extend { .. } = spec.action {
+    if let ActionMode::Extend { features, .. } = spec.action {
         // the study's task's manifests stay as they were: no action_mode means duration
         meta["action_mode"] = serde_json::to_value(spec.action).expect("serialisable");
         meta["observation"] = format!(
             "{} lanes x (halting veh, moving veh, seconds since the upstream detector saw a vehicle, capped at {} s) in link order {:?}; served lanes' halting, moving and shortest detector gap; the other lanes' halting; phase one-hot ({}); seconds into the green",
             s.controlled_lanes.len(),
-            greentime_control::extend_mdp::GAP_CAP_S,
+            GAP_CAP_S,
             s.controlled_lane_ids(),
             s.signal.phases.len()
         )
         .into();
+        if features == ExtendFeatures::Approach {
+            meta["observation"] = format!(
+                "{}; then {} lanes x moving veh by the distance of their front to the stop line (bins with upper edges {:?} m, then beyond)",
+                meta["observation"].as_str().unwrap_or_default(),
+                s.controlled_lanes.len(),
+                greentime_simulator::APPROACH_BIN_EDGES_M
+            )
+            .into();
+        }
         meta["action"] =
             "one value: hold the green (positive) or end it, after its minimum and up to its maximum"
                 .into();
@@ -102,8 +135,32 @@ pub fn metadata(spec: &TrainSpec) -> serde_json::Value {
         if let Some(imitation) = &spec.imitate {
             meta["imitation"] = serde_json::to_value(imitation).expect("serialisable");
         }
+        if let Some(dagger) = &spec.dagger {
+            meta["dagger"] = serde_json::to_value(dagger).expect("serialisable");
+        }
     }
     meta
+}
+
+/// The progress line of a DAgger iteration.
+fn dagger_line(dagger: &Dagger, log: &IterationLog) -> String {
+    format!(
+        "dagger iteration {}/{}: {} day(s) driven by the {} at {:.2} s/veh, {} labels ({:.0}% hold), fit mse {:.3}; teacher {:.1} s, fit {:.1} s",
+        log.iteration,
+        dagger.iterations,
+        dagger.days,
+        if log.iteration == 0 {
+            "teacher"
+        } else {
+            "student"
+        },
+        log.driver_delay_s_per_veh,
+        log.samples,
+        100.0 * log.hold_share,
+        log.mse,
+        log.teacher_s,
+        log.fit_s
+    )
 }
 
 /// Writes the per-rollout CSV log and drives the progress bar.
@@ -159,11 +216,11 @@ impl Callback for Logger {
 /// Trains and saves the policy; returns the logs and the time split.
 pub fn train(spec: &TrainSpec) -> Result<TrainOutcome> {
     spec.ppo.validate()?;
-    if spec.ppo.total_timesteps == 0 {
+    if spec.ppo.total_timesteps == 0 && spec.dagger.is_none() {
         anyhow::bail!("total_timesteps is 0: nothing would be trained");
     }
     spec.inputs.check()?;
-    if spec.imitate.is_some() && spec.action == ActionMode::Duration {
+    if (spec.imitate.is_some() || spec.dagger.is_some()) && spec.action == ActionMode::Duration {
         anyhow::bail!(
             "imitation warm-starts the extend task (a teacher's hold-or-end decisions); train with the extend action mode"
         );
@@ -180,10 +237,11 @@ pub fn train(spec: &TrainSpec) -> Result<TrainOutcome> {
         ),
         ActionMode::Extend {
             decision_interval_s,
+            features,
         } => train_on(
             spec,
             (0..n)
-                .map(|_| TrafficEnv::extend(&spec.inputs, decision_interval_s))
+                .map(|_| TrafficEnv::extend(&spec.inputs, decision_interval_s, features))
                 .collect(),
         ),
     }
@@ -191,6 +249,9 @@ pub fn train(spec: &TrainSpec) -> Result<TrainOutcome> {
 
 /// [`train`] on the task's environments.
 fn train_on<T: SignalTask>(spec: &TrainSpec, envs: Vec<TrafficEnv<T>>) -> Result<TrainOutcome> {
+    let started = Instant::now();
+    let mut split = TrainSplit::default();
+    let mut dagger_logs = Vec::new();
     let mut venv = VecEnv::new(envs, spec.ppo.seed)?;
     let obs_dim = venv.obs_dim();
     let checkpoints = spec.out.join("checkpoints");
@@ -207,10 +268,57 @@ fn train_on<T: SignalTask>(spec: &TrainSpec, envs: Vec<TrafficEnv<T>>) -> Result
             p
         }
         None => {
-            let mut ppo = Ppo::new(spec.ppo.clone(), obs_dim)?;
-            if let Some(imitation) = &spec.imitate {
-                let (obs, actions) = teacher_decisions(&spec.inputs, imitation)?;
-                ppo.imitate(&obs, &actions, imitation.config())?;
+            let features = match spec.action {
+                ActionMode::Extend { features, .. } => features,
+                ActionMode::Duration => ExtendFeatures::default(),
+            };
+            let warm = match &spec.imitate {
+                Some(imitation) => {
+                    let t = Instant::now();
+                    let data = teacher_decisions(&spec.inputs, imitation, features)?;
+                    split.teacher_s += t.elapsed().as_secs_f64();
+                    Some((data, imitation.config()))
+                }
+                None => None,
+            };
+            // the warm start: a fresh policy, then the clone of gap-actuation
+            let fitting_s = std::cell::Cell::new(0.0);
+            let start = || -> Result<Ppo> {
+                let t = Instant::now();
+                let mut ppo = Ppo::new(spec.ppo.clone(), obs_dim)?;
+                if let Some(((obs, actions), config)) = &warm {
+                    ppo.imitate(obs, actions, *config)?;
+                }
+                fitting_s.set(fitting_s.get() + t.elapsed().as_secs_f64());
+                Ok(ppo)
+            };
+            let ppo = match &spec.dagger {
+                None => start()?,
+                Some(dagger) => {
+                    let meta = metadata(spec);
+                    let checkpoints = &checkpoints;
+                    let (ppo, logs) =
+                        distil(&spec.inputs, features, dagger, &start, |log, ppo| {
+                            if let Some(say) = spec.on_progress {
+                                say(&dagger_line(dagger, log));
+                            }
+                            ppo.save(
+                                checkpoints.join(format!("dagger-{:02}", log.iteration)),
+                                meta.clone(),
+                            )?;
+                            Ok(())
+                        })?;
+                    for log in &logs {
+                        split.teacher_s += log.teacher_s;
+                        // (the fit's time includes the warm starts it made)
+                        split.fitting_s += log.fit_s;
+                    }
+                    dagger_logs = logs;
+                    ppo
+                }
+            };
+            if spec.dagger.is_none() {
+                split.fitting_s += fitting_s.get();
             }
             ppo
         }
@@ -252,7 +360,18 @@ fn train_on<T: SignalTask>(spec: &TrainSpec, envs: Vec<TrafficEnv<T>>) -> Result
     };
     let ckpt = CheckpointEvery::new(&checkpoints, every, meta.clone());
     let mut callbacks = greentime_rl::Both(logger, ckpt);
-    let result = ppo.learn(&mut venv, &mut callbacks)?;
+    let ppo_started = Instant::now();
+    let result = if spec.ppo.total_timesteps > ppo.num_timesteps() {
+        ppo.learn(&mut venv, &mut callbacks)?
+    } else {
+        greentime_rl::TrainResult {
+            logs: Vec::new(),
+            timing: Timing::default(),
+            num_timesteps: ppo.num_timesteps(),
+            stopped_by_callback: false,
+        }
+    };
+    split.ppo_s = ppo_started.elapsed().as_secs_f64();
     if let Some(b) = bar {
         b.finish_and_clear();
     }
@@ -277,6 +396,11 @@ fn train_on<T: SignalTask>(spec: &TrainSpec, envs: Vec<TrafficEnv<T>>) -> Result
         out: spec.out.clone(),
         logs: result.logs,
         timing: result.timing,
+        split: TrainSplit {
+            total_s: started.elapsed().as_secs_f64(),
+            ..split
+        },
+        dagger: dagger_logs,
         num_timesteps: result.num_timesteps,
         policy: ppo.policy()?,
     };

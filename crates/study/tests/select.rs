@@ -31,6 +31,8 @@ fn selection_picks_the_checkpoint_with_the_least_validation_delay() {
             },
             action: Default::default(),
             imitate: None,
+            dagger: None,
+            on_progress: None,
             out: out.clone(),
             checkpoint_every: 128,
             resume: false,

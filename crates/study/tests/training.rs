@@ -21,6 +21,8 @@ fn spec(
         form,
         action: Default::default(),
         imitate: None,
+        dagger: None,
+        on_progress: None,
         ppo: PpoConfig {
             total_timesteps: steps,
             n_steps,

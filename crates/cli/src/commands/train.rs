@@ -4,9 +4,11 @@ use std::path::PathBuf;
 
 use anyhow::Result;
 use clap::{Args, ValueEnum};
+use greentime_control::extend_mdp::ExtendFeatures;
 use greentime_control::mdp::{RewardForm, RewardPreset};
 use greentime_rl::PpoConfig;
 use greentime_simulator::Metric;
+use greentime_study::dagger::Dagger;
 use greentime_study::policy_controller::ActionMode;
 use greentime_study::teacher::Imitation;
 use greentime_study::train::{TrainSpec, train};
@@ -28,6 +30,15 @@ pub enum ActionArg {
     Duration,
     /// After the minimum green, hold or end it every `--decision-interval` seconds.
     Extend,
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
+pub enum FeaturesArg {
+    /// The detector readings (counts, detector gaps).
+    Detectors,
+    /// Those and each lane's moving vehicles by distance to the stop line (0–30, 30–60,
+    /// 60–120, 120+ m).
+    Approach,
 }
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
@@ -65,6 +76,9 @@ pub struct TrainArgs {
     /// The extend task: seconds between hold-or-end decisions.
     #[arg(long, default_value_t = 1, value_parser = crate::inputs::parse_u32, allow_hyphen_values = true)]
     pub decision_interval: u32,
+    /// The extend task: what the observation holds.
+    #[arg(long, value_enum, default_value = "detectors")]
+    pub features: FeaturesArg,
     /// The extend task: warm-start by cloning a teacher's decisions before PPO.
     #[arg(long, value_enum)]
     pub imitate: Option<TeacherArg>,
@@ -77,6 +91,32 @@ pub struct TrainArgs {
     /// Passes over the teacher's decisions.
     #[arg(long, default_value_t = 20, value_parser = crate::inputs::parse_usize, allow_hyphen_values = true)]
     pub imitate_epochs: usize,
+    /// The extend task: after the warm start, N iterations of cost-sensitive DAgger from the
+    /// sampled second-by-second lookahead (its base: gap-actuation with --imitate-max-gap);
+    /// --timesteps 0 then skips PPO.
+    #[arg(long, value_parser = crate::inputs::parse_u32, allow_hyphen_values = true)]
+    pub dagger: Option<u32>,
+    /// Days per DAgger iteration.
+    #[arg(long, default_value_t = Dagger::default().days, value_parser = crate::inputs::parse_u32, allow_hyphen_values = true)]
+    pub dagger_days: u32,
+    /// Futures the DAgger teacher prices each option against.
+    #[arg(long, default_value_t = Dagger::default().futures, value_parser = crate::inputs::parse_u32, allow_hyphen_values = true)]
+    pub dagger_futures: u32,
+    /// The DAgger teacher's window, s.
+    #[arg(long, default_value_t = Dagger::default().window_s, value_parser = crate::inputs::parse_u32, allow_hyphen_values = true)]
+    pub dagger_window: u32,
+    /// Passes over the aggregated DAgger data at each fit.
+    #[arg(long, default_value_t = Dagger::default().epochs, value_parser = crate::inputs::parse_usize, allow_hyphen_values = true)]
+    pub dagger_epochs: usize,
+    /// On the student's DAgger days the teacher labels one decision in this many.
+    #[arg(long, default_value_t = Dagger::default().label_every, value_parser = crate::inputs::parse_u32, allow_hyphen_values = true)]
+    pub dagger_label_every: u32,
+    /// Fit the last DAgger iteration's policy further instead of a fresh one each iteration.
+    #[arg(long)]
+    pub dagger_continue: bool,
+    /// Cost difference (vehicle-seconds) that makes a DAgger label of ±1.
+    #[arg(long, default_value_t = Dagger::default().scale_veh_s, allow_negative_numbers = true)]
+    pub dagger_scale: f64,
     #[arg(long, default_value_t = PpoConfig::default().seed, value_parser = crate::inputs::parse_seed, allow_hyphen_values = true)]
     pub seed: u64,
     #[arg(long, default_value_t = PpoConfig::default().total_timesteps, value_parser = crate::inputs::parse_u64, allow_hyphen_values = true)]
@@ -123,7 +163,7 @@ pub struct TrainArgs {
 
 impl TrainArgs {
     pub fn spec(&self) -> Result<TrainSpec> {
-        if self.timesteps == 0 {
+        if self.timesteps == 0 && self.dagger.is_none() {
             anyhow::bail!(
                 "--timesteps 0: nothing would be trained; expected a positive number of decisions (the study: {})",
                 PpoConfig::default().total_timesteps
@@ -169,6 +209,10 @@ impl TrainArgs {
                 }
                 ActionMode::Extend {
                     decision_interval_s: self.decision_interval,
+                    features: match self.features {
+                        FeaturesArg::Detectors => ExtendFeatures::Detectors,
+                        FeaturesArg::Approach => ExtendFeatures::Approach,
+                    },
                 }
             }
         };
@@ -194,7 +238,26 @@ impl TrainArgs {
                 })
             }
         };
+        let dagger = match self.dagger {
+            None => None,
+            Some(_) if action == ActionMode::Duration => {
+                anyhow::bail!("--dagger distils into the extend task; add --action extend")
+            }
+            Some(iterations) => Some(Dagger {
+                iterations,
+                days: self.dagger_days,
+                futures: self.dagger_futures,
+                window_s: self.dagger_window,
+                max_gap_s: self.imitate_max_gap,
+                scale_veh_s: self.dagger_scale,
+                epochs: self.dagger_epochs,
+                label_every: self.dagger_label_every,
+                continue_fit: self.dagger_continue,
+            }),
+        };
         Ok(TrainSpec {
+            dagger,
+            on_progress: Some(progress_line),
             inputs,
             preset,
             form,
@@ -207,6 +270,11 @@ impl TrainArgs {
             progress: true,
         })
     }
+}
+
+/// A progress line of the training run (on stdout, like the summary).
+fn progress_line(line: &str) {
+    let _ = outln!("{line}");
 }
 
 pub fn train_cmd(args: &TrainArgs) -> Result<()> {
@@ -229,6 +297,14 @@ pub fn train_cmd(args: &TrainArgs) -> Result<()> {
         t.env_s,
         t.rollout_policy_s,
         t.update_s
+    )?;
+    let split = outcome.split;
+    outln!(
+        "time split: teacher {:.1} s, fitting {:.1} s, PPO {:.1} s; total {:.1} s",
+        split.teacher_s,
+        split.fitting_s,
+        split.ppo_s,
+        split.total_s
     )?;
     if let Some(d) = last {
         outln!("last episodes' delay {d:.2} s/veh")?;
