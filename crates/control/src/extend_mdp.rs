@@ -43,6 +43,9 @@ pub enum ExtendFeatures {
     Detectors,
     /// Those, then each lane's moving vehicles by distance to the stop line.
     Approach,
+    /// Those, then the time of day (its sine and cosine over 24 h): what the demand's rates
+    /// depend on.
+    ApproachClock,
 }
 
 impl ExtendFeatures {
@@ -55,7 +58,7 @@ impl ExtendFeatures {
     pub fn sensors(self) -> Sensors {
         match self {
             ExtendFeatures::Detectors => EXTEND_SENSORS,
-            ExtendFeatures::Approach => Sensors {
+            ExtendFeatures::Approach | ExtendFeatures::ApproachClock => Sensors {
                 approach: true,
                 ..EXTEND_SENSORS
             },
@@ -68,22 +71,30 @@ impl ExtendFeatures {
             + match self {
                 ExtendFeatures::Detectors => 0,
                 ExtendFeatures::Approach => APPROACH_BINS * lanes,
+                ExtendFeatures::ApproachClock => APPROACH_BINS * lanes + 2,
             }
     }
 
     /// The observation of a decision inside a green.
     pub fn observe(self, d: &Decision<'_>) -> Vec<f32> {
         let mut obs = extend_observation(d);
-        if self == ExtendFeatures::Approach {
+        if self != ExtendFeatures::Detectors {
             obs.extend(
                 d.readings
                     .iter()
                     .flat_map(|r: &LaneReading| r.approach_moving.map(|k| k as f32)),
             );
         }
+        if self == ExtendFeatures::ApproachClock {
+            let angle = std::f64::consts::TAU * f64::from(d.time_s % DAY_S) / f64::from(DAY_S);
+            obs.extend([angle.sin() as f32, angle.cos() as f32]);
+        }
         obs
     }
 }
+
+/// Seconds in a day, the period of [`ExtendFeatures::ApproachClock`]'s clock.
+const DAY_S: u32 = 86_400;
 
 /// Observation size for `lanes` controlled lanes and `phases` phases (the detector features).
 pub fn extend_observation_dim(lanes: usize, phases: usize) -> usize {

@@ -54,7 +54,15 @@ pub struct Dagger {
     /// policy (the warm start's) on them.
     #[serde(default)]
     pub continue_fit: bool,
+    /// Keep the iteration whose policy has the least delay on [`VALIDATION_SEEDS`] (native
+    /// engine), instead of the last.
+    #[serde(default)]
+    pub validate: bool,
 }
+
+/// The validation seeds of [`Dagger::validate`]: apart from the evaluation seeds (0–4), as
+/// `greentime select`'s default.
+pub const VALIDATION_SEEDS: [u64; 5] = [100, 101, 102, 103, 104];
 
 fn one() -> u32 {
     1
@@ -72,6 +80,7 @@ impl Default for Dagger {
             epochs: 20,
             label_every: 1,
             continue_fit: false,
+            validate: false,
         }
     }
 }
@@ -232,6 +241,11 @@ pub fn distil(
     let (mut obs, mut labels) = (Vec::new(), Vec::new());
     let mut logs = Vec::new();
     let mut ppo = start()?;
+    // a pool of its own (the global one is sized for candle: one thread), one day per core
+    let cores = std::thread::available_parallelism().map_or(1, usize::from);
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(cores.min(dagger.days as usize).max(1))
+        .build()?;
     for iteration in 0..=dagger.iterations {
         let started = Instant::now();
         let student = if iteration == 0 {
@@ -240,10 +254,12 @@ pub fn distil(
             Some(ppo.policy()?)
         };
         let first = DAGGER_SEED_BASE + u64::from(iteration) * u64::from(dagger.days);
-        let days: Vec<(Vec<f32>, Vec<f32>, f64)> = (0..u64::from(dagger.days))
-            .into_par_iter()
-            .map(|k| label_day(inputs, dagger, features, student.as_ref(), first + k))
-            .collect::<Result<_>>()?;
+        let days: Vec<(Vec<f32>, Vec<f32>, f64)> = pool.install(|| {
+            (0..u64::from(dagger.days))
+                .into_par_iter()
+                .map(|k| label_day(inputs, dagger, features, student.as_ref(), first + k))
+                .collect::<Result<_>>()
+        })?;
         let new_labels: usize = days.iter().map(|d| d.1.len()).sum();
         let holds = days.iter().flat_map(|d| &d.1).filter(|&&l| l > 0.0).count();
         let delay = days.iter().map(|d| d.2).sum::<f64>() / days.len() as f64;

@@ -13,8 +13,10 @@ use greentime_rl::{
 use indicatif::{ProgressBar, ProgressStyle};
 use serde::Serialize;
 
-use crate::dagger::{Dagger, IterationLog, distil};
-use crate::policy_controller::ActionMode;
+use crate::dagger::{Dagger, IterationLog, VALIDATION_SEEDS, distil};
+use crate::evaluate::{any_seed, evaluate_controllers};
+use crate::policy_controller::{ActionMode, PolicyController};
+use crate::run::Backend;
 use crate::run::Inputs;
 use crate::teacher::{Imitation, teacher_decisions};
 use crate::traffic_env::TrafficEnv;
@@ -81,6 +83,8 @@ pub struct TrainSplit {
     pub fitting_s: f64,
     /// PPO.
     pub ppo_s: f64,
+    /// Scoring the DAgger iterations' policies on the validation seeds.
+    pub selection_s: f64,
     /// The whole run.
     pub total_s: f64,
 }
@@ -119,12 +123,19 @@ pub fn metadata(spec: &TrainSpec) -> serde_json::Value {
             s.signal.phases.len()
         )
         .into();
-        if features == ExtendFeatures::Approach {
+        if features != ExtendFeatures::Detectors {
             meta["observation"] = format!(
                 "{}; then {} lanes x moving veh by the distance of their front to the stop line (bins with upper edges {:?} m, then beyond)",
                 meta["observation"].as_str().unwrap_or_default(),
                 s.controlled_lanes.len(),
                 greentime_simulator::APPROACH_BIN_EDGES_M
+            )
+            .into();
+        }
+        if features == ExtendFeatures::ApproachClock {
+            meta["observation"] = format!(
+                "{}; then the time of day as (sin, cos) of 2π·t/86400 s",
+                meta["observation"].as_str().unwrap_or_default()
             )
             .into();
         }
@@ -140,6 +151,29 @@ pub fn metadata(spec: &TrainSpec) -> serde_json::Value {
         }
     }
     meta
+}
+
+/// Mean delay of `ppo`'s policy (deterministic) on the validation seeds, native engine.
+fn validation_delay(spec: &TrainSpec, ppo: &Ppo) -> Result<f64> {
+    let controller = PolicyController {
+        policy: ppo.policy()?,
+        name: "candidate".into(),
+        action: spec.action,
+    };
+    let runs = evaluate_controllers(
+        &[(
+            "candidate".into(),
+            any_seed(move || {
+                Box::new(controller.clone()) as Box<dyn greentime_control::Controller>
+            }),
+        )],
+        &spec.inputs,
+        &VALIDATION_SEEDS,
+        Backend::Native,
+        None,
+        None,
+    )?;
+    Ok(runs[0].mean_delay_s())
 }
 
 /// The progress line of a DAgger iteration.
@@ -252,6 +286,8 @@ fn train_on<T: SignalTask>(spec: &TrainSpec, envs: Vec<TrafficEnv<T>>) -> Result
     let started = Instant::now();
     let mut split = TrainSplit::default();
     let mut dagger_logs = Vec::new();
+    // the DAgger iteration kept by validation: (delay, iteration, its checkpoint)
+    let mut dagger_best: Option<(f64, u32, PathBuf)> = None;
     let mut venv = VecEnv::new(envs, spec.ppo.seed)?;
     let obs_dim = venv.obs_dim();
     let checkpoints = spec.out.join("checkpoints");
@@ -297,17 +333,40 @@ fn train_on<T: SignalTask>(spec: &TrainSpec, envs: Vec<TrafficEnv<T>>) -> Result
                 Some(dagger) => {
                     let meta = metadata(spec);
                     let checkpoints = &checkpoints;
-                    let (ppo, logs) =
+                    // (validation delay, iteration, its checkpoint) of the best so far
+                    let mut best: Option<(f64, u32, PathBuf)> = None;
+                    let mut selection_s = 0.0;
+                    let (mut ppo, logs) =
                         distil(&spec.inputs, features, dagger, &start, |log, ppo| {
-                            if let Some(say) = spec.on_progress {
-                                say(&dagger_line(dagger, log));
+                            let dir = checkpoints.join(format!("dagger-{:02}", log.iteration));
+                            ppo.save(&dir, meta.clone())?;
+                            let mut line = dagger_line(dagger, log);
+                            if dagger.validate {
+                                let t = Instant::now();
+                                let delay = validation_delay(spec, ppo)?;
+                                selection_s += t.elapsed().as_secs_f64();
+                                line.push_str(&format!("; validation {delay:.3} s/veh"));
+                                if best.as_ref().is_none_or(|b| delay < b.0) {
+                                    best = Some((delay, log.iteration, dir));
+                                }
                             }
-                            ppo.save(
-                                checkpoints.join(format!("dagger-{:02}", log.iteration)),
-                                meta.clone(),
-                            )?;
+                            if let Some(say) = spec.on_progress {
+                                say(&line);
+                            }
                             Ok(())
                         })?;
+                    split.selection_s = selection_s;
+                    dagger_best = best.clone();
+                    if let Some((delay, iteration, dir)) = best {
+                        if let Some(say) = spec.on_progress {
+                            say(&format!(
+                                "kept dagger iteration {iteration} (validation {delay:.3} s/veh on seeds {VALIDATION_SEEDS:?})"
+                            ));
+                        }
+                        let (mut p, _) = Ppo::load(&dir, Some(obs_dim))?;
+                        p.set_total_timesteps(spec.ppo.total_timesteps);
+                        ppo = p;
+                    }
                     for log in &logs {
                         split.teacher_s += log.teacher_s;
                         // (the fit's time includes the warm starts it made)
@@ -375,11 +434,37 @@ fn train_on<T: SignalTask>(spec: &TrainSpec, envs: Vec<TrafficEnv<T>>) -> Result
     if let Some(b) = bar {
         b.finish_and_clear();
     }
-    ppo.save(&spec.out, meta.clone())?;
-    ppo.save(
-        checkpoints.join(format!("step-{:012}", ppo.num_timesteps())),
-        meta,
-    )?;
+    let last = checkpoints.join(format!("step-{:012}", ppo.num_timesteps()));
+    ppo.save(&last, meta.clone())?;
+    if let Some((delay, iteration, dir)) = dagger_best.filter(|_| !result.logs.is_empty()) {
+        // PPO fine-tuned the kept iteration: its checkpoints compete with it on validation
+        let t = Instant::now();
+        let (mut best_delay, mut best_dir) = (delay, dir);
+        for (steps, dir) in crate::select::checkpoints(&spec.out)? {
+            let (candidate, _) = Ppo::load(&dir, Some(obs_dim))?;
+            let d = validation_delay(spec, &candidate)?;
+            if let Some(say) = spec.on_progress {
+                say(&format!(
+                    "PPO checkpoint at {steps} steps: validation {d:.3} s/veh"
+                ));
+            }
+            if d < best_delay {
+                (best_delay, best_dir) = (d, dir);
+            }
+        }
+        split.selection_s += t.elapsed().as_secs_f64();
+        if let Some(say) = spec.on_progress {
+            say(&format!(
+                "kept {} (validation {best_delay:.3} s/veh; DAgger iteration {iteration}: {delay:.3})",
+                best_dir.display()
+            ));
+        }
+        if best_dir != last {
+            let (kept, _) = Ppo::load(&best_dir, Some(obs_dim))?;
+            ppo = kept;
+        }
+    }
+    ppo.save(&spec.out, meta)?;
     let delays: Vec<(u64, f64)> = result
         .logs
         .iter()

@@ -33,12 +33,23 @@ pub enum ActionArg {
 }
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
+pub enum TrainPreset {
+    /// The best learned controller found (docs/lookahead.md): the extend task observing the
+    /// approach bins, warm-started by cloning gap-actuation (2 s), then cost-sensitive DAgger
+    /// from the sampled lookahead and a short PPO fine-tune, the policy kept by validation
+    /// delay.
+    Best,
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
 pub enum FeaturesArg {
     /// The detector readings (counts, detector gaps).
     Detectors,
     /// Those and each lane's moving vehicles by distance to the stop line (0–30, 30–60,
     /// 60–120, 120+ m).
     Approach,
+    /// Those and the time of day.
+    ApproachClock,
 }
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
@@ -61,6 +72,10 @@ pub enum FormArg {
 pub struct TrainArgs {
     #[command(flatten)]
     pub inputs: ScenarioArgs,
+    /// A whole recipe: it sets the action mode, features, warm start, DAgger and PPO options
+    /// (what is given for those is overridden; the scenario, demand and --out are kept).
+    #[arg(long, value_enum)]
+    pub preset: Option<TrainPreset>,
     /// Policy directory to write.
     #[arg(long)]
     pub out: PathBuf,
@@ -114,6 +129,9 @@ pub struct TrainArgs {
     /// Fit the last DAgger iteration's policy further instead of a fresh one each iteration.
     #[arg(long)]
     pub dagger_continue: bool,
+    /// Keep the DAgger iteration with the least delay on validation seeds 100–104 (native).
+    #[arg(long)]
+    pub dagger_validate: bool,
     /// Cost difference (vehicle-seconds) that makes a DAgger label of ±1.
     #[arg(long, default_value_t = Dagger::default().scale_veh_s, allow_negative_numbers = true)]
     pub dagger_scale: f64,
@@ -162,7 +180,59 @@ pub struct TrainArgs {
 }
 
 impl TrainArgs {
+    /// These options with `--preset`'s recipe applied.
+    fn with_preset(&self) -> TrainArgs {
+        let mut a = self.clone();
+        if let Some(TrainPreset::Best) = self.preset {
+            a.action = ActionArg::Extend;
+            a.decision_interval = 1;
+            a.features = FeaturesArg::Approach;
+            a.imitate = Some(TeacherArg::GapActuated);
+            a.imitate_max_gap = 2.0;
+            a.imitate_days = 3;
+            a.imitate_epochs = 20;
+            let d = Dagger::default();
+            a.dagger = Some(BEST_DAGGER_ITERATIONS);
+            a.dagger_days = d.days;
+            a.dagger_futures = d.futures;
+            a.dagger_window = d.window_s;
+            a.dagger_epochs = d.epochs;
+            a.dagger_label_every = 2;
+            a.dagger_scale = d.scale_veh_s;
+            a.dagger_continue = false;
+            a.dagger_validate = true;
+            // a short PPO fine-tune whose checkpoints compete on validation
+            let p = PpoConfig::default();
+            a.timesteps = 65_536;
+            a.checkpoint_every = 16_384;
+            a.n_envs = 2;
+            a.n_steps = 4096;
+            a.batch_size = 2048;
+            a.learning_rate = 1e-4;
+            a.log_std_init = -1.0;
+            a.gamma = 0.99;
+            a.n_epochs = p.n_epochs;
+            a.gae_lambda = p.gae_lambda;
+            a.clip_range = p.clip_range;
+            a.ent_coef = p.ent_coef;
+            a.vf_coef = p.vf_coef;
+            a.max_grad_norm = p.max_grad_norm;
+            a.seed = p.seed;
+            a.normalize_obs = true;
+            a.normalize_reward = true;
+            a.resume = false;
+        }
+        a
+    }
+
     pub fn spec(&self) -> Result<TrainSpec> {
+        if self.preset.is_some() {
+            return self.with_preset().spec_of_options();
+        }
+        self.spec_of_options()
+    }
+
+    fn spec_of_options(&self) -> Result<TrainSpec> {
         if self.timesteps == 0 && self.dagger.is_none() {
             anyhow::bail!(
                 "--timesteps 0: nothing would be trained; expected a positive number of decisions (the study: {})",
@@ -212,6 +282,7 @@ impl TrainArgs {
                     features: match self.features {
                         FeaturesArg::Detectors => ExtendFeatures::Detectors,
                         FeaturesArg::Approach => ExtendFeatures::Approach,
+                        FeaturesArg::ApproachClock => ExtendFeatures::ApproachClock,
                     },
                 }
             }
@@ -253,6 +324,7 @@ impl TrainArgs {
                 epochs: self.dagger_epochs,
                 label_every: self.dagger_label_every,
                 continue_fit: self.dagger_continue,
+                validate: self.dagger_validate,
             }),
         };
         Ok(TrainSpec {
@@ -272,6 +344,9 @@ impl TrainArgs {
     }
 }
 
+/// DAgger iterations of `--preset best` (after the teacher's own).
+const BEST_DAGGER_ITERATIONS: u32 = 3;
+
 /// A progress line of the training run (on stdout, like the summary).
 fn progress_line(line: &str) {
     let _ = outln!("{line}");
@@ -279,6 +354,18 @@ fn progress_line(line: &str) {
 
 pub fn train_cmd(args: &TrainArgs) -> Result<()> {
     let spec = args.spec()?;
+    if let Some(TrainPreset::Best) = args.preset {
+        let d = spec.dagger.unwrap_or_default();
+        outln!(
+            "preset best: the extend task observing the approach bins, cloned from gap-actuation (2 s), then {} iterations of cost-sensitive DAgger from the sampled lookahead ({} futures, {}-s window, {} days each, one student decision in {} labelled), then {} steps of PPO; the policy with the least validation delay kept",
+            d.iterations + 1,
+            d.futures,
+            d.window_s,
+            d.days,
+            d.label_every,
+            spec.ppo.total_timesteps
+        )?;
+    }
     let outcome = train(&spec)?;
     for w in &outcome.warnings {
         out::warn(w);
@@ -300,10 +387,11 @@ pub fn train_cmd(args: &TrainArgs) -> Result<()> {
     )?;
     let split = outcome.split;
     outln!(
-        "time split: teacher {:.1} s, fitting {:.1} s, PPO {:.1} s; total {:.1} s",
+        "time split: teacher {:.1} s, fitting {:.1} s, PPO {:.1} s, selection {:.1} s; total {:.1} s",
         split.teacher_s,
         split.fitting_s,
         split.ppo_s,
+        split.selection_s,
         split.total_s
     )?;
     if let Some(d) = last {
