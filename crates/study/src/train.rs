@@ -83,7 +83,7 @@ pub struct TrainSplit {
     pub fitting_s: f64,
     /// PPO.
     pub ppo_s: f64,
-    /// Scoring the DAgger iterations' policies on the validation seeds.
+    /// Scoring the DAgger iterations and the PPO checkpoints on the validation seeds.
     pub selection_s: f64,
     /// The whole run.
     pub total_s: f64,
