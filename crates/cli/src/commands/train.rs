@@ -73,7 +73,7 @@ pub struct TrainArgs {
     #[command(flatten)]
     pub inputs: ScenarioArgs,
     /// A whole recipe: it sets the action mode, features, warm start, DAgger and PPO options
-    /// (what is given for those is overridden; the scenario, demand and --out are kept).
+    /// (what is given for those is overridden; the scenario, demand, --seed and --out are kept).
     #[arg(long, value_enum)]
     pub preset: Option<TrainPreset>,
     /// Policy directory to write.
@@ -217,7 +217,6 @@ impl TrainArgs {
             a.ent_coef = p.ent_coef;
             a.vf_coef = p.vf_coef;
             a.max_grad_norm = p.max_grad_norm;
-            a.seed = p.seed;
             a.normalize_obs = true;
             a.normalize_reward = true;
             a.resume = false;
