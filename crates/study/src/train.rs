@@ -1,8 +1,10 @@
 //! Training a PPO green-time controller on the native engine.
 
 use std::path::PathBuf;
+use std::time::Instant;
 
 use anyhow::{Context, Result};
+use greentime_control::extend_mdp::{ExtendFeatures, GAP_CAP_S};
 use greentime_control::mdp::{RewardConfig, RewardForm, RewardPreset};
 use greentime_rl::{
     Callback, CheckpointEvery, Control, Policy, Ppo, PpoConfig, RolloutLog, Timing, VecEnv,
@@ -11,7 +13,10 @@ use greentime_rl::{
 use indicatif::{ProgressBar, ProgressStyle};
 use serde::Serialize;
 
-use crate::policy_controller::ActionMode;
+use crate::dagger::{Dagger, IterationLog, VALIDATION_SEEDS, distil};
+use crate::evaluate::{any_seed, evaluate_controllers};
+use crate::policy_controller::{ActionMode, PolicyController};
+use crate::run::Backend;
 use crate::run::Inputs;
 use crate::teacher::{Imitation, teacher_decisions};
 use crate::traffic_env::TrafficEnv;
@@ -33,6 +38,10 @@ pub struct TrainSpec {
     pub action: ActionMode,
     /// A warm start by behaviour cloning before PPO (extend task only).
     pub imitate: Option<Imitation>,
+    /// Then cost-sensitive DAgger from the sampled lookahead (extend task only).
+    pub dagger: Option<Dagger>,
+    /// Where progress lines go (DAgger iterations), if anywhere.
+    pub on_progress: Option<fn(&str)>,
     /// The policy directory (weights, manifest, logs; checkpoints under `checkpoints/`).
     pub out: PathBuf,
     /// Checkpoint every this many steps (0: only at the end).
@@ -50,8 +59,12 @@ pub struct TrainOutcome {
     pub out: PathBuf,
     /// One log per rollout of this run.
     pub logs: Vec<RolloutLog>,
-    /// Where the wall time went.
+    /// Where PPO's wall time went.
     pub timing: Timing,
+    /// Where the whole run's wall time went.
+    pub split: TrainSplit,
+    /// One log per DAgger iteration.
+    pub dagger: Vec<IterationLog>,
     /// Env steps done in total (resumes included).
     pub num_timesteps: u64,
     /// The trained policy as it is in memory (what `out` holds once loaded).
@@ -59,6 +72,21 @@ pub struct TrainOutcome {
     pub policy: Policy,
     /// What the run should warn its user about (e.g. the training delay worsened).
     pub warnings: Vec<String>,
+}
+
+/// Wall time of a training run by stage, s.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Serialize)]
+pub struct TrainSplit {
+    /// The teachers' days: gap-actuation's for the warm start, the lookahead's for DAgger.
+    pub teacher_s: f64,
+    /// Fitting the policy to the teachers' labels.
+    pub fitting_s: f64,
+    /// PPO.
+    pub ppo_s: f64,
+    /// Scoring the DAgger iterations and the PPO checkpoints on the validation seeds.
+    pub selection_s: f64,
+    /// The whole run.
+    pub total_s: f64,
 }
 
 /// The manifest metadata that ties a policy to its scenario, data and reward.
@@ -84,17 +112,33 @@ pub fn metadata(spec: &TrainSpec) -> serde_json::Value {
         ),
         "action": "one value in [-1, 1] mapped linearly to the green in [min_green_s, max_green_s]",
     });
-    if let ActionMode::Extend { .. } = spec.action {
+    if let ActionMode::Extend { features, .. } = spec.action {
         // the study's task's manifests stay as they were: no action_mode means duration
         meta["action_mode"] = serde_json::to_value(spec.action).expect("serialisable");
         meta["observation"] = format!(
             "{} lanes x (halting veh, moving veh, seconds since the upstream detector saw a vehicle, capped at {} s) in link order {:?}; served lanes' halting, moving and shortest detector gap; the other lanes' halting; phase one-hot ({}); seconds into the green",
             s.controlled_lanes.len(),
-            greentime_control::extend_mdp::GAP_CAP_S,
+            GAP_CAP_S,
             s.controlled_lane_ids(),
             s.signal.phases.len()
         )
         .into();
+        if features != ExtendFeatures::Detectors {
+            meta["observation"] = format!(
+                "{}; then {} lanes x moving veh by the distance of their front to the stop line (bins with upper edges {:?} m, then beyond)",
+                meta["observation"].as_str().unwrap_or_default(),
+                s.controlled_lanes.len(),
+                greentime_simulator::APPROACH_BIN_EDGES_M
+            )
+            .into();
+        }
+        if features == ExtendFeatures::ApproachClock {
+            meta["observation"] = format!(
+                "{}; then the time of day as (sin, cos) of 2π·t/86400 s",
+                meta["observation"].as_str().unwrap_or_default()
+            )
+            .into();
+        }
         meta["action"] =
             "one value: hold the green (positive) or end it, after its minimum and up to its maximum"
                 .into();
@@ -102,8 +146,55 @@ pub fn metadata(spec: &TrainSpec) -> serde_json::Value {
         if let Some(imitation) = &spec.imitate {
             meta["imitation"] = serde_json::to_value(imitation).expect("serialisable");
         }
+        if let Some(dagger) = &spec.dagger {
+            meta["dagger"] = serde_json::to_value(dagger).expect("serialisable");
+        }
     }
     meta
+}
+
+/// Mean delay of `ppo`'s policy (deterministic) on the validation seeds, native engine.
+fn validation_delay(spec: &TrainSpec, ppo: &Ppo) -> Result<f64> {
+    let controller = PolicyController {
+        policy: ppo.policy()?,
+        name: "candidate".into(),
+        action: spec.action,
+    };
+    let runs = evaluate_controllers(
+        &[(
+            "candidate".into(),
+            any_seed(move || {
+                Box::new(controller.clone()) as Box<dyn greentime_control::Controller>
+            }),
+        )],
+        &spec.inputs,
+        &VALIDATION_SEEDS,
+        Backend::Native,
+        None,
+        None,
+    )?;
+    Ok(runs[0].mean_delay_s())
+}
+
+/// The progress line of a DAgger iteration.
+fn dagger_line(dagger: &Dagger, log: &IterationLog) -> String {
+    format!(
+        "dagger iteration {}/{}: {} day(s) driven by the {} at {:.2} s/veh, {} labels ({:.0}% hold), fit mse {:.3}; teacher {:.1} s, fit {:.1} s",
+        log.iteration,
+        dagger.iterations,
+        dagger.days,
+        if log.iteration == 0 {
+            "teacher"
+        } else {
+            "student"
+        },
+        log.driver_delay_s_per_veh,
+        log.samples,
+        100.0 * log.hold_share,
+        log.mse,
+        log.teacher_s,
+        log.fit_s
+    )
 }
 
 /// Writes the per-rollout CSV log and drives the progress bar.
@@ -159,11 +250,11 @@ impl Callback for Logger {
 /// Trains and saves the policy; returns the logs and the time split.
 pub fn train(spec: &TrainSpec) -> Result<TrainOutcome> {
     spec.ppo.validate()?;
-    if spec.ppo.total_timesteps == 0 {
+    if spec.ppo.total_timesteps == 0 && spec.dagger.is_none() {
         anyhow::bail!("total_timesteps is 0: nothing would be trained");
     }
     spec.inputs.check()?;
-    if spec.imitate.is_some() && spec.action == ActionMode::Duration {
+    if (spec.imitate.is_some() || spec.dagger.is_some()) && spec.action == ActionMode::Duration {
         anyhow::bail!(
             "imitation warm-starts the extend task (a teacher's hold-or-end decisions); train with the extend action mode"
         );
@@ -180,10 +271,11 @@ pub fn train(spec: &TrainSpec) -> Result<TrainOutcome> {
         ),
         ActionMode::Extend {
             decision_interval_s,
+            features,
         } => train_on(
             spec,
             (0..n)
-                .map(|_| TrafficEnv::extend(&spec.inputs, decision_interval_s))
+                .map(|_| TrafficEnv::extend(&spec.inputs, decision_interval_s, features))
                 .collect(),
         ),
     }
@@ -191,6 +283,11 @@ pub fn train(spec: &TrainSpec) -> Result<TrainOutcome> {
 
 /// [`train`] on the task's environments.
 fn train_on<T: SignalTask>(spec: &TrainSpec, envs: Vec<TrafficEnv<T>>) -> Result<TrainOutcome> {
+    let started = Instant::now();
+    let mut split = TrainSplit::default();
+    let mut dagger_logs = Vec::new();
+    // the DAgger iteration kept by validation: (delay, iteration, its checkpoint)
+    let mut dagger_best: Option<(f64, u32, PathBuf)> = None;
     let mut venv = VecEnv::new(envs, spec.ppo.seed)?;
     let obs_dim = venv.obs_dim();
     let checkpoints = spec.out.join("checkpoints");
@@ -207,10 +304,80 @@ fn train_on<T: SignalTask>(spec: &TrainSpec, envs: Vec<TrafficEnv<T>>) -> Result
             p
         }
         None => {
-            let mut ppo = Ppo::new(spec.ppo.clone(), obs_dim)?;
-            if let Some(imitation) = &spec.imitate {
-                let (obs, actions) = teacher_decisions(&spec.inputs, imitation)?;
-                ppo.imitate(&obs, &actions, imitation.config())?;
+            let features = match spec.action {
+                ActionMode::Extend { features, .. } => features,
+                ActionMode::Duration => ExtendFeatures::default(),
+            };
+            let warm = match &spec.imitate {
+                Some(imitation) => {
+                    let t = Instant::now();
+                    let data = teacher_decisions(&spec.inputs, imitation, features)?;
+                    split.teacher_s += t.elapsed().as_secs_f64();
+                    Some((data, imitation.config()))
+                }
+                None => None,
+            };
+            // the warm start: a fresh policy, then the clone of gap-actuation
+            let fitting_s = std::cell::Cell::new(0.0);
+            let start = || -> Result<Ppo> {
+                let t = Instant::now();
+                let mut ppo = Ppo::new(spec.ppo.clone(), obs_dim)?;
+                if let Some(((obs, actions), config)) = &warm {
+                    ppo.imitate(obs, actions, *config)?;
+                }
+                fitting_s.set(fitting_s.get() + t.elapsed().as_secs_f64());
+                Ok(ppo)
+            };
+            let ppo = match &spec.dagger {
+                None => start()?,
+                Some(dagger) => {
+                    let meta = metadata(spec);
+                    let checkpoints = &checkpoints;
+                    // (validation delay, iteration, its checkpoint) of the best so far
+                    let mut best: Option<(f64, u32, PathBuf)> = None;
+                    let mut selection_s = 0.0;
+                    let (mut ppo, logs) =
+                        distil(&spec.inputs, features, dagger, &start, |log, ppo| {
+                            let dir = checkpoints.join(format!("dagger-{:02}", log.iteration));
+                            ppo.save(&dir, meta.clone())?;
+                            let mut line = dagger_line(dagger, log);
+                            if dagger.validate {
+                                let t = Instant::now();
+                                let delay = validation_delay(spec, ppo)?;
+                                selection_s += t.elapsed().as_secs_f64();
+                                line.push_str(&format!("; validation {delay:.3} s/veh"));
+                                if best.as_ref().is_none_or(|b| delay < b.0) {
+                                    best = Some((delay, log.iteration, dir));
+                                }
+                            }
+                            if let Some(say) = spec.on_progress {
+                                say(&line);
+                            }
+                            Ok(())
+                        })?;
+                    split.selection_s = selection_s;
+                    dagger_best = best.clone();
+                    if let Some((delay, iteration, dir)) = best {
+                        if let Some(say) = spec.on_progress {
+                            say(&format!(
+                                "kept dagger iteration {iteration} (validation {delay:.3} s/veh on seeds {VALIDATION_SEEDS:?})"
+                            ));
+                        }
+                        let (mut p, _) = Ppo::load(&dir, Some(obs_dim))?;
+                        p.set_total_timesteps(spec.ppo.total_timesteps);
+                        ppo = p;
+                    }
+                    for log in &logs {
+                        split.teacher_s += log.teacher_s;
+                        // (the fit's time includes the warm starts it made)
+                        split.fitting_s += log.fit_s;
+                    }
+                    dagger_logs = logs;
+                    ppo
+                }
+            };
+            if spec.dagger.is_none() {
+                split.fitting_s += fitting_s.get();
             }
             ppo
         }
@@ -252,15 +419,52 @@ fn train_on<T: SignalTask>(spec: &TrainSpec, envs: Vec<TrafficEnv<T>>) -> Result
     };
     let ckpt = CheckpointEvery::new(&checkpoints, every, meta.clone());
     let mut callbacks = greentime_rl::Both(logger, ckpt);
-    let result = ppo.learn(&mut venv, &mut callbacks)?;
+    let ppo_started = Instant::now();
+    let result = if spec.ppo.total_timesteps > ppo.num_timesteps() {
+        ppo.learn(&mut venv, &mut callbacks)?
+    } else {
+        greentime_rl::TrainResult {
+            logs: Vec::new(),
+            timing: Timing::default(),
+            num_timesteps: ppo.num_timesteps(),
+            stopped_by_callback: false,
+        }
+    };
+    split.ppo_s = ppo_started.elapsed().as_secs_f64();
     if let Some(b) = bar {
         b.finish_and_clear();
     }
-    ppo.save(&spec.out, meta.clone())?;
-    ppo.save(
-        checkpoints.join(format!("step-{:012}", ppo.num_timesteps())),
-        meta,
-    )?;
+    let last = checkpoints.join(format!("step-{:012}", ppo.num_timesteps()));
+    ppo.save(&last, meta.clone())?;
+    if let Some((delay, iteration, dir)) = dagger_best.filter(|_| !result.logs.is_empty()) {
+        // PPO fine-tuned the kept iteration: its checkpoints compete with it on validation
+        let t = Instant::now();
+        let (mut best_delay, mut best_dir) = (delay, dir);
+        for (steps, dir) in crate::select::checkpoints(&spec.out)? {
+            let (candidate, _) = Ppo::load(&dir, Some(obs_dim))?;
+            let d = validation_delay(spec, &candidate)?;
+            if let Some(say) = spec.on_progress {
+                say(&format!(
+                    "PPO checkpoint at {steps} steps: validation {d:.3} s/veh"
+                ));
+            }
+            if d < best_delay {
+                (best_delay, best_dir) = (d, dir);
+            }
+        }
+        split.selection_s += t.elapsed().as_secs_f64();
+        if let Some(say) = spec.on_progress {
+            say(&format!(
+                "kept {} (validation {best_delay:.3} s/veh; DAgger iteration {iteration}: {delay:.3})",
+                best_dir.display()
+            ));
+        }
+        if best_dir != last {
+            let (kept, _) = Ppo::load(&best_dir, Some(obs_dim))?;
+            ppo = kept;
+        }
+    }
+    ppo.save(&spec.out, meta)?;
     let delays: Vec<(u64, f64)> = result
         .logs
         .iter()
@@ -277,6 +481,11 @@ fn train_on<T: SignalTask>(spec: &TrainSpec, envs: Vec<TrafficEnv<T>>) -> Result
         out: spec.out.clone(),
         logs: result.logs,
         timing: result.timing,
+        split: TrainSplit {
+            total_s: started.elapsed().as_secs_f64(),
+            ..split
+        },
+        dagger: dagger_logs,
         num_timesteps: result.num_timesteps,
         policy: ppo.policy()?,
     };

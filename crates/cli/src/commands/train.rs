@@ -4,9 +4,11 @@ use std::path::PathBuf;
 
 use anyhow::Result;
 use clap::{Args, ValueEnum};
+use greentime_control::extend_mdp::ExtendFeatures;
 use greentime_control::mdp::{RewardForm, RewardPreset};
 use greentime_rl::PpoConfig;
 use greentime_simulator::Metric;
+use greentime_study::dagger::Dagger;
 use greentime_study::policy_controller::ActionMode;
 use greentime_study::teacher::Imitation;
 use greentime_study::train::{TrainSpec, train};
@@ -31,6 +33,26 @@ pub enum ActionArg {
 }
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
+pub enum TrainPreset {
+    /// The best learned controller found (docs/lookahead.md): the extend task observing the
+    /// approach bins, warm-started by cloning gap-actuation (2 s), then cost-sensitive DAgger
+    /// from the sampled lookahead and a short PPO fine-tune, the policy kept by validation
+    /// delay.
+    Best,
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
+pub enum FeaturesArg {
+    /// The detector readings (counts, detector gaps).
+    Detectors,
+    /// Those and each lane's moving vehicles by distance to the stop line (0–30, 30–60,
+    /// 60–120, 120+ m).
+    Approach,
+    /// Those and the time of day.
+    ApproachClock,
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
 pub enum TeacherArg {
     /// Gap-based actuation with `--imitate-max-gap`.
     GapActuated,
@@ -50,6 +72,10 @@ pub enum FormArg {
 pub struct TrainArgs {
     #[command(flatten)]
     pub inputs: ScenarioArgs,
+    /// A whole recipe: it sets the action mode, features, warm start, DAgger and PPO options
+    /// (what is given for those is overridden; the scenario, demand, --seed and --out are kept).
+    #[arg(long, value_enum)]
+    pub preset: Option<TrainPreset>,
     /// Policy directory to write.
     #[arg(long)]
     pub out: PathBuf,
@@ -65,6 +91,9 @@ pub struct TrainArgs {
     /// The extend task: seconds between hold-or-end decisions.
     #[arg(long, default_value_t = 1, value_parser = crate::inputs::parse_u32, allow_hyphen_values = true)]
     pub decision_interval: u32,
+    /// The extend task: what the observation holds.
+    #[arg(long, value_enum, default_value = "detectors")]
+    pub features: FeaturesArg,
     /// The extend task: warm-start by cloning a teacher's decisions before PPO.
     #[arg(long, value_enum)]
     pub imitate: Option<TeacherArg>,
@@ -77,6 +106,35 @@ pub struct TrainArgs {
     /// Passes over the teacher's decisions.
     #[arg(long, default_value_t = 20, value_parser = crate::inputs::parse_usize, allow_hyphen_values = true)]
     pub imitate_epochs: usize,
+    /// The extend task: after the warm start, N iterations of cost-sensitive DAgger from the
+    /// sampled second-by-second lookahead (its base: gap-actuation with --imitate-max-gap);
+    /// --timesteps 0 then skips PPO.
+    #[arg(long, value_parser = crate::inputs::parse_u32, allow_hyphen_values = true)]
+    pub dagger: Option<u32>,
+    /// Days per DAgger iteration.
+    #[arg(long, default_value_t = Dagger::default().days, value_parser = crate::inputs::parse_u32, allow_hyphen_values = true)]
+    pub dagger_days: u32,
+    /// Futures the DAgger teacher prices each option against.
+    #[arg(long, default_value_t = Dagger::default().futures, value_parser = crate::inputs::parse_u32, allow_hyphen_values = true)]
+    pub dagger_futures: u32,
+    /// The DAgger teacher's window, s.
+    #[arg(long, default_value_t = Dagger::default().window_s, value_parser = crate::inputs::parse_u32, allow_hyphen_values = true)]
+    pub dagger_window: u32,
+    /// Passes over the aggregated DAgger data at each fit.
+    #[arg(long, default_value_t = Dagger::default().epochs, value_parser = crate::inputs::parse_usize, allow_hyphen_values = true)]
+    pub dagger_epochs: usize,
+    /// On the student's DAgger days the teacher labels one decision in this many.
+    #[arg(long, default_value_t = Dagger::default().label_every, value_parser = crate::inputs::parse_u32, allow_hyphen_values = true)]
+    pub dagger_label_every: u32,
+    /// Fit the last DAgger iteration's policy further instead of a fresh one each iteration.
+    #[arg(long)]
+    pub dagger_continue: bool,
+    /// Keep the DAgger iteration with the least delay on validation seeds 100–104 (native).
+    #[arg(long)]
+    pub dagger_validate: bool,
+    /// Cost difference (vehicle-seconds) that makes a DAgger label of ±1.
+    #[arg(long, default_value_t = Dagger::default().scale_veh_s, allow_negative_numbers = true)]
+    pub dagger_scale: f64,
     #[arg(long, default_value_t = PpoConfig::default().seed, value_parser = crate::inputs::parse_seed, allow_hyphen_values = true)]
     pub seed: u64,
     #[arg(long, default_value_t = PpoConfig::default().total_timesteps, value_parser = crate::inputs::parse_u64, allow_hyphen_values = true)]
@@ -122,8 +180,59 @@ pub struct TrainArgs {
 }
 
 impl TrainArgs {
+    /// These options with `--preset`'s recipe applied.
+    fn with_preset(&self) -> TrainArgs {
+        let mut a = self.clone();
+        if let Some(TrainPreset::Best) = self.preset {
+            a.action = ActionArg::Extend;
+            a.decision_interval = 1;
+            a.features = FeaturesArg::Approach;
+            a.imitate = Some(TeacherArg::GapActuated);
+            a.imitate_max_gap = 2.0;
+            a.imitate_days = 3;
+            a.imitate_epochs = 20;
+            let d = Dagger::default();
+            a.dagger = Some(BEST_DAGGER_ITERATIONS);
+            a.dagger_days = d.days;
+            a.dagger_futures = d.futures;
+            a.dagger_window = d.window_s;
+            a.dagger_epochs = d.epochs;
+            a.dagger_label_every = 2;
+            a.dagger_scale = d.scale_veh_s;
+            a.dagger_continue = false;
+            a.dagger_validate = true;
+            // a short PPO fine-tune whose checkpoints compete on validation
+            let p = PpoConfig::default();
+            a.timesteps = 65_536;
+            a.checkpoint_every = 16_384;
+            a.n_envs = 2;
+            a.n_steps = 4096;
+            a.batch_size = 2048;
+            a.learning_rate = 1e-4;
+            a.log_std_init = -1.0;
+            a.gamma = 0.99;
+            a.n_epochs = p.n_epochs;
+            a.gae_lambda = p.gae_lambda;
+            a.clip_range = p.clip_range;
+            a.ent_coef = p.ent_coef;
+            a.vf_coef = p.vf_coef;
+            a.max_grad_norm = p.max_grad_norm;
+            a.normalize_obs = true;
+            a.normalize_reward = true;
+            a.resume = false;
+        }
+        a
+    }
+
     pub fn spec(&self) -> Result<TrainSpec> {
-        if self.timesteps == 0 {
+        if self.preset.is_some() {
+            return self.with_preset().spec_of_options();
+        }
+        self.spec_of_options()
+    }
+
+    fn spec_of_options(&self) -> Result<TrainSpec> {
+        if self.timesteps == 0 && self.dagger.is_none() {
             anyhow::bail!(
                 "--timesteps 0: nothing would be trained; expected a positive number of decisions (the study: {})",
                 PpoConfig::default().total_timesteps
@@ -169,6 +278,11 @@ impl TrainArgs {
                 }
                 ActionMode::Extend {
                     decision_interval_s: self.decision_interval,
+                    features: match self.features {
+                        FeaturesArg::Detectors => ExtendFeatures::Detectors,
+                        FeaturesArg::Approach => ExtendFeatures::Approach,
+                        FeaturesArg::ApproachClock => ExtendFeatures::ApproachClock,
+                    },
                 }
             }
         };
@@ -194,7 +308,27 @@ impl TrainArgs {
                 })
             }
         };
+        let dagger = match self.dagger {
+            None => None,
+            Some(_) if action == ActionMode::Duration => {
+                anyhow::bail!("--dagger distils into the extend task; add --action extend")
+            }
+            Some(iterations) => Some(Dagger {
+                iterations,
+                days: self.dagger_days,
+                futures: self.dagger_futures,
+                window_s: self.dagger_window,
+                max_gap_s: self.imitate_max_gap,
+                scale_veh_s: self.dagger_scale,
+                epochs: self.dagger_epochs,
+                label_every: self.dagger_label_every,
+                continue_fit: self.dagger_continue,
+                validate: self.dagger_validate,
+            }),
+        };
         Ok(TrainSpec {
+            dagger,
+            on_progress: Some(progress_line),
             inputs,
             preset,
             form,
@@ -209,8 +343,28 @@ impl TrainArgs {
     }
 }
 
+/// DAgger iterations of `--preset best` (after the teacher's own).
+const BEST_DAGGER_ITERATIONS: u32 = 3;
+
+/// A progress line of the training run (on stdout, like the summary).
+fn progress_line(line: &str) {
+    let _ = outln!("{line}");
+}
+
 pub fn train_cmd(args: &TrainArgs) -> Result<()> {
     let spec = args.spec()?;
+    if let Some(TrainPreset::Best) = args.preset {
+        let d = spec.dagger.unwrap_or_default();
+        outln!(
+            "preset best: the extend task observing the approach bins, cloned from gap-actuation (2 s), then {} iterations of cost-sensitive DAgger from the sampled lookahead ({} futures, {}-s window, {} days each, one student decision in {} labelled), then {} steps of PPO; the policy with the least validation delay kept",
+            d.iterations + 1,
+            d.futures,
+            d.window_s,
+            d.days,
+            d.label_every,
+            spec.ppo.total_timesteps
+        )?;
+    }
     let outcome = train(&spec)?;
     for w in &outcome.warnings {
         out::warn(w);
@@ -229,6 +383,15 @@ pub fn train_cmd(args: &TrainArgs) -> Result<()> {
         t.env_s,
         t.rollout_policy_s,
         t.update_s
+    )?;
+    let split = outcome.split;
+    outln!(
+        "time split: teacher {:.1} s, fitting {:.1} s, PPO {:.1} s, selection {:.1} s; total {:.1} s",
+        split.teacher_s,
+        split.fitting_s,
+        split.ppo_s,
+        split.selection_s,
+        split.total_s
     )?;
     if let Some(d) = last {
         outln!("last episodes' delay {d:.2} s/veh")?;
