@@ -87,6 +87,9 @@ pub fn check_lane(
             vehicles: vehicles.unwrap_or(0.0) as u32,
             crossed: crossed.unwrap_or(0.0) as u64,
             since_detection_s: since.unwrap_or(f64::NAN),
+            // schema version 1 carries no approach readings (serve refuses controllers that
+            // read them)
+            approach_moving: Default::default(),
         },
         time_s: Some(time_s),
         has: Sensors {
@@ -94,6 +97,7 @@ pub fn check_lane(
             counts: vehicles.is_some() && crossed.is_some(),
             detectors: since.is_some(),
             outgoing: false,
+            approach: false,
         },
     })
 }

@@ -140,6 +140,11 @@ fn intersection(
     }
     let inputs = inputs.load()?;
     let controller = c.build(&inputs, args.seed)?;
+    if controller.sensors().approach {
+        anyhow::bail!(
+            "intersection `{id}`: the controller reads the vehicles approaching on each lane (a policy trained with `--features approach`, as `train --preset best` makes), which serve's messages (schema version 1) do not carry; serve a policy trained without it, or a classical controller"
+        );
+    }
     Ok(Intersection::new(
         id,
         &inputs.scenario,
