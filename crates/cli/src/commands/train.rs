@@ -196,7 +196,7 @@ impl TrainArgs {
             a.dagger_days = d.days;
             a.dagger_futures = d.futures;
             a.dagger_window = d.window_s;
-            a.dagger_epochs = d.epochs;
+            a.dagger_epochs = BEST_DAGGER_EPOCHS;
             a.dagger_label_every = 2;
             a.dagger_scale = d.scale_veh_s;
             a.dagger_continue = false;
@@ -345,6 +345,10 @@ impl TrainArgs {
 
 /// DAgger iterations of `--preset best` (after the teacher's own).
 const BEST_DAGGER_ITERATIONS: u32 = 3;
+
+/// Passes over the labels per fit of `--preset best` (short fits learn less of the labels'
+/// noise: docs/lookahead.md).
+const BEST_DAGGER_EPOCHS: usize = 5;
 
 /// A progress line of the training run (on stdout, like the summary).
 fn progress_line(line: &str) {
