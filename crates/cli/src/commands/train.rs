@@ -348,7 +348,7 @@ const BEST_DAGGER_ITERATIONS: u32 = 3;
 
 /// Passes over the labels per fit of `--preset best` (short fits learn less of the labels'
 /// noise: docs/lookahead.md).
-const BEST_DAGGER_EPOCHS: usize = 5;
+const BEST_DAGGER_EPOCHS: usize = 3;
 
 /// A progress line of the training run (on stdout, like the summary).
 fn progress_line(line: &str) {
