@@ -123,7 +123,7 @@ impl Engine {
             let leader = ll.veh;
             let gap = ll.gap_m;
             let mut vsafe = if gap >= 0.0 {
-                self.follow_leader::<MIXED>(t, gap, v, leader)
+                self.follow::<MIXED>(t, gap, v, leader)
             } else {
                 t.stop_speed(seen - lane_len - POSITION_EPS, v)
             };
@@ -166,23 +166,6 @@ impl Engine {
             }
         }
         *v_wait = v_wait.min2(*v_pos);
-    }
-
-    /// The leader's follow speed for the ego of type `t`.
-    fn follow_leader<const MIXED: bool>(
-        &self,
-        t: &crate::krauss::VehicleType,
-        gap: f64,
-        v: f64,
-        leader: &Vehicle,
-    ) -> f64 {
-        if MIXED {
-            let b_leader = self.types[leader.vt as usize].params.apparent_decel_mps2;
-            t.safe_follow(gap, v, leader.speed_mps, b_leader)
-                .min2(t.max_next_speed(v))
-        } else {
-            t.follow_speed(gap, v, leader.speed_mps)
-        }
     }
 
     /// `MSLink::getLeaderInfo` for the ego `me` at link `l`, `dist` before the end of its lane.
@@ -259,25 +242,25 @@ impl Engine {
                 .vehicles
                 .as_slice()
                 .iter()
-                .map(|x| (x, x.pos_m - self.length_of_veh::<MIXED>(x), true));
+                .map(|x| (x, x.pos_m - self.length_of::<MIXED>(x, t), true));
             let beyond = self.lanes[foe_lane].successors.iter().flat_map(|&o| {
                 self.lanes[o]
                     .vehicles
                     .as_slice()
                     .iter()
                     .rev()
-                    .take_while(|x| x.pos_m < self.length_of_veh::<MIXED>(x))
+                    .take_while(|x| x.pos_m < self.length_of::<MIXED>(x, t))
                     .filter(move |x| {
                         let p = &self.paths[x.path as usize];
                         x.idx > 0 && p.lanes[x.idx as usize - 1] == foe_lane
                     })
-                    .map(move |x| (x, foe_len + x.pos_m - self.length_of_veh::<MIXED>(x), false))
+                    .map(move |x| (x, foe_len + x.pos_m - self.length_of::<MIXED>(x, t), false))
             });
             for (leader, leader_back, front_on_lane) in on_lane.chain(beyond) {
                 if leader.name == me.name {
                     continue;
                 }
-                let leader_len = self.length_of_veh::<MIXED>(leader);
+                let leader_len = self.length_of::<MIXED>(leader, t);
                 let leader_back_dist = foe_dist_to_crossing - leader_back;
                 let past = leader_back_dist + foe_crossing_w + sagitta < 0.0;
                 let entered = leader_back_dist < leader_len;
@@ -328,15 +311,6 @@ impl Engine {
             }
         }
         out
-    }
-
-    /// The length of `veh`.
-    fn length_of_veh<const MIXED: bool>(&self, veh: &Vehicle) -> f64 {
-        if MIXED {
-            self.types[veh.vt as usize].params.length_m
-        } else {
-            self.vtype.length_m
-        }
     }
 
     /// The junction entry link of the turn whose internal lane is `lane`.

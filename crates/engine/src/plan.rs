@@ -82,7 +82,7 @@ impl Engine {
 
     /// The length of `veh` (`t` is the ego's type, the only one without `MIXED`).
     #[inline(always)]
-    fn length_of<const MIXED: bool>(&self, veh: &Vehicle, t: &VehicleType) -> f64 {
+    pub(crate) fn length_of<const MIXED: bool>(&self, veh: &Vehicle, t: &VehicleType) -> f64 {
         if MIXED {
             self.types[veh.vt as usize].params.length_m
         } else {
@@ -93,7 +93,7 @@ impl Engine {
     /// Krauss `followSpeed` of an ego of type `t` behind `leader` at `gap`: the leader's
     /// apparent deceleration is its type's.
     #[inline(always)]
-    fn follow<const MIXED: bool>(
+    pub(crate) fn follow<const MIXED: bool>(
         &self,
         t: &VehicleType,
         gap: f64,
