@@ -2,7 +2,7 @@
 //! sends against a script and answers with canned bytes.
 
 use std::io::{Read, Write};
-use std::net::{TcpListener, TcpStream};
+use std::net::{SocketAddr, TcpListener, TcpStream};
 use std::process::Command;
 use std::thread::{self, JoinHandle};
 use std::time::{Duration, Instant};
@@ -13,6 +13,7 @@ use greentime_traci::{
     Batch, Connection, Reply, Status, SubscriptionResult, TraciError, Value, Writer,
     connect_with_retry,
 };
+use socket2::{Domain, Socket, Type};
 
 /// One request the client must send and the reply the fake server answers with.
 type Exchange = (Vec<u8>, Vec<u8>);
@@ -626,13 +627,26 @@ fn set_order_and_close() {
     server.join().expect("fake server failed");
 }
 
+/// A socket bound to a free loopback port but not listening: connections to the port are
+/// refused, and no parallel test (nor a client's own ephemeral port) can be handed it.
+fn held_port() -> (Socket, u16) {
+    let socket = Socket::new(Domain::IPV4, Type::STREAM, None).unwrap();
+    socket
+        .bind(&SocketAddr::from(([127, 0, 0, 1], 0)).into())
+        .unwrap();
+    let port = socket.local_addr().unwrap().as_socket().unwrap().port();
+    (socket, port)
+}
+
 #[test]
 fn connect_with_retry_waits_for_the_listener() {
-    let port = greentime_traci::free_port().unwrap();
+    // The listener binds only after 200 ms; until then connections are refused.
+    let (socket, port) = held_port();
     let mut child = Command::new("sleep").arg("30").spawn().unwrap();
     let server = thread::spawn(move || {
         thread::sleep(Duration::from_millis(200));
-        let listener = TcpListener::bind(("127.0.0.1", port)).unwrap();
+        socket.listen(1).unwrap();
+        let listener: TcpListener = socket.into();
         let (mut s, _) = listener.accept().unwrap();
         assert_eq!(read_message(&mut s).unwrap(), GET_VERSION_REQUEST);
         s.write_all(&GET_VERSION_REPLY).unwrap();
@@ -647,7 +661,7 @@ fn connect_with_retry_waits_for_the_listener() {
 
 #[test]
 fn connect_with_retry_notices_a_dead_child() {
-    let port = greentime_traci::free_port().unwrap();
+    let (_held, port) = held_port();
     let mut child = Command::new("true").spawn().unwrap();
     let err = connect_with_retry(port, &mut child, Duration::from_secs(10)).unwrap_err();
     assert!(

@@ -39,11 +39,21 @@ pub fn connect_with_retry(port: u16, child: &mut Child, timeout: Duration) -> Re
             return Err(TraciError::Timeout(timeout));
         }
         match TcpStream::connect_timeout(&addr, left.min(Duration::from_secs(1))) {
+            // With nothing listening yet, a loopback connect can be handed the target port as
+            // its own source port and open to itself (TCP simultaneous open): drop it and retry.
+            Ok(stream) if is_self_connected(&stream) => {
+                drop(stream);
+                thread::sleep(RETRY_INTERVAL.min(left))
+            }
             Ok(stream) => return Connection::from_stream(stream),
             Err(e) if is_retryable(&e) => thread::sleep(RETRY_INTERVAL.min(left)),
             Err(e) => return Err(TraciError::Io(e)),
         }
     }
+}
+
+fn is_self_connected(stream: &TcpStream) -> bool {
+    matches!((stream.local_addr(), stream.peer_addr()), (Ok(a), Ok(b)) if a == b)
 }
 
 fn is_retryable(e: &io::Error) -> bool {
