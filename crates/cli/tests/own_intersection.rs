@@ -43,7 +43,7 @@ fn the_suite_agrees_with_sumo_within_the_tolerances() {
         out.path().to_str().unwrap(),
     ]);
     assert_eq!(code, 0, "{stdout}\n{err}");
-    assert!(stdout.contains("40 of 40 checks pass"), "{stdout}");
+    assert!(stdout.contains("45 of 45 checks pass"), "{stdout}");
     for case in [
         "all-red",
         "cross-1lane",
@@ -52,6 +52,7 @@ fn the_suite_agrees_with_sumo_within_the_tolerances() {
         "five-leg",
         "heavy-vehicles",
         "permissive-left",
+        "permissive-shared",
         "t-junction",
     ] {
         assert!(
@@ -60,7 +61,7 @@ fn the_suite_agrees_with_sumo_within_the_tolerances() {
         );
     }
     let csv = std::fs::read_to_string(out.path().join("validation.csv")).unwrap();
-    assert_eq!(csv.lines().filter(|l| l.ends_with(",PASS")).count(), 40);
+    assert_eq!(csv.lines().filter(|l| l.ends_with(",PASS")).count(), 45);
 }
 
 #[test]
@@ -147,7 +148,7 @@ fn init_show_and_simulate_a_user_net_on_both_simulators() {
 }
 
 #[test]
-fn a_permissive_left_is_refused_natively_and_long_ids_run_on_sumo() {
+fn a_shared_lane_permissive_left_and_long_ids_run_on_both_backends() {
     let net = repo("tests/fixtures/long-ids/net.net.xml");
     let routes = repo("tests/fixtures/long-ids/demand.rou.xml");
     let tls = "cluster_junction_cut_from_a_city_scale_scenario_by_netconvert_000000001";
@@ -166,13 +167,13 @@ fn a_permissive_left_is_refused_natively_and_long_ids_run_on_sumo() {
         "--format",
         "json",
     ];
-    let (code, _, err) = greentime(&args);
-    assert_eq!(code, 2, "{err}");
+    // the east left (link 2) is `g` from a lane it shares with the through movement: the
+    // native engine models it (issue 13) and runs the net
+    let native = json(&args);
     assert!(
-        err.starts_with("error: the native engine does not model this scenario as SUMO would: permissive green (`g`) that must yield, from a lane shared with other movements: link 2 (E2C_1 > C2S_0)"),
-        "{err}"
+        native["throughput_veh"].as_f64().unwrap() > 100.0,
+        "{native}"
     );
-    assert!(err.contains("run it with `--backend sumo`"), "{err}");
     // SUMO runs it, with lane and detector ids over 64 bytes
     for controller in ["program", "gap-actuated"] {
         let mut a = args.to_vec();

@@ -4,7 +4,7 @@
 
 use greentime_scenario::{LaneId, Net};
 
-use crate::junction::{Pt, seg_len};
+use crate::junction::{DIVERGENCE_MIN_WIDTH_M, Pt, seg_len};
 use crate::right_of_way::{Conflict, ConflictKind, Link, NO_INTERSECTION_M};
 
 /// `MSLink`'s turn radius: the turn's length inside the junction over its change of heading.
@@ -146,12 +146,15 @@ fn width_factor(angle_deg: f64) -> f64 {
 }
 
 /// How the internal lane `lane` meets `foe` (`setRequestInformation`'s crossing points).
+/// `merging`: both lead onto the same lane and `lane` does not end at an internal junction;
+/// `foe_continues`: `foe` is the first part of a turn split at an internal junction.
 pub(crate) fn conflict(
     net: &Net,
     lane: LaneId,
     foe: LaneId,
     second_part: bool,
     merging: bool,
+    foe_continues: bool,
 ) -> Conflict {
     let (l, f) = (&net.lanes[lane], &net.lanes[foe]);
     let none = |kind| Conflict {
@@ -162,12 +165,25 @@ pub(crate) fn conflict(
         foe_behind_crossing_m: None,
         foe_size_m: 0.0,
     };
-    if merging && crossings_along(&l.shape, &f.shape).is_empty() {
-        // both end on the same lane: where they stop being apart (the merge case is left to
-        // the sibling logic's geometry, see docs/engine.md)
+    // SUMO's `contIntersect`: a foe that goes on into a second part and crosses this lane is
+    // a crossing, not a merge
+    if merging && (!foe_continues || crossings_along(&l.shape, &f.shape).is_empty()) {
+        let min_dist = DIVERGENCE_MIN_WIDTH_M.min(0.5 * (l.width_m + f.width_m));
+        let (l_end, f_end) = (l.shape[l.shape.len() - 1], f.shape[f.shape.len() - 1]);
+        if seg_len(l_end, f_end) >= min_dist {
+            return Conflict {
+                behind_crossing_m: 0.0,
+                ..none(ConflictKind::DummyMerge)
+            };
+        }
+        // where the two come within `min_dist` of each other, found from their ends backwards
+        let reversed = |p: &[Pt]| p.iter().rev().copied().collect::<Vec<Pt>>();
+        let (rl, rf) = (reversed(&l.shape), reversed(&f.shape));
+        let to_divergence =
+            crate::junction::dist_to_divergence(&rl, &rf, l.length_m, f.length_m, min_dist);
+        let geometry_factor = crate::junction::poly_len(&l.shape).max(0.1) / l.length_m;
         return Conflict {
-            behind_crossing_m: 0.0,
-            kind: ConflictKind::Merge,
+            behind_crossing_m: to_divergence / geometry_factor,
             ..none(ConflictKind::Merge)
         };
     }

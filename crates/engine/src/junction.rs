@@ -6,7 +6,7 @@
 use greentime_scenario::{LaneId, Net};
 
 /// SUMO's `DIVERGENCE_MIN_WIDTH`.
-const DIVERGENCE_MIN_WIDTH_M: f64 = 2.5;
+pub(crate) const DIVERGENCE_MIN_WIDTH_M: f64 = 2.5;
 
 /// A sibling internal lane of an internal lane `I` (both entered from the same incoming lane).
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -95,7 +95,7 @@ fn length_behind_divergence(poly: &[Pt], dist: &[f64], min_dist: f64) -> f64 {
 }
 
 /// `computeDistToDivergence` for two lanes from the same source.
-fn dist_to_divergence(l: &[Pt], s: &[Pt], l_len: f64, s_len: f64, min_dist: f64) -> f64 {
+pub(crate) fn dist_to_divergence(l: &[Pt], s: &[Pt], l_len: f64, s_len: f64, min_dist: f64) -> f64 {
     let (mut behind_s, mut behind_l) = (0.0, 0.0);
     let (l_end, s_end) = (*l.last().expect("shape"), *s.last().expect("shape"));
     if seg_len(l_end, s_end) > min_dist {
@@ -151,10 +151,50 @@ pub fn siblings(net: &Net) -> Vec<Vec<Sibling>> {
                         foe_diverged_at_m: net.lanes[j].length_m - lbc_ji,
                     });
                 }
+                if let Some((cont, to_i, to_cont)) = sibling_continuation(net, i, j) {
+                    out[i].push(to_cont);
+                    out[cont].push(to_i);
+                }
             }
         }
     }
     out
+}
+
+/// SUMO's `CONFLICT_SIBLING_CONTINUATION` (`MSLink::setRequestInformation` and
+/// `recheckSetRequestInformation`): when the sibling `s` of internal lane `l` is the first part of
+/// a turn split at an internal junction and the second part `c` starts within `minDist` of `l`,
+/// a vehicle on `c` may still overlap `l` (a left turner waiting just past the point where it left
+/// the through lane), so `l` and `c` are each other's same-source foes over the length the two
+/// paths can share. Returns `c` and the entries for `l`'s and `c`'s lists.
+fn sibling_continuation(net: &Net, l: LaneId, s: LaneId) -> Option<(LaneId, Sibling, Sibling)> {
+    let (a, b) = (&net.lanes[l], &net.lanes[s]);
+    let min_dist = DIVERGENCE_MIN_WIDTH_M.min(0.5 * (a.width_m + b.width_m));
+    if seg_len(a.shape[0], b.shape[0]) >= min_dist {
+        return None;
+    }
+    let cont = net.connections.iter().find(|c| c.from == s)?.via?;
+    let c = &net.lanes[cont];
+    if !c.internal || distance(&a.shape, c.shape[0]) >= min_dist {
+        return None;
+    }
+    let max_common_m = a.length_m.min(b.length_m + c.length_m);
+    let lbc_l = (a.length_m - max_common_m).max(0.0);
+    let to_divergence_m = a.length_m - lbc_l;
+    let lbc_c = c
+        .length_m
+        .min((b.length_m + c.length_m - to_divergence_m).max(0.0));
+    let for_l = Sibling {
+        lane: cont,
+        behind_divergence_m: lbc_l,
+        foe_diverged_at_m: c.length_m - lbc_c,
+    };
+    let for_c = Sibling {
+        lane: l,
+        behind_divergence_m: lbc_c,
+        foe_diverged_at_m: a.length_m - lbc_l,
+    };
+    Some((cont, for_c, for_l))
 }
 
 #[cfg(test)]

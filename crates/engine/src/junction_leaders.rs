@@ -268,6 +268,7 @@ impl Engine {
                 let in_the_way = ((!past && dist_to_crossing > 0.0)
                     || (same_target && dist_to_crossing > leader_back_dist - leader_len))
                     && entered
+                    && (c.kind != ConflictKind::DummyMerge || same_source)
                     && !foe_exit_link.at_internal_junction();
                 let approach = self.approaches[foe_exit]
                     .iter()

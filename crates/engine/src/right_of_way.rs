@@ -25,8 +25,11 @@ pub enum ConflictKind {
     Crossing,
     /// The shapes do not intersect: the foe never binds.
     NoIntersection,
-    /// Both end on the same lane and merge at its start.
+    /// Both end on the same lane and come together before its start: the conflict begins
+    /// where their shapes come within SUMO's `DIVERGENCE_MIN_WIDTH` of each other.
     Merge,
+    /// Both end on the same lane but apart (SUMO's `CONFLICT_DUMMY_MERGE`): met at the end.
+    DummyMerge,
     /// On the part of a split turn after its internal junction: every foe counts as met at
     /// the internal junction itself.
     AtInternalJunction,
@@ -272,12 +275,15 @@ impl RightOfWay {
                 .map(|&foe| {
                     let same_target =
                         exit[foe].is_some_and(|e| links[e].target == links[link].target);
+                    let foe_continues =
+                        exit[foe].is_some_and(|e| net.lanes[links[e].next].internal);
                     conflict(
                         net,
                         lane,
                         foe,
                         second_part,
                         same_target && !before_internal_junction,
+                        foe_continues,
                     )
                 })
                 .collect();

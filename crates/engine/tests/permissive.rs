@@ -3,7 +3,7 @@
 //! permissive one), dawdling and speed spread off: the left turners slow down to look for foes,
 //! enter the junction, wait at the internal junction while an oncoming vehicle is near or
 //! inside, and cross in a gap. Every vehicle-step of SUMO's `--fcd-output` must match to 1e-6.
-//! A permissive left in a lane shared with other movements is not modelled yet and refused.
+//! Lefts that share their lane with the through movement are tested the same way.
 
 mod common;
 
@@ -105,22 +105,129 @@ fn permissive_lefts_yield_as_in_sumo() {
     common::assert_rows_match(&sumo_rows, &native_rows, END_S);
 }
 
-/// A permissive left whose lane also carries the through and right movements (netconvert's
-/// default two-phase program on single-lane approaches) is refused, naming the shared lane.
+/// Single-lane approaches and netconvert's two-phase program: each left turn shares its lane
+/// with the through and right movements. The left turners wait inside the junction, just past
+/// the point where they leave the through lane, and hold up the vehicles behind them from the
+/// same lane (SUMO's same-source conflicts, with the second part of the split left turn);
+/// every vehicle-step must match SUMO's to 1e-6.
 #[test]
-fn a_permissive_left_in_a_shared_lane_is_refused() {
+fn shared_lane_lefts_hold_up_their_lane_as_in_sumo() {
+    let sumo = find_sumo(None).unwrap_or_else(|e| panic!("this test needs SUMO: {e}"));
+    let dir_fixture = |f: &str| {
+        Path::new(env!("CARGO_MANIFEST_DIR"))
+            .join("../../tests/fixtures/permissive-shared")
+            .join(f)
+    };
+    let (s, _) = Scenario::from_net(&dir_fixture("net.net.xml"), "C").unwrap();
+    let set = RouteSet::from_files(&[&dir_fixture("demand.rou.xml")], &s.net, 0).unwrap();
+    let real = set.realise(&s.net, 0, 0, END_S).unwrap();
+    let refusals = greentime_scenario::support::demand_refusals(&s, &set, &real);
+    assert!(refusals.is_empty(), "{refusals:?}");
+    let refusals = greentime_scenario::support::signal_refusals(&s);
+    assert!(refusals.is_empty(), "{refusals:?}");
+
     let dir = tempfile::tempdir().unwrap();
-    let edges = std::fs::read_to_string(fixture("net.edg.xml"))
-        .unwrap()
-        .replace("numLanes=\"2\"", "numLanes=\"1\"");
-    std::fs::write(dir.path().join("net.edg.xml"), edges).unwrap();
+    let routes = dir.path().join("routes.rou.xml");
+    std::fs::write(&routes, realisation_xml(&real)).unwrap();
+    let fcd_path = dir.path().join("fcd.xml");
+    let out = Command::new(&sumo)
+        .arg("-n")
+        .arg(dir_fixture("net.net.xml"))
+        .arg("-r")
+        .arg(&routes)
+        .args(["--end", &END_S.to_string()])
+        .arg("--fcd-output")
+        .arg(&fcd_path)
+        .args(["--precision", "10", "--no-step-log", "true"])
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let sumo_rows = common::sumo_rows(read_fcd(&fcd_path).unwrap());
+
+    let program = SignalProgram::program(&s.signal);
+    let state_at = |t: u32| program.state_at(t);
+    let mut engine = Engine::new(
+        &s,
+        Departures::Routes(real.clone()),
+        EngineConfig::default(),
+    );
+    let native_rows = common::native_rows(&s, &mut engine, 0, END_S, state_at);
+
+    // per approach (by the flows' first letter): its lane, its left turn's first internal lane
+    // (where a left turner waits) and the left's link index
+    let approach = |id: &str| match id.as_bytes()[0] {
+        b'n' => ("N2C_0", ":C_2_0", 2),
+        b'e' => ("E2C_0", ":C_5_0", 5),
+        b's' => ("S2C_0", ":C_8_0", 8),
+        _ => ("W2C_0", ":C_11_0", 11),
+    };
+    let is_left = |id: &str| id.as_bytes().get(1) == Some(&b'l');
+    let mut waiting_left: std::collections::HashSet<(u32, &str)> = Default::default();
+    for ((t, id), (lane, _, v)) in &sumo_rows {
+        if is_left(id) && lane == approach(id).1 && *v < 0.1 {
+            waiting_left.insert((*t, approach(id).0));
+        }
+    }
+    // a through or right vehicle standing on its approach lane while its approach has green,
+    // behind a left turner from the same lane that waits inside the junction
+    let held_up = sumo_rows
+        .iter()
+        .filter(|((t, id), (lane, _, v))| {
+            let (from, _, left_link) = approach(id);
+            !is_left(id)
+                && lane == from
+                && *v < 0.1
+                && state_at(*t).as_bytes()[left_link] == b'g'
+                && waiting_left.contains(&(*t, from))
+        })
+        .count();
+    assert!(
+        held_up >= 10,
+        "vehicles held up behind a waiting left turner: {held_up} vehicle-steps"
+    );
+    let waited_inside = waiting_left
+        .iter()
+        .filter(|(t, from)| {
+            let link = ["N2C_0", "E2C_0", "S2C_0", "W2C_0"]
+                .iter()
+                .position(|f| f == from)
+                .unwrap()
+                * 3
+                + 2;
+            state_at(*t).as_bytes()[link] == b'g'
+        })
+        .count();
+    assert!(
+        waited_inside >= 10,
+        "left turners waiting inside the junction on green: {waited_inside} steps"
+    );
+    common::assert_rows_match(&sumo_rows, &native_rows, END_S);
+}
+
+/// A permissive left in a net built without internal lanes has no internal junction to wait
+/// at, which the native engine does not model: refused, naming why.
+#[test]
+fn a_permissive_left_without_an_internal_junction_is_refused() {
+    let dir = tempfile::tempdir().unwrap();
+    let shared =
+        Path::new(env!("CARGO_MANIFEST_DIR")).join("../../tests/fixtures/permissive-shared");
     let netconvert = find_sumo(None).unwrap().with_file_name("netconvert");
     let out = Command::new(netconvert)
         .arg("-n")
-        .arg(fixture("net.nod.xml"))
+        .arg(shared.join("net.nod.xml"))
         .arg("-e")
-        .arg(dir.path().join("net.edg.xml"))
-        .args(["--no-turnarounds", "true", "-o"])
+        .arg(shared.join("net.edg.xml"))
+        .args([
+            "--no-turnarounds",
+            "true",
+            "--no-internal-links",
+            "true",
+            "-o",
+        ])
         .arg(dir.path().join("net.net.xml"))
         .output()
         .unwrap();
@@ -135,7 +242,7 @@ fn a_permissive_left_in_a_shared_lane_is_refused() {
     assert!(
         refusals[0]
             .feature
-            .contains("from a lane shared with other movements")
+            .contains("without an internal junction to wait at")
             && refusals[0].element.contains("link 2 (N2C_0 > C2E_0)"),
         "{refusals:?}"
     );

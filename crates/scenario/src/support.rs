@@ -94,7 +94,7 @@ pub fn signal_refusals(s: &Scenario) -> Vec<Refusal> {
                         foes.join(", ")
                     ),
                     fix: format!(
-                        "{USE_SUMO} (the native engine models a permissive turn that waits at its internal junction in a lane of its own; shared lanes come with issue 13), or give the turn a lane of its own or its own protected phase"
+                        "{USE_SUMO} (the native engine models a permissive turn that waits at its internal junction), or build the net with internal junctions (netconvert's default) or give the turn its own protected phase"
                     ),
                 });
             }
@@ -104,15 +104,13 @@ pub fn signal_refusals(s: &Scenario) -> Vec<Refusal> {
 }
 
 /// Why the native engine cannot yet yield on traffic-light link `ix` as SUMO does (`None`
-/// when it can: a turn that enters the junction and waits at its internal junction, `cont`,
-/// from a lane with no other movement).
+/// when it can: a turn that enters the junction and waits at its internal junction, `cont`).
 fn unmodelled_yield(s: &Scenario, ix: usize) -> Option<&'static str> {
     let net = &s.net;
     let conn = net.connections.iter().position(|c| {
         c.tl.as_ref()
             .is_some_and(|(t, i)| *t == s.traffic_light && *i == ix)
     })?;
-    let from = net.connections[conn].from;
     let cont = net.junctions.iter().any(|j| {
         j.links
             .iter()
@@ -121,9 +119,6 @@ fn unmodelled_yield(s: &Scenario, ix: usize) -> Option<&'static str> {
     });
     if !cont {
         return Some("without an internal junction to wait at");
-    }
-    if net.connections.iter().filter(|c| c.from == from).count() > 1 {
-        return Some("from a lane shared with other movements");
     }
     None
 }

@@ -6,7 +6,7 @@ use std::path::{Path, PathBuf};
 
 use greentime_scenario::Scenario;
 use greentime_scenario::routes::RouteSet;
-use greentime_scenario::support::{Refusal, demand_refusals, refusal_message, signal_refusals};
+use greentime_scenario::support::{Refusal, demand_refusals, signal_refusals};
 
 fn repo(p: &str) -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR")).join("../..").join(p)
@@ -41,9 +41,10 @@ fn the_suite_t_junction_runs_natively() {
 }
 
 #[test]
-fn a_permissive_left_that_must_yield_is_refused() {
+fn a_permissive_left_from_a_shared_lane_is_not_refused() {
     // netconvert's own program for this layout: the east left (link 2) is `g` while the
-    // westbound through and right (links 5-7) are green
+    // westbound through and right (links 5-7) are green; its lane also carries the through
+    // movement, and it waits at an internal junction, which the native engine models
     let s = Scenario::from_net(
         &repo("tests/fixtures/long-ids/net.net.xml"),
         "cluster_junction_cut_from_a_city_scale_scenario_by_netconvert_000000001",
@@ -51,24 +52,7 @@ fn a_permissive_left_that_must_yield_is_refused() {
     .unwrap()
     .0;
     let r = signal_refusals(&s);
-    assert_eq!(r.len(), 1, "{r:?}");
-    // its lane also carries the through movement: not modelled yet
-    assert_eq!(
-        r[0].feature,
-        "permissive green (`g`) that must yield, from a lane shared with other movements"
-    );
-    assert!(
-        r[0].element.starts_with("link 2 (E2C_1 > C2S_0) in phase `phase 0` (state \"GGgrrGGG\") yields to link 5 (approach_from_the_west_into_the_cluster_junction_cut_from_the_city_000001_0 > C2S_0), link 6"),
-        "{}",
-        r[0].element
-    );
-    assert!(
-        r[0].fix.starts_with("run it with `--backend sumo`"),
-        "{}",
-        r[0].fix
-    );
-    let m = refusal_message(&r);
-    assert!(m.starts_with("the native engine does not model this scenario as SUMO would: permissive green (`g`) that must yield, from a lane shared with other movements: link 2"), "{m}");
+    assert!(r.is_empty(), "{r:?}");
 }
 
 #[test]
