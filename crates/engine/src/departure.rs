@@ -133,11 +133,7 @@ impl Engine {
                     let paths: Vec<Option<u32>> = lanes
                         .iter()
                         .map(|&l| {
-                            let path = if key.len() >= 2 {
-                                net.lane_path(l, &key[1])?
-                            } else {
-                                vec![l]
-                            };
+                            let path = net.route_lane_path(l, &key)?;
                             Some(self.path_id(&mut path_ids, scenario, &path))
                         })
                         .collect();

@@ -240,7 +240,13 @@ impl Engine {
             yield_margin_m: 0.0,
         };
         let permissive = greentime_scenario::support::yielding_greens(scenario);
-        if !permissive.is_empty() {
+        // a minor link at an unsignalised junction on the way (a priority junction's `m`)
+        let net = &scenario.net;
+        let unsignalised_minor = net
+            .connections
+            .iter()
+            .any(|c| c.tl.is_none() && !net.lanes[c.from].internal && !c.state.starts_with('M'));
+        if !permissive.is_empty() || unsignalised_minor {
             let tl: Vec<usize> = permissive.iter().map(|&(_, ix)| ix).collect();
             let row = RightOfWay::new(&scenario.net, &tl);
             engine.approaches = vec![Vec::new(); row.links.len()];

@@ -53,8 +53,8 @@ impl Engine {
         self.entry_lanes.dedup();
     }
 
-    /// The id of the path `lanes`, registered on first sight with the traffic-light link at its
-    /// first junction (none for a path of one lane).
+    /// The id of the path `lanes`, registered on first sight with the controlled traffic light's
+    /// link on it (none for a path that does not cross the light).
     pub(crate) fn path_id(
         &mut self,
         path_ids: &mut HashMap<Vec<LaneId>, u32>,
@@ -62,15 +62,16 @@ impl Engine {
         lanes: &[LaneId],
     ) -> u32 {
         *path_ids.entry(lanes.to_vec()).or_insert_with(|| {
-            let signal = lanes.get(1).and_then(|&second| {
+            // the controlled light's link on the path (the first one: a path crosses it once)
+            let signal = lanes.windows(2).enumerate().find_map(|(at, w)| {
                 scenario
                     .net
                     .connections
                     .iter()
-                    .find(|c| c.from == lanes[0] && c.via.unwrap_or(c.to) == second)
+                    .find(|c| c.from == w[0] && c.via.unwrap_or(c.to) == w[1])
                     .and_then(|c| c.tl.as_ref())
                     .filter(|(tl, _)| *tl == scenario.traffic_light)
-                    .map(|(_, ix)| (0, *ix))
+                    .map(|(_, ix)| (at, *ix))
             });
             let links = self.right_of_way.as_ref().map_or_else(Vec::new, |row| {
                 lanes

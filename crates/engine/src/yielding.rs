@@ -262,6 +262,12 @@ impl Engine {
         if arrival_ms - arrival_ms % 1000 == a.arrival_ms - a.arrival_ms % 1000 {
             return a.arrival_ms;
         }
+        // the ego's actual arrival falls on a simulation step
+        let arrival_ms = if arrival_ms % 1000 > 0 {
+            arrival_ms - arrival_ms % 1000 + 1000
+        } else {
+            arrival_ms
+        };
         let m = a.decel_mps2 * impatience;
         let dt = (a.arrival_ms - arrival_ms) as f64 / 1000.0;
         let d = dt * m;

@@ -412,6 +412,31 @@ impl Net {
         Some(path)
     }
 
+    /// The lanes a vehicle drives from `from` (a normal lane of `edges[0]`) along the route
+    /// `edges` without changing lanes: [`Net::lane_path`] from each edge into the next, each
+    /// continuing from the lane the last one ended on. `None` when some lane on the way has no
+    /// connection into the next edge, or (after the first edge) more than one: there the lane a
+    /// vehicle takes is SUMO's lane-changing model's choice.
+    pub fn route_lane_path(&self, from: LaneId, edges: &[String]) -> Option<Vec<LaneId>> {
+        let mut path = vec![from];
+        for (k, edge) in edges.iter().enumerate().skip(1) {
+            let last = *path.last().expect("non-empty");
+            if k > 1
+                && self
+                    .connections
+                    .iter()
+                    .filter(|c| c.from == last && self.lanes[c.to].edge == *edge)
+                    .count()
+                    != 1
+            {
+                return None;
+            }
+            let step = self.lane_path(last, edge)?;
+            path.extend_from_slice(&step[1..]);
+        }
+        Some(path)
+    }
+
     /// The traffic-light connection leaving `from` towards `to_edge`, if signalised.
     pub fn link_index(&self, from: LaneId, to_edge: &str, tl: &str) -> Option<usize> {
         self.connections

@@ -123,6 +123,46 @@ fn unmodelled_yield(s: &Scenario, ix: usize) -> Option<&'static str> {
     None
 }
 
+/// Why the native engine cannot drive `edges` (`None` when it can): an edge or a connection
+/// between two edges missing, or a junction on the way that is neither the controlled light nor
+/// a priority junction (`M`/`m` links), such as another traffic light, right-before-left
+/// (`=`), stop signs (`s`, `w`) or a zipper (`Z`).
+fn unmodelled_route(s: &Scenario, edges: &[String]) -> Option<String> {
+    let net = &s.net;
+    if net.edge(&edges[0]).is_none() {
+        return Some(format!("edge `{}` is not in the net", edges[0]));
+    }
+    for w in edges.windows(2) {
+        let Some(edge) = net.edge(&w[0]) else {
+            return Some(format!("edge `{}` is not in the net", w[0]));
+        };
+        let c = net
+            .connections
+            .iter()
+            .find(|c| edge.lanes.contains(&c.from) && net.lanes[c.to].edge == w[1]);
+        let Some(c) = c else {
+            return Some(format!("no lane of `{}` leads to `{}`", w[0], w[1]));
+        };
+        match &c.tl {
+            Some((t, _)) if *t != s.traffic_light => {
+                return Some(format!(
+                    "it crosses traffic light `{t}` (from `{}` to `{}`); the native engine runs one light's program",
+                    w[0], w[1]
+                ));
+            }
+            Some(_) => {}
+            None if c.state != "M" && c.state != "m" => {
+                return Some(format!(
+                    "the link from `{}` to `{}` has state `{}`, a junction rule the native engine does not model",
+                    w[0], w[1], c.state
+                ));
+            }
+            None => {}
+        }
+    }
+    None
+}
+
 /// The permissive greens of `state`: each `g` link that yields to a link green at the same
 /// time, with those links.
 fn yielding_in(s: &Scenario, state: &str) -> Vec<(usize, Vec<usize>)> {
@@ -211,17 +251,14 @@ pub fn demand_refusals(
         }
         let route = d.edges.join(" ");
         let e0 = &d.edges[0];
-        let through = d.edges.len() == 2 && incoming.contains(&e0.as_str());
-        let local = d.edges.len() == 1
-            && (incoming.contains(&e0.as_str()) || outgoing.contains(&e0.as_str()));
-        if !(through || local) {
+        let through = d.edges.len() >= 2;
+        if let Some(why) = unmodelled_route(s, &d.edges) {
             out.push(Refusal {
-                feature: "routes over edges the native engine does not simulate".into(),
-                element: format!(
-                    "vehicle `{}` drives `{route}`; the native engine simulates one edge into traffic light `{tl}` and one out of it",
-                    d.id
+                feature: "routes over junctions the native engine does not model".into(),
+                element: format!("vehicle `{}` drives `{route}`: {why}", d.id),
+                fix: format!(
+                    "{USE_SUMO}; the native engine drives routes through the controlled light `{tl}` and through priority junctions (links `M` and `m`)"
                 ),
-                fix: format!("{USE_SUMO} (approach networks come with issue 8)"),
             });
             continue;
         }
@@ -237,7 +274,7 @@ pub fn demand_refusals(
         }
         let Some(edge) = net.edge(e0) else { continue };
         let vclass = &real.types[d.vtype].vclass;
-        let leads = |l: usize| net.lane_path(l, &d.edges[1]).is_some();
+        let leads = |l: usize| net.route_lane_path(l, &d.edges).is_some();
         let allowed: Vec<usize> = edge
             .lanes
             .iter()
@@ -280,6 +317,30 @@ pub fn demand_refusals(
                 .find(|(k, _)| k == key)
                 .is_none_or(|(_, v)| v.trim().parse::<f64>().ok() != Some(0.0))
         };
+        // and on the edges after the first, wherever several lanes lead on along the route
+        let later = (1..d.edges.len().saturating_sub(1)).find_map(|k| {
+            let edge = net.edge(&d.edges[k])?;
+            let on = edge
+                .lanes
+                .iter()
+                .filter(|&&l| net.route_lane_path(l, &d.edges[k..]).is_some())
+                .count();
+            (on > 1).then_some((on, &d.edges[k], &d.edges[k + 1]))
+        });
+        if let Some((on, edge, next)) = later
+            && (free_to_change("lcSpeedGain") || free_to_change("lcKeepRight"))
+        {
+            out.push(Refusal {
+                feature: "lane changes for speed gain and to keep right (SUMO's LC2013)".into(),
+                element: format!(
+                    "vehicle `{}` of type `{}` on `{route}`: {on} lanes of `{edge}` lead to `{next}`, and SUMO changes between them",
+                    d.id, real.types[d.vtype].id
+                ),
+                fix: format!(
+                    "{USE_SUMO} (lane changing comes with issue 8), or keep vehicles on their lane in SUMO too: lcSpeedGain=\"0\" lcKeepRight=\"0\" in the vType"
+                ),
+            });
+        }
         if leading > 1 && (free_to_change("lcSpeedGain") || free_to_change("lcKeepRight")) {
             out.push(Refusal {
                 feature: "lane changes for speed gain and to keep right (SUMO's LC2013)".into(),
@@ -296,8 +357,8 @@ pub fn demand_refusals(
             out.push(Refusal {
                 feature: "lane changes a route needs".into(),
                 element: format!(
-                    "vehicle `{}` (departLane=\"{}\") may start on lane `{}`, which does not lead to `{}`",
-                    d.id, d.lane, net.lanes[l].id, d.edges[1]
+                    "vehicle `{}` (departLane=\"{}\") may start on lane `{}`, which does not lead along `{route}` without a lane change",
+                    d.id, d.lane, net.lanes[l].id
                 ),
                 fix: format!(
                     "{USE_SUMO} (lane changing comes with issue 8), or depart on a lane that leads to the next edge (departLane=\"best\")"

@@ -65,7 +65,7 @@ fn a_lane_change_the_route_needs_is_refused() {
     assert_eq!(r[0].feature, "lane changes a route needs");
     assert_eq!(
         r[0].element,
-        "vehicle `left0` (departLane=\"0\") may start on lane `E2C_0`, which does not lead to `C2S`"
+        "vehicle `left0` (departLane=\"0\") may start on lane `E2C_0`, which does not lead along `E2C C2S` without a lane change"
     );
     assert!(r[0].fix.contains("departLane=\"best\""), "{}", r[0].fix);
     // departLane="free" may pick that lane too; "best" picks a lane that leads on
@@ -104,11 +104,11 @@ fn routes_beyond_the_light_types_and_elements_are_refused() {
     ));
     assert_eq!(
         r[0].feature,
-        "routes over edges the native engine does not simulate"
+        "routes over junctions the native engine does not model"
     );
     assert_eq!(
         r[0].element,
-        "vehicle `long` drives `W2C C2E E2C`; the native engine simulates one edge into traffic light `C` and one out of it"
+        "vehicle `long` drives `W2C C2E E2C`: no lane of `C2E` leads to `E2C`"
     );
     let r = refusals(
         r#"<routes><vType id="idm" carFollowModel="IDM" lcSpeedGain="0" lcKeepRight="0"/><vehicle id="v" type="idm" depart="0"><route edges="S2C C2E"/></vehicle></routes>"#,
@@ -179,4 +179,17 @@ fn signal_letters_the_native_engine_does_not_model_are_refused() {
     );
     // the study's plan has none
     assert!(signal_refusals(&Scenario::default_scenario()).is_empty());
+}
+
+#[test]
+fn routes_through_a_priority_junction_before_the_light_are_not_refused() {
+    // issue 13's approach networks: a minor road joins at priority junction P, 200 m before C
+    let (s, _) =
+        Scenario::from_net(&repo("tests/fixtures/priority-approach/net.net.xml"), "C").unwrap();
+    let path = repo("tests/fixtures/priority-approach/demand.rou.xml");
+    let set = RouteSet::from_files(&[&path], &s.net, 0).unwrap();
+    let real = set.realise(&s.net, 0, 0, 600).unwrap();
+    let r = demand_refusals(&s, &set, &real);
+    assert!(r.is_empty(), "{r:?}");
+    assert!(real.departures.iter().any(|d| d.edges.len() == 3));
 }
