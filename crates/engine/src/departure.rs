@@ -16,16 +16,16 @@ use rand_distr::{Distribution, Normal};
 use crate::emissions::Emitter;
 use crate::engine::{Engine, TypeData};
 use crate::krauss::{HALTING_SPEED_MPS, Krauss, MinMax2, POSITION_EPS, brake_gap, v_stop};
-use crate::vehicle::{Vehicle, leave_at};
+use crate::vehicle::{NEVER_LEAVES_M, Vehicle, leave_at};
 
 /// The lanes a route can start on and the lane path from each.
 #[derive(Debug, Clone)]
 pub(crate) struct RouteLanes {
     /// The first edge's lanes, rightmost first.
-    lanes: Vec<LaneId>,
+    pub(crate) lanes: Vec<LaneId>,
     /// For each of `lanes`, the engine path a vehicle starting there drives (`None` when the
-    /// lane does not lead to the route's next edge).
-    paths: Vec<Option<u32>>,
+    /// lane does not lead to the route's next edge: with lane changes on, a dead-end path).
+    pub(crate) paths: Vec<Option<u32>>,
     /// Whether the route has a next edge.
     continues: bool,
     /// Bit `k`: lane `k` leads to the route's next edge.
@@ -50,7 +50,7 @@ pub(crate) struct RoutePending {
 /// The route files' vehicles not yet in the network.
 #[derive(Debug, Clone, Default)]
 pub(crate) struct RouteDepartures {
-    routes: Vec<RouteLanes>,
+    pub(crate) routes: Vec<RouteLanes>,
     /// Not yet due, in SUMO's order.
     upcoming: VecDeque<RoutePending>,
     /// Due but not inserted (tried first each step, in order).
@@ -216,6 +216,9 @@ impl Engine {
                 }
                 match self.try_insert(&p, lane, path) {
                     Some(v) => {
+                        if let Some(lc) = self.lane_changing.as_deref_mut() {
+                            lc.entered(v.name, p.route);
+                        }
                         departed += 1;
                         halting += u32::from(v.speed_mps < HALTING_SPEED_MPS);
                         let l = &mut self.lanes[lane];
@@ -489,11 +492,16 @@ impl Engine {
             seen += next.length_m;
         }
         let last_lane = lanes.len() == 1;
+        let leave_at_m = if self.paths[path as usize].dead_end {
+            NEVER_LEAVES_M
+        } else {
+            leave_at(len, last_lane)
+        };
         let mut v = Vehicle {
             path,
             vt: p.vt,
             idx: 0,
-            leave_at_m: leave_at(len, last_lane),
+            leave_at_m,
             pos_m: pos,
             speed_mps: speed,
             speed_factor: p.speed_factor,

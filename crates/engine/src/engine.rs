@@ -182,6 +182,8 @@ pub struct Engine {
     /// for the links past the first to be left out of its plan: what the junction's lanes,
     /// crossings and the longest vehicle can take off a gap, m.
     pub(crate) yield_margin_m: f64,
+    /// Lane changing, when switched on ([`Engine::enable_lane_changes`]).
+    pub(crate) lane_changing: Option<Box<crate::lane_change::LaneChanging>>,
 }
 
 impl Engine {
@@ -238,6 +240,7 @@ impl Engine {
             approaches: Vec::new(),
             entry_times: Default::default(),
             yield_margin_m: 0.0,
+            lane_changing: None,
         };
         let permissive = greentime_scenario::support::yielding_greens(scenario);
         // a minor link at an unsignalised junction on the way (a priority junction's `m`)
@@ -286,6 +289,9 @@ impl Engine {
             self.yield_at_links();
         }
         let moved = self.move_all();
+        if self.lane_changing.is_some() {
+            self.change_lanes();
+        }
         self.generate(self.time_s);
         let (departed, inserted_halting) = if self.routes.is_some() {
             self.insert_routes()

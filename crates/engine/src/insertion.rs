@@ -83,6 +83,7 @@ impl Engine {
                 lanes: lanes.to_vec(),
                 signal,
                 links,
+                dead_end: false,
             });
             (self.paths.len() - 1) as u32
         })

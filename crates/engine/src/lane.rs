@@ -116,6 +116,13 @@ impl LaneQueue {
         }
         self.buf.push(v);
     }
+    /// A queue of `vehicles`, front first.
+    pub(crate) fn from_vec(vehicles: Vec<Vehicle>) -> LaneQueue {
+        LaneQueue {
+            buf: vehicles,
+            head: 0,
+        }
+    }
     /// Inserts at position `at` from the front.
     pub(crate) fn insert(&mut self, at: usize, v: Vehicle) {
         self.buf.insert(self.head + at, v);

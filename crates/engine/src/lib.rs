@@ -39,6 +39,7 @@ pub mod junction;
 mod junction_leaders;
 pub mod krauss;
 mod lane;
+mod lane_change;
 mod movement;
 mod plan;
 mod readings;

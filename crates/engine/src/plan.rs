@@ -287,6 +287,10 @@ impl Engine {
         }
         let mut i = me.idx as usize;
         if i + 1 == path.lanes.len() {
+            if path.dead_end {
+                // the route goes on only from another lane: stop at this one's end
+                v_pos = v_pos.min2(t.stop_speed(seen, v));
+            }
             return v_pos; // on the last lane: nothing lies ahead but the route's end
         }
         // distance to the stop line when the signal link ahead was passed open (for the floor below)

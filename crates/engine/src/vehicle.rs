@@ -14,6 +14,9 @@ pub(crate) struct Path {
     pub(crate) signal: Option<(usize, usize)>,
     /// With yielding links: the link from each lane to the next (one fewer than `lanes`).
     pub(crate) links: Vec<crate::right_of_way::LinkId>,
+    /// The path ends on a lane from which the route goes on only after a lane change
+    /// (`crate::lane_change`): a vehicle on it never arrives at its end, it stops there.
+    pub(crate) dead_end: bool,
 }
 
 /// A vehicle waiting to be inserted: the draws made at its departure, kept until it enters.
@@ -50,6 +53,9 @@ pub(crate) struct Vehicle {
     /// writes it while it reads the whole network).
     pub(crate) v_plan: Cell<f64>,
 }
+
+/// [`Vehicle::leave_at_m`] on the last lane of a [`Path`] that is a dead end: never.
+pub(crate) const NEVER_LEAVES_M: f64 = f64::INFINITY;
 
 /// See [`Vehicle::leave_at_m`].
 #[inline]

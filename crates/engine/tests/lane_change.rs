@@ -1,0 +1,89 @@
+//! Lane changing (issue 13, part 2, in progress): SUMO's LC2013 as driven by `MSLaneChanger`,
+//! with instantaneous changes. Lone vehicles on a two-lane approach whose lanes lead to
+//! different edges, each departing on the lane that does not lead to its next edge: LC2013's
+//! urgent strategic rule moves them to the lane that does once the distance left falls below
+//! the look-ahead distance (to the right: 10 s at the look-ahead speed plus two vehicle
+//! lengths with gaps; to the left twice the time). Native engine vs `sumo`, dawdling and speed
+//! spread off: every vehicle-step of SUMO's `--fcd-output` must match to 1e-6.
+
+mod common;
+
+use std::path::{Path, PathBuf};
+use std::process::Command;
+
+use greentime_engine::{Departures, Engine, EngineConfig};
+use greentime_scenario::Scenario;
+use greentime_scenario::routes::RouteSet;
+use greentime_sumo::{SignalProgram, find_sumo, read_fcd, realisation_xml};
+
+const END_S: u32 = 250;
+
+fn fixture(f: &str) -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("../../tests/fixtures/lane-change")
+        .join(f)
+}
+
+#[test]
+fn lone_vehicles_change_strategically_into_their_turn_lane_as_in_sumo() {
+    let sumo = find_sumo(None).unwrap_or_else(|e| panic!("this test needs SUMO: {e}"));
+    let (s, _) = Scenario::from_net(&fixture("net.net.xml"), "J").unwrap();
+    let set = RouteSet::from_files(&[&fixture("demand.rou.xml")], &s.net, 0).unwrap();
+    let real = set.realise(&s.net, 0, 0, END_S).unwrap();
+    // the native engine refuses these routes (lane changes are not all modelled yet); the
+    // test switches lane changing on by hand
+    let refusals = greentime_scenario::support::signal_refusals(&s);
+    assert!(refusals.is_empty(), "{refusals:?}");
+
+    let dir = tempfile::tempdir().unwrap();
+    let routes = dir.path().join("routes.rou.xml");
+    std::fs::write(&routes, realisation_xml(&real)).unwrap();
+    let fcd_path = dir.path().join("fcd.xml");
+    let out = Command::new(&sumo)
+        .arg("-n")
+        .arg(fixture("net.net.xml"))
+        .arg("-r")
+        .arg(&routes)
+        .args(["--end", &END_S.to_string()])
+        .arg("--fcd-output")
+        .arg(&fcd_path)
+        .args(["--precision", "10", "--no-step-log", "true"])
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let sumo_rows = common::sumo_rows(read_fcd(&fcd_path).unwrap());
+
+    let program = SignalProgram::program(&s.signal);
+    let state_at = |t: u32| program.state_at(t);
+    let mut engine = Engine::new(
+        &s,
+        Departures::Routes(real.clone()),
+        EngineConfig::default(),
+    );
+    engine.enable_lane_changes();
+    let native_rows = common::native_rows(&s, &mut engine, 0, END_S, state_at);
+    common::print_debug_vehicles(&sumo_rows, &native_rows, 0, END_S, state_at, |id| {
+        let d = real.departures.iter().find(|d| d.id == id);
+        format!("{:?}", d.map(|d| (d.depart_ms, d.lane, d.pos, d.speed)))
+    });
+
+    // the situation the test claims, in SUMO's own trajectories: each vehicle starts on the
+    // lane that does not lead on and drives on the one that does
+    let lanes_of = |id: &str| {
+        let mut seen: Vec<(u32, String)> = sumo_rows
+            .iter()
+            .filter(|((_, v), _)| v == id)
+            .map(|((t, _), (l, _, _))| (*t, l.clone()))
+            .collect();
+        seen.sort();
+        seen.dedup_by(|a, b| a.1 == b.1);
+        seen.into_iter().map(|(_, l)| l).take(2).collect::<Vec<_>>()
+    };
+    assert_eq!(lanes_of("right"), ["AJ_1", "AJ_0"]);
+    assert_eq!(lanes_of("left"), ["AJ_0", "AJ_1"]);
+    common::assert_rows_match(&sumo_rows, &native_rows, END_S);
+}
