@@ -94,7 +94,9 @@ impl Engine {
                     t.mass_kg,
                     t.front_area_m2,
                 );
-                TypeData::new(t.params, emitter, &t.vclass)
+                let mut data = TypeData::new(t.params, emitter, &t.vclass);
+                data.lc = crate::lane_change::Lc2013::from_attributes(&t.attributes);
+                data
             })
             .collect();
         let used: Vec<u32> = {
@@ -217,7 +219,7 @@ impl Engine {
                 match self.try_insert(&p, lane, path) {
                     Some(v) => {
                         if let Some(lc) = self.lane_changing.as_deref_mut() {
-                            lc.entered(v.name, p.route);
+                            lc.entered(v.name, p.route, v.speed_mps);
                         }
                         departed += 1;
                         halting += u32::from(v.speed_mps < HALTING_SPEED_MPS);

@@ -85,6 +85,8 @@ pub(crate) struct TypeData {
     pub(crate) half_inv_apparent: f64,
     /// SUMO vehicle class (for lane permissions).
     pub(crate) vclass: String,
+    /// LC2013's parameters (`crate::lane_change`).
+    pub(crate) lc: crate::lane_change::Lc2013,
 }
 
 impl TypeData {
@@ -96,6 +98,7 @@ impl TypeData {
             standing_mg_per_s: emitter.rates_mg_per_s(0.0, 0.0),
             half_inv_apparent: 0.5 / params.apparent_decel_mps2,
             vclass: vclass.to_string(),
+            lc: crate::lane_change::Lc2013::default(),
         }
     }
 }

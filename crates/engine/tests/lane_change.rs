@@ -1,10 +1,7 @@
 //! Lane changing (issue 13, part 2, in progress): SUMO's LC2013 as driven by `MSLaneChanger`,
-//! with instantaneous changes. Lone vehicles on a two-lane approach whose lanes lead to
-//! different edges, each departing on the lane that does not lead to its next edge: LC2013's
-//! urgent strategic rule moves them to the lane that does once the distance left falls below
-//! the look-ahead distance (to the right: 10 s at the look-ahead speed plus two vehicle
-//! lengths with gaps; to the left twice the time). Native engine vs `sumo`, dawdling and speed
-//! spread off: every vehicle-step of SUMO's `--fcd-output` must match to 1e-6.
+//! with instantaneous changes, on two-lane approaches to a light. Native engine vs `sumo`,
+//! dawdling and speed spread off: every vehicle-step of SUMO's `--fcd-output` must match to
+//! 1e-6, and each test asserts, in SUMO's own trajectories, that the changes it is about occur.
 
 mod common;
 
@@ -18,14 +15,18 @@ use greentime_sumo::{SignalProgram, find_sumo, read_fcd, realisation_xml};
 
 const END_S: u32 = 250;
 
-fn fixture(f: &str) -> PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR"))
-        .join("../../tests/fixtures/lane-change")
-        .join(f)
-}
+type Rows = std::collections::HashMap<(u32, String), (String, f64, f64)>;
 
-#[test]
-fn lone_vehicles_change_strategically_into_their_turn_lane_as_in_sumo() {
+/// Runs `tests/fixtures/<case>` on `sumo` and natively with lane changing on; asserts that
+/// every vehicle-step agrees and returns SUMO's rows.
+fn run_both(case: &str) -> Rows {
+    let fixture = |f: &str| -> PathBuf {
+        Path::new(env!("CARGO_MANIFEST_DIR"))
+            .join("../../tests/fixtures")
+            .join(case)
+            .join(f)
+    };
+
     let sumo = find_sumo(None).unwrap_or_else(|e| panic!("this test needs SUMO: {e}"));
     let (s, _) = Scenario::from_net(&fixture("net.net.xml"), "J").unwrap();
     let set = RouteSet::from_files(&[&fixture("demand.rou.xml")], &s.net, 0).unwrap();
@@ -71,19 +72,47 @@ fn lone_vehicles_change_strategically_into_their_turn_lane_as_in_sumo() {
         format!("{:?}", d.map(|d| (d.depart_ms, d.lane, d.pos, d.speed)))
     });
 
-    // the situation the test claims, in SUMO's own trajectories: each vehicle starts on the
-    // lane that does not lead on and drives on the one that does
-    let lanes_of = |id: &str| {
-        let mut seen: Vec<(u32, String)> = sumo_rows
-            .iter()
-            .filter(|((_, v), _)| v == id)
-            .map(|((t, _), (l, _, _))| (*t, l.clone()))
-            .collect();
-        seen.sort();
-        seen.dedup_by(|a, b| a.1 == b.1);
-        seen.into_iter().map(|(_, l)| l).take(2).collect::<Vec<_>>()
-    };
-    assert_eq!(lanes_of("right"), ["AJ_1", "AJ_0"]);
-    assert_eq!(lanes_of("left"), ["AJ_0", "AJ_1"]);
     common::assert_rows_match(&sumo_rows, &native_rows, END_S);
+    sumo_rows
+}
+
+/// The first two lanes `id` drives on, in SUMO's rows.
+fn lanes_of(rows: &Rows, id: &str, n: usize) -> Vec<String> {
+    let mut seen: Vec<(u32, String)> = rows
+        .iter()
+        .filter(|((_, v), _)| v == id)
+        .map(|((t, _), (l, _, _))| (*t, l.clone()))
+        .collect();
+    seen.sort();
+    seen.dedup_by(|a, b| a.1 == b.1);
+    seen.into_iter().map(|(_, l)| l).take(n).collect()
+}
+
+/// Strategic changes (speed gain, keep right and cooperation off): vehicles that depart on the
+/// lane that does not lead to their next edge change into the one that does once the distance
+/// left falls below LC2013's look-ahead distance (to the right 10 s at the look-ahead speed plus
+/// two vehicle lengths with gaps; to the left twice the time), less the occupation of the lanes
+/// ahead; vehicles ahead and behind on the target lane are far enough not to block.
+#[test]
+fn vehicles_change_strategically_into_their_turn_lane_as_in_sumo() {
+    let rows = run_both("lane-change");
+    assert_eq!(lanes_of(&rows, "right", 2), ["AJ_1", "AJ_0"]);
+    assert_eq!(lanes_of(&rows, "left", 2), ["AJ_0", "AJ_1"]);
+    assert_eq!(lanes_of(&rows, "stay", 1), ["AJ_1"]);
+}
+
+/// SUMO's default parameters on an approach whose two lanes both lead on: a vehicle on the left
+/// lane keeps right; a fast vehicle behind a slow one on the right lane passes it on the left
+/// for speed gain and keeps right again once past it.
+#[test]
+fn vehicles_keep_right_and_pass_for_speed_gain_as_in_sumo() {
+    let rows = run_both("lane-change-free");
+    assert_eq!(lanes_of(&rows, "kr", 2), ["AJ_1", "AJ_0"]);
+    assert_eq!(lanes_of(&rows, "fast", 3), ["AJ_0", "AJ_1", "AJ_0"]);
+    assert_eq!(lanes_of(&rows, "slow", 1), ["AJ_0"]);
+    assert!(
+        !rows
+            .iter()
+            .any(|((_, v), (l, _, _))| v == "slow" && l == "AJ_1")
+    );
 }
