@@ -292,7 +292,8 @@ impl Engine {
             self.yield_at_links();
         }
         let moved = self.move_all();
-        if self.lane_changing.is_some() {
+        if let Some(lc) = self.lane_changing.as_deref_mut() {
+            lc.prepare_step();
             self.change_lanes();
         }
         self.generate(self.time_s);

@@ -151,6 +151,9 @@ pub trait Krauss {
     /// `finalizeSpeed` + Krauss dawdling: from the safe upper bound `v_pos` to the next speed.
     /// `r` is a uniform draw in [0, 1).
     fn finalize(&self, v: f64, v_pos: f64, r: f64) -> f64;
+    /// [`Krauss::finalize`] before the snap to a standstill, as (the lowest next speed, the
+    /// dawdled speed, the highest), for lane changing's speed advices to act on.
+    fn finalize_parts(&self, v: f64, v_pos: f64, r: f64) -> (f64, f64, f64);
 }
 
 impl Krauss for VehicleType {
@@ -229,6 +232,17 @@ impl Krauss for VehicleType {
             b,
             self.tau_s,
         )
+    }
+
+    #[inline]
+    fn finalize_parts(&self, v: f64, v_pos: f64, r: f64) -> (f64, f64, f64) {
+        let v_min = (v - self.decel_mps2)
+            .max2(0.0)
+            .min2(v_pos.max2((v - self.emergency_decel_mps2).max2(0.0)));
+        let v_max = v_min.max2(self.max_next_speed(v).min2(v_pos));
+        let a = self.accel_mps2;
+        let dawdled = v_max - self.sigma * r * v_max.min2(a);
+        (v_min, v_min.max2(dawdled.max2(0.0)), v_max)
     }
 
     #[inline]

@@ -17,20 +17,21 @@
 //!   speed-gain accumulators to the right and to the left and keep right's, as SUMO 1.28's
 //!   truncated integers; the speed-gain, keep-right and mild strategic changes;
 //! - the safety check against the target lane's leader and follower on the same edge
-//!   (`MSLaneChanger::checkChange` with `MSCFModel::getSecureGap`).
+//!   (`MSLaneChanger::checkChange` with `MSCFModel::getSecureGap`, a braking follower's too);
+//! - a blocked urgent change: `informLeader` (fall back behind the target lane's leader, or
+//!   overtake it) and `informFollower` (ask the follower to brake, or keep a secure gap), and
+//!   `_patchSpeed`, which applies those advices in the next move.
 //!
-//! Not yet: what a blocked change does — the speed advices to the blocked changer and the
-//! vehicles blocking it (`informLeader`, `informFollower`, `slowDownForBlocked`, `_patchSpeed`
-//! in the next step's speed) and the cooperative changes they trigger — the secure gap of a
-//! braking follower, leaders and followers beyond the edge, overtaking on the right on roads
-//! over 60 km/h, the on-ramp rule over 80 km/h, short turn lanes (under 200 m), and changes on
-//! any edge but a route's first. Runs whose changes are never blocked are reproduced exactly
-//! (`crates/engine/tests/lane_change.rs`).
+//! Not yet: letting a blocking follower pass first (`overtakeDistance`), `slowDownForBlocked`,
+//! blocker-length reservations and the cooperative changes informs trigger, leaders and
+//! followers beyond the edge, overtaking on the right on roads over 60 km/h, the on-ramp rule
+//! over 80 km/h, short turn lanes (under 200 m), and changes on any edge but a route's first.
+//! The runs of `crates/engine/tests/lane_change.rs` are reproduced exactly.
 
 use greentime_scenario::LaneId;
 
 use crate::engine::Engine;
-use crate::krauss::brake_gap;
+use crate::krauss::{Krauss, POSITION_EPS, VehicleType, brake_gap};
 use crate::lane::LaneQueue;
 use crate::vehicle::{NEVER_LEAVES_M, Path, Vehicle, leave_at};
 
@@ -49,6 +50,32 @@ const RIGHT_LANE_SLACK_MPS: f64 = 5.0 / 3.6;
 const SPEED_GAIN_REMAIN_S: f64 = 20.0;
 /// Keep right's acceptance time per m/s of speed (`lcKeepRightAcceptanceTime` −1).
 const KEEP_RIGHT_ACCEPTANCE_S_PER_MPS: f64 = 7.0;
+
+// SUMO's `LaneChangeAction` bits (SUMOXMLDefinitions.h, 1.28)
+const LEFT: u32 = 1 << 1;
+const RIGHT: u32 = 1 << 2;
+const STRATEGIC: u32 = 1 << 3;
+const URGENT: u32 = 1 << 8;
+const BLOCKED_BY_LEFT_LEADER: u32 = 1 << 9;
+const BLOCKED_BY_LEFT_FOLLOWER: u32 = 1 << 10;
+const BLOCKED_BY_RIGHT_LEADER: u32 = 1 << 11;
+const BLOCKED_BY_RIGHT_FOLLOWER: u32 = 1 << 12;
+const OVERLAPPING: u32 = 1 << 13;
+const AMBLOCKINGLEADER: u32 = 1 << 16;
+const AMBLOCKINGFOLLOWER: u32 = 1 << 17;
+const MRIGHT: u32 = 1 << 18;
+const MLEFT: u32 = 1 << 19;
+const CHANGE_TO_HELP: u32 = 1 << 23;
+const BLOCKED: u32 = BLOCKED_BY_LEFT_LEADER
+    | BLOCKED_BY_LEFT_FOLLOWER
+    | BLOCKED_BY_RIGHT_LEADER
+    | BLOCKED_BY_RIGHT_FOLLOWER;
+/// How fast a blocked changer falls back behind the target lane's leader at least, m/s².
+const MIN_FALLBEHIND_MPS2: f64 = 7.0 / 3.6;
+/// The speed difference that lets a changer overtake a follower it blocks, m/s.
+const HELP_OVERTAKE_MPS: f64 = 10.0 / 3.6;
+/// A blocker waiting longer than this is itself blocked, s.
+const BLOCKER_IS_BLOCKED_S: f64 = 5.0;
 
 /// LC2013's parameters of a vehicle type: its vType's `lc*` attributes, SUMO's defaults.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -110,7 +137,7 @@ impl Lc2013 {
 }
 
 /// LC2013's state of one vehicle.
-#[derive(Debug, Clone, Copy, Default)]
+#[derive(Debug, Clone, Default)]
 struct LcState {
     route: u32,
     look_ahead_mps: f64,
@@ -119,12 +146,18 @@ struct LcState {
     speed_gain_left: i64,
     speed_gain_right: i64,
     keep_right: i64,
+    /// The speeds advised for the next move, with who asks (`myLCAccelerationAdvices`).
+    advices: Vec<(f64, u32)>,
+    /// LC2013's `myOwnState`: what the vehicle wants and what others asked of it.
+    own_state: u32,
 }
 
 /// The lane-changing state of the run, per vehicle (by name).
 #[derive(Debug, Clone, Default)]
 pub(crate) struct LaneChanging {
     state: Vec<LcState>,
+    /// Set when a blocked change took a branch of LC2013 not reproduced yet.
+    pub(crate) unmodelled: bool,
 }
 
 impl LaneChanging {
@@ -161,8 +194,78 @@ impl LaneChanging {
         s.speed_gain_left = 0;
         s.speed_gain_right = 0;
         s.keep_right = 0;
+        s.advices.clear();
+        s.own_state = 0;
     }
 
+    /// `addLCSpeedAdvice` for the vehicle's own change.
+    fn advise(&mut self, name: u32, speed_mps: f64, flags: u32) {
+        self.state[name as usize].advices.push((speed_mps, flags));
+    }
+
+    /// `inform`: another vehicle asks `name` for `speed_mps`.
+    fn inform(&mut self, name: u32, speed_mps: f64, flags: u32) {
+        if let Some(s) = self.state.get_mut(name as usize) {
+            s.advices.push((speed_mps, CHANGE_TO_HELP));
+            s.own_state |= flags;
+        }
+    }
+
+    /// `prepareStep` after the move: the advices are spent; a strategic wish is kept.
+    pub(crate) fn prepare_step(&mut self) {
+        for s in &mut self.state {
+            s.advices.clear();
+            s.own_state = if s.own_state & STRATEGIC != 0 {
+                s.own_state & (LEFT | RIGHT)
+            } else {
+                0
+            };
+        }
+    }
+}
+
+impl crate::movement::SpeedPatch for LaneChanging {
+    /// LC2013's `_patchSpeed` in the move after the pass: the speed between `v_min` and `v_max`
+    /// the advices leave of `wanted` (the dawdled speed).
+    fn patch(&self, name: u32, v_min: f64, wanted: f64, v_max: f64) -> f64 {
+        let Some(s) = self.state.get(name as usize) else {
+            return wanted;
+        };
+        if s.own_state == 0 && s.advices.is_empty() {
+            return wanted;
+        }
+        let min = v_min.max(0.0);
+        let filter = if s.own_state & LEFT != 0 { MLEFT } else { 0 }
+            | if s.own_state & RIGHT != 0 { MRIGHT } else { 0 };
+        let (mut v_safe, mut got_one) = (wanted, false);
+        for &(v, flags) in &s.advices {
+            if !(min..=v_max).contains(&v) {
+                continue; // advices the step cannot follow are ignored
+            }
+            if flags & CHANGE_TO_HELP != 0 {
+                v_safe = v_safe.min(v);
+            } else if flags & filter != filter {
+                continue;
+            } else {
+                v_safe = v_safe.min(v);
+            }
+            got_one = true;
+        }
+        if got_one {
+            return v_safe;
+        }
+        let wants = s.own_state & (LEFT | RIGHT) != 0;
+        if wants && s.own_state & BLOCKED != 0 && s.own_state & STRATEGIC != 0 {
+            return (v_max + wanted) / 2.0;
+        }
+        if s.own_state & AMBLOCKINGLEADER != 0 {
+            return (v_max + wanted) / 2.0;
+        }
+        wanted
+    }
+}
+
+impl LaneChanging {
     /// The acceleration in the last move of the vehicle `name` now at `speed_mps`.
     fn accel(&self, name: u32, speed_mps: f64) -> f64 {
         self.state
@@ -365,6 +468,11 @@ impl Engine {
             let neigh = neigh as usize;
             let right = dir < 0;
             let neigh_lead = leader_of(neigh);
+            let neigh_follow = work[neigh].get(next[neigh]).map(|f| {
+                let ft = self.type_of_any(f);
+                (f, veh.pos_m - t.length_m - f.pos_m - ft.min_gap_m)
+            });
+            let blocked = self.blocked_bits(lc, veh, &t, dir, neigh_lead, neigh_follow);
             // `_wantsChange` (a): the lanes' table entries; two equally good lanes count the
             // neighbour as the best
             let mut offset = best[k].offset;
@@ -390,6 +498,37 @@ impl Engine {
                 && offset == best[k].offset
                 && usable_m / f64::from(offset.abs()) < la_dist
             {
+                if blocked != 0 {
+                    // (g) urgent but blocked: ask the neighbours for a gap
+                    let left_space_m = current_m - veh.pos_m;
+                    let remaining_lanes = f64::from(offset.abs().max(1));
+                    let remaining_s =
+                        (left_space_m / la.max(0.001) / remaining_lanes / 2.0).max(0.001);
+                    let m_dir = if right { MRIGHT } else { MLEFT };
+                    let planned = self.inform_leader(
+                        lc,
+                        veh,
+                        &t,
+                        blocked,
+                        m_dir,
+                        neigh_lead,
+                        remaining_s,
+                        left_space_m,
+                    );
+                    if planned >= 0.0 {
+                        self.inform_follower(
+                            lc,
+                            &t,
+                            blocked,
+                            m_dir,
+                            neigh_follow,
+                            remaining_s,
+                            planned,
+                        );
+                    }
+                    let lca = if right { RIGHT } else { LEFT };
+                    lc.state[veh.name as usize].own_state |= lca | STRATEGIC | URGENT | blocked;
+                }
                 true
             } else if (!change_to_best && neigh_left_m / f64::from(offset.abs() + 2) < la_dist)
                 || (offset == 0 && neigh_left_m * 2.0 < la_dist)
@@ -446,7 +585,7 @@ impl Engine {
                         let delta = thr_right as f64 * (full_s / acceptance_s) / 5.0;
                         st.keep_right -= delta as i64;
                         if ((st.keep_right as f64 * lcp.keep_right) as i64) < -thr_right {
-                            if !self.change_blocked(veh, &t, neigh, work, next, out) {
+                            if blocked == 0 {
                                 return neigh;
                             }
                             continue;
@@ -454,7 +593,7 @@ impl Engine {
                         if st.speed_gain_right > thr_right
                             && neigh_m / v.max(0.1) > SPEED_GAIN_REMAIN_S
                         {
-                            if !self.change_blocked(veh, &t, neigh, work, next, out) {
+                            if blocked == 0 {
                                 return neigh;
                             }
                             continue;
@@ -473,7 +612,7 @@ impl Engine {
                         && relative_gain > crate::krauss::EPS
                         && neigh_m / v.max(0.1) > SPEED_GAIN_REMAIN_S
                     {
-                        if !self.change_blocked(veh, &t, neigh, work, next, out) {
+                        if blocked == 0 {
                             return neigh;
                         }
                         continue;
@@ -491,39 +630,224 @@ impl Engine {
                     && relative_gain >= 0.0
                     && gain > 0
             };
-            if want && !self.change_blocked(veh, &t, neigh, work, next, out) {
+            if want && blocked == 0 {
                 return neigh;
             }
         }
         k
     }
 
-    /// `MSLaneChanger::checkChange`'s gaps: whether the target lane's leader (placed already in
-    /// this pass) or follower (not yet processed) is too close.
-    fn change_blocked(
+    /// `MSLaneChanger::checkChange`'s gaps: the blocked bits for a change in `dir` with the
+    /// target lane's leader (placed already in this pass) and follower (not yet processed).
+    fn blocked_bits(
         &self,
+        lc: &LaneChanging,
         veh: &Vehicle,
-        t: &crate::krauss::VehicleType,
-        target: usize,
-        work: &[Vec<Vehicle>],
-        next: &[usize],
-        out: &[Vec<Vehicle>],
-    ) -> bool {
-        if let Some(leader) = out[target].last() {
-            let lt = self.type_of_any(leader);
-            let gap = leader.pos_m - lt.length_m - veh.pos_m - t.min_gap_m;
-            if gap < 0.0 || gap < secure_gap(t, veh.speed_mps, leader.speed_mps, lt.decel_mps2) {
-                return true;
+        t: &VehicleType,
+        dir: i32,
+        lead: Option<(&Vehicle, f64)>,
+        follow: Option<(&Vehicle, f64)>,
+    ) -> u32 {
+        let (by_leader, by_follower) = if dir < 0 {
+            (BLOCKED_BY_RIGHT_LEADER, BLOCKED_BY_RIGHT_FOLLOWER)
+        } else {
+            (BLOCKED_BY_LEFT_LEADER, BLOCKED_BY_LEFT_FOLLOWER)
+        };
+        let mut blocked = 0;
+        if let Some((_, gap)) = follow
+            && gap < 0.0
+        {
+            blocked |= by_follower | OVERLAPPING;
+        }
+        if let Some((_, gap)) = lead
+            && gap < 0.0
+        {
+            blocked |= by_leader | OVERLAPPING;
+        }
+        if blocked & by_follower == 0
+            && let Some((f, gap)) = follow
+        {
+            let ft = self.type_of_any(f);
+            let accel = lc.accel(f.name, f.speed_mps);
+            if gap < secure_gap_lc(ft, f.speed_mps, veh.speed_mps, t.decel_mps2, accel) {
+                blocked |= by_follower;
             }
         }
-        if let Some(follower) = work[target].get(next[target]) {
-            let ft = self.type_of_any(follower);
-            let gap = veh.pos_m - t.length_m - follower.pos_m - ft.min_gap_m;
-            if gap < 0.0 || gap < secure_gap(ft, follower.speed_mps, veh.speed_mps, t.decel_mps2) {
-                return true;
+        if blocked & by_leader == 0
+            && let Some((l, gap)) = lead
+        {
+            let lt = self.type_of_any(l);
+            let accel = lc.accel(veh.name, veh.speed_mps);
+            if gap < secure_gap_lc(t, veh.speed_mps, l.speed_mps, lt.decel_mps2, accel) {
+                blocked |= by_leader;
             }
         }
-        false
+        blocked
+    }
+
+    /// LC2013's `informLeader`: the speed the blocked changer plans, the advices to itself and
+    /// to the target lane's leader; −1 when it means to overtake the leader.
+    #[allow(clippy::too_many_arguments)]
+    fn inform_leader(
+        &self,
+        lc: &mut LaneChanging,
+        veh: &Vehicle,
+        t: &VehicleType,
+        blocked: u32,
+        m_dir: u32,
+        lead: Option<(&Vehicle, f64)>,
+        remaining_s: f64,
+        left_space_m: f64,
+    ) -> f64 {
+        let v = veh.speed_mps;
+        let mut planned = v.min(t.stop_speed(left_space_m, v));
+        for &(a, _) in &lc.state[veh.name as usize].advices {
+            if a - v >= -t.decel_mps2 {
+                planned = planned.min(a);
+            }
+        }
+        let Some((nv, gap)) = lead else {
+            return planned;
+        };
+        let nt = self.type_of_any(nv);
+        let nv_accel = lc.accel(nv.name, nv.speed_mps);
+        let neigh_next = nv.speed_mps - (-nv_accel).max(1.0);
+        let neigh_next_gap = gap + (neigh_next - planned);
+        let min_next = (v - t.decel_mps2).max(0.0);
+        if blocked & (BLOCKED_BY_LEFT_LEADER | BLOCKED_BY_RIGHT_LEADER) != 0 {
+            let overtake_m = (gap
+                + nt.length_m
+                + nt.min_gap_m
+                + t.length_m
+                + secure_gap_lc(nt, nv.speed_mps, v, t.decel_mps2, nv_accel))
+            .max(0.0);
+            let dv = planned - nv.speed_mps;
+            let overtake_s = if dv > 0.0 {
+                overtake_m / dv
+            } else if nv.waiting_s > BLOCKER_IS_BLOCKED_S
+                && t.length_m + t.min_gap_m + nt.length_m + nt.min_gap_m <= left_space_m
+            {
+                remaining_s - 1.0
+            } else {
+                remaining_s + 1.0
+            };
+            if dv < 0.0
+                || left_space_m - brake_gap(v, t.decel_mps2, t.tau_s) < overtake_m
+                || remaining_s < overtake_s
+            {
+                lc.inform(nv.name, f64::MAX, m_dir | AMBLOCKINGLEADER);
+                let target = min_next.max(follow_speed(
+                    t,
+                    v,
+                    neigh_next_gap,
+                    neigh_next,
+                    nt.decel_mps2,
+                ));
+                if target < v {
+                    let decel = t
+                        .decel_mps2
+                        .min(MIN_FALLBEHIND_MPS2.max((v - target) / remaining_s));
+                    let next_v = planned.min((v - decel).max(0.0));
+                    lc.advise(veh.name, next_v, m_dir);
+                    return next_v;
+                }
+                lc.advise(veh.name, target, m_dir);
+                return planned;
+            }
+            if nv.waiting_s <= BLOCKER_IS_BLOCKED_S {
+                lc.inform(nv.name, nv.speed_mps, m_dir | AMBLOCKINGLEADER);
+            }
+            return -1.0;
+        }
+        let target = min_next.max(follow_speed(
+            t,
+            v,
+            neigh_next_gap,
+            neigh_next,
+            nt.decel_mps2,
+        ));
+        lc.advise(veh.name, target, m_dir);
+        target.min(planned)
+    }
+
+    /// LC2013's `informFollower`: the advice to the target lane's follower of a blocked changer.
+    #[allow(clippy::too_many_arguments)]
+    fn inform_follower(
+        &self,
+        lc: &mut LaneChanging,
+        t: &VehicleType,
+        blocked: u32,
+        m_dir: u32,
+        follow: Option<(&Vehicle, f64)>,
+        remaining_s: f64,
+        planned: f64,
+    ) {
+        let Some((nv, gap)) = follow else {
+            return;
+        };
+        let nt = self.type_of_any(nv);
+        let nv_accel = lc.accel(nv.name, nv.speed_mps);
+        if blocked & (BLOCKED_BY_LEFT_FOLLOWER | BLOCKED_BY_RIGHT_FOLLOWER) != 0 {
+            if planned.max(0.0) - nv.speed_mps >= HELP_OVERTAKE_MPS {
+                let needed = secure_gap_lc(nt, nv.speed_mps, planned, t.decel_mps2, nv_accel);
+                if (needed - gap) / remaining_s < planned - nv.speed_mps {
+                    lc.inform(
+                        nv.name,
+                        planned - HELP_OVERTAKE_MPS,
+                        m_dir | AMBLOCKINGFOLLOWER,
+                    );
+                    return;
+                }
+            }
+            let neigh_new = (nv.speed_mps - nt.decel_mps2).max(0.0);
+            let dv = planned - neigh_new;
+            let decel_gap = gap + dv;
+            let secure = secure_gap_lc(nt, neigh_new, planned.max(0.0), t.decel_mps2, nv_accel);
+            if decel_gap > 0.0 && decel_gap >= secure {
+                let vsafe1 = neigh_new.max(follow_speed(
+                    nt,
+                    nv.speed_mps,
+                    gap + planned,
+                    planned,
+                    t.decel_mps2,
+                ));
+                let vsafe = neigh_new.max(follow_speed(
+                    nt,
+                    nv.speed_mps,
+                    gap + (planned - vsafe1),
+                    planned,
+                    t.decel_mps2,
+                ));
+                lc.inform(nv.name, vsafe, m_dir | AMBLOCKINGFOLLOWER);
+            } else if dv > 0.0 && dv * remaining_s > secure - decel_gap + POSITION_EPS {
+                lc.inform(nv.name, neigh_new, m_dir | AMBLOCKINGFOLLOWER);
+            } else {
+                // letting the follower pass first (`overtakeDistance`) is not reproduced yet
+                lc.unmodelled = true;
+            }
+            return;
+        }
+        // blocked by the leader only: keep a secure gap to the follower
+        let next_gap = gap + (planned - nv.speed_mps);
+        let s_gap = secure_gap_lc(nt, nv.speed_mps, planned, t.decel_mps2, nv_accel);
+        let vsafe = if next_gap >= s_gap {
+            nv.speed_mps.max(follow_speed(
+                nt,
+                nv.speed_mps,
+                gap + (planned - (nv.speed_mps + nt.accel_mps2).min(nt.max_speed_mps)),
+                planned,
+                t.decel_mps2,
+            ))
+        } else {
+            (nv.speed_mps - nt.decel_mps2).max(0.0).max(follow_speed(
+                nt,
+                nv.speed_mps,
+                next_gap,
+                planned,
+                t.decel_mps2,
+            ))
+        };
+        lc.inform(nv.name, vsafe, m_dir);
     }
 
     /// The best-lanes table of route `r` on its first edge (`MSVehicle::updateBestLanes`).
@@ -612,6 +936,26 @@ fn follow_speed(
 ) -> f64 {
     safe_follow_speed(t, gap_m, leader_mps, leader_decel_mps2)
         .min((v + t.accel_mps2).min(t.max_speed_mps))
+}
+
+/// `MSCFModel::getSecureGap` during the lane-change pass: a follower that is braking (its last
+/// acceleration `accel_mps2` below zero) needs only the gap its present braking leaves.
+fn secure_gap_lc(
+    t: &VehicleType,
+    speed_mps: f64,
+    leader_mps: f64,
+    leader_decel_mps2: f64,
+    accel_mps2: f64,
+) -> f64 {
+    let gap = secure_gap(t, speed_mps, leader_mps, leader_decel_mps2);
+    if accel_mps2 < -crate::krauss::EPS {
+        let max_decel = t.decel_mps2.max(leader_decel_mps2);
+        let leader_brake = brake_gap(leader_mps, max_decel, 0.0);
+        let braking =
+            (brake_gap(speed_mps, (-accel_mps2).min(t.decel_mps2), 0.0) - leader_brake).max(0.0);
+        return gap.min(braking);
+    }
+    gap
 }
 
 /// `MSCFModel::getSecureGap` of a follower of type `t` at `speed_mps` behind a leader at

@@ -8,7 +8,7 @@ use rand_pcg::Pcg64Mcg;
 
 use crate::emissions::{STANDING_MG_PER_S, co2_fuel_mg_per_s};
 use crate::engine::{Engine, TypeData};
-use crate::krauss::{HALTING_SPEED_MPS, Krauss, VehicleType};
+use crate::krauss::{HALTING_SPEED_MPS, Krauss, SPEED_SNAP_MPS, VehicleType};
 use crate::vehicle::{Vehicle, leave_at};
 
 /// What moving a lane's vehicles leaves in the lane's bookkeeping.
@@ -19,12 +19,30 @@ struct LaneMoved {
     detector_left_s: f64,
 }
 
+/// What may change a vehicle's next speed after it dawdled: lane changing's advices
+/// (`crate::lane_change::LaneChanging`), or nothing ([`NoPatch`]).
+pub(crate) trait SpeedPatch {
+    /// The next speed of vehicle `name` from its dawdled speed `wanted`, within its bounds.
+    fn patch(&self, name: u32, v_min: f64, wanted: f64, v_max: f64) -> f64;
+}
+
+/// No lane changing: the dawdled speed stands.
+pub(crate) struct NoPatch;
+
+impl SpeedPatch for NoPatch {
+    #[inline(always)]
+    fn patch(&self, _: u32, _: f64, wanted: f64, _: f64) -> f64 {
+        wanted
+    }
+}
+
 /// Dawdles and moves a lane's vehicles by their planned bounds (the draws in queue order),
 /// adds their emissions, and counts halting vehicles; with `WAITING` also their waiting times,
 /// with `DETECTOR` the induction loop at `detector_m`. Without `MIXED` every vehicle is of type
 /// `t`, a passenger car; with it, each of its own type in `types`.
 #[inline(always)]
-fn move_vehicles<const WAITING: bool, const DETECTOR: bool, const MIXED: bool>(
+#[allow(clippy::too_many_arguments)]
+fn move_vehicles<const WAITING: bool, const DETECTOR: bool, const MIXED: bool, P: SpeedPatch>(
     t: VehicleType,
     types: &[TypeData],
     vehicles: &mut [Vehicle],
@@ -32,6 +50,7 @@ fn move_vehicles<const WAITING: bool, const DETECTOR: bool, const MIXED: bool>(
     detector_m: f64,
     step_start_s: f64,
     detector_left_s: f64,
+    patch: &P,
 ) -> LaneMoved {
     let mut out = LaneMoved {
         halting: 0,
@@ -54,7 +73,10 @@ fn move_vehicles<const WAITING: bool, const DETECTOR: bool, const MIXED: bool>(
             } else {
                 0.0
             };
-            let v_next = t.finalize(veh.speed_mps, v_pos, r);
+            let (v_min, wanted, v_max) = t.finalize_parts(veh.speed_mps, v_pos, r);
+            let v_next = patch.patch(veh.name, v_min, wanted, v_max);
+            // SUMO snaps speeds below NUMERICAL_EPS_SPEED to a standstill
+            let v_next = if v_next < SPEED_SNAP_MPS { 0.0 } else { v_next };
             let accel = v_next - veh.speed_mps;
             let rates = match ty {
                 Some(ty) => ty.emitter.rates_mg_per_s(v_next, accel),
@@ -106,6 +128,24 @@ impl Engine {
     /// to their next lane or lets them arrive.
     #[inline(always)]
     pub(crate) fn move_all(&mut self) -> Moved {
+        match self.lane_changing.take() {
+            None => self.move_all_with(&NoPatch),
+            Some(lc) => {
+                let moved = self.move_all_changing(&lc);
+                self.lane_changing = Some(lc);
+                moved
+            }
+        }
+    }
+
+    /// [`Engine::move_all`] with lane changing's advices (kept out of the step's inlined code).
+    #[inline(never)]
+    fn move_all_changing(&mut self, lc: &crate::lane_change::LaneChanging) -> Moved {
+        self.move_all_with(lc)
+    }
+
+    #[inline(always)]
+    fn move_all_with<P: SpeedPatch>(&mut self, patch: &P) -> Moved {
         let t = self.vtype;
         let mut halting = 0u32;
         let mut arrived = 0u32;
@@ -124,7 +164,7 @@ impl Engine {
             let types = &self.types;
             macro_rules! move_with {
                 ($waiting:literal, $detector:literal, $mixed:literal, $at_m:expr) => {
-                    move_vehicles::<$waiting, $detector, $mixed>(
+                    move_vehicles::<$waiting, $detector, $mixed, P>(
                         t,
                         types,
                         vehicles,
@@ -132,6 +172,7 @@ impl Engine {
                         $at_m,
                         step_start_s,
                         left_s,
+                        patch,
                     )
                 };
             }

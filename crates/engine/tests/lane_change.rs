@@ -116,3 +116,26 @@ fn vehicles_keep_right_and_pass_for_speed_gain_as_in_sumo() {
             .any(|((_, v), (l, _, _))| v == "slow" && l == "AJ_1")
     );
 }
+
+/// A change into the turn lane blocked by a vehicle beside it on the target lane: when the
+/// blocker is behind, the changer asks it to brake (LC2013's `informFollower`, applied in the
+/// blocker's next speed by `_patchSpeed`) and changes once the gap is safe; when the blocker
+/// is ahead, the changer falls back behind it (`informLeader`) and then changes.
+#[test]
+fn blocked_changes_ask_for_a_gap_as_in_sumo() {
+    let rows = run_both("lane-change-blocked");
+    assert_eq!(lanes_of(&rows, "fb.changer", 2), ["AJ_1", "AJ_0"]);
+    assert_eq!(lanes_of(&rows, "lb.changer", 2), ["AJ_1", "AJ_0"]);
+    // the follower braked for the changer, and the changer fell back behind the leader
+    let speed = |t: u32, id: &str| rows[&(t, id.to_string())].2;
+    assert!(
+        speed(25, "fb.blocker") < 10.0,
+        "{}",
+        speed(25, "fb.blocker")
+    );
+    assert!(
+        speed(175, "lb.changer") < 12.0,
+        "{}",
+        speed(175, "lb.changer")
+    );
+}
