@@ -30,6 +30,8 @@ pub(crate) struct RouteLanes {
     continues: bool,
     /// Bit `k`: lane `k` leads to the route's next edge.
     leading: u64,
+    /// The route's edges.
+    pub(crate) edges: Vec<String>,
 }
 
 /// A route-file vehicle waiting to enter.
@@ -149,6 +151,7 @@ impl Engine {
                         paths,
                         continues: key.len() >= 2,
                         leading,
+                        edges: key.clone(),
                     });
                     let r = (routes.routes.len() - 1) as u32;
                     route_ids.insert(key, r);

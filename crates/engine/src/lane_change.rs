@@ -9,7 +9,7 @@
 //!
 //! **What is reproduced so far** (the rest of LC2013 is issue 13's next step, and the scenario
 //! refusals keep every run that needs it on SUMO):
-//! - best lanes for the vehicle's route on its first edge (`MSVehicle::updateBestLanes`: each
+//! - best lanes for the vehicle's route on each normal edge (`MSVehicle::updateBestLanes`: each
 //!   lane's continuation length, its offset to the nearest best lane, the occupation of the
 //!   lanes ahead), SUMO's order of the pass, and the change itself;
 //! - `_wantsChange`: the look-ahead speed and distance; the urgent strategic change and the
@@ -23,9 +23,10 @@
 //!   `_patchSpeed`, which applies those advices in the next move.
 //!
 //! Not yet: letting a blocking follower pass first (`overtakeDistance`), `slowDownForBlocked`,
-//! blocker-length reservations and the cooperative changes informs trigger, leaders and
-//! followers beyond the edge, overtaking on the right on roads over 60 km/h, the on-ramp rule
-//! over 80 km/h, short turn lanes (under 200 m), and changes on any edge but a route's first.
+//! blocker-length reservations and the cooperative changes informs trigger, followers beyond
+//! the edge, overtaking on the right on roads over 60 km/h, the on-ramp rule over 80 km/h,
+//! short turn lanes (under 200 m), changes on internal edges and the reset on single-lane
+//! edges.
 //! The runs of `crates/engine/tests/lane_change.rs` are reproduced exactly.
 
 use greentime_scenario::LaneId;
@@ -153,9 +154,18 @@ struct LcState {
 }
 
 /// The lane-changing state of the run, per vehicle (by name).
-#[derive(Debug, Clone, Default)]
+#[derive(Debug, Clone)]
 pub(crate) struct LaneChanging {
     state: Vec<LcState>,
+    /// The net (for the lane paths after a change).
+    net: std::sync::Arc<greentime_scenario::Net>,
+    /// The controlled light.
+    traffic_light: String,
+    /// The lanes of every normal edge with more than one, rightmost first.
+    edges: Vec<Vec<LaneId>>,
+    /// Per (route, first lane of an edge): the path from each lane of the edge along the rest
+    /// of the route (a dead-end path where a change is still needed).
+    lane_paths: std::collections::HashMap<(u32, LaneId), Vec<u32>>,
     /// Set when a blocked change took a branch of LC2013 not reproduced yet.
     pub(crate) unmodelled: bool,
 }
@@ -297,28 +307,95 @@ struct BestLane {
 }
 
 impl Engine {
-    /// Switches lane changing on (before the first step): a vehicle may then depart on, and
-    /// change from, a lane from which its route goes on only after a lane change (a dead-end
-    /// path).
-    pub fn enable_lane_changes(&mut self) {
+    /// Switches lane changing on (before the first step): vehicles change lanes on every edge
+    /// with more than one, and may depart on a lane from which their route goes on only after
+    /// a lane change (a dead-end path).
+    pub fn enable_lane_changes(&mut self, scenario: &greentime_scenario::Scenario) {
+        let net = &scenario.net;
+        let edges = net
+            .edges
+            .iter()
+            .filter(|e| e.lanes.len() > 1 && !net.lanes[e.lanes[0]].internal)
+            .map(|e| e.lanes.clone())
+            .collect();
+        self.lane_changing = Some(Box::new(LaneChanging {
+            net: std::sync::Arc::new(net.clone()),
+            traffic_light: scenario.traffic_light.clone(),
+            edges,
+            state: Vec::new(),
+            lane_paths: std::collections::HashMap::new(),
+            unmodelled: false,
+        }));
         let Some(mut routes) = self.routes.take() else {
             return;
         };
         for r in &mut routes.routes {
             for (k, p) in r.paths.iter_mut().enumerate() {
                 if p.is_none() && r.lanes.len() > 1 {
-                    self.paths.push(Path {
-                        lanes: vec![r.lanes[k]],
-                        signal: None,
-                        links: Vec::new(),
-                        dead_end: true,
-                    });
-                    *p = Some((self.paths.len() - 1) as u32);
+                    *p = Some(self.dead_end_path(r.lanes[k]));
                 }
             }
         }
         self.routes = Some(routes);
-        self.lane_changing = Some(Box::default());
+    }
+
+    fn dead_end_path(&mut self, lane: LaneId) -> u32 {
+        self.paths.push(Path {
+            lanes: vec![lane],
+            signal: None,
+            links: Vec::new(),
+            dead_end: true,
+        });
+        (self.paths.len() - 1) as u32
+    }
+
+    /// The paths from each lane of the edge `lanes` along the rest of `route` (cached).
+    fn edge_paths(
+        &mut self,
+        lc: &mut LaneChanging,
+        routes: &[crate::departure::RouteLanes],
+        route: u32,
+        lanes: &[LaneId],
+    ) -> Option<Vec<u32>> {
+        if let Some(p) = lc.lane_paths.get(&(route, lanes[0])) {
+            return Some(p.clone());
+        }
+        let r = routes.get(route as usize)?;
+        let edge = &lc.net.lanes[lanes[0]].edge;
+        let at = r.edges.iter().position(|e| e == edge)?;
+        let rest = &r.edges[at..];
+        let mut out = Vec::with_capacity(lanes.len());
+        for &l in lanes {
+            let id = match lc.net.route_lane_path(l, rest) {
+                Some(path) => {
+                    let signal = path.windows(2).enumerate().find_map(|(k, w)| {
+                        lc.net
+                            .connections
+                            .iter()
+                            .find(|c| c.from == w[0] && c.via.unwrap_or(c.to) == w[1])
+                            .and_then(|c| c.tl.as_ref())
+                            .filter(|(tl, _)| *tl == lc.traffic_light)
+                            .map(|(_, ix)| (k, *ix))
+                    });
+                    let links = self.right_of_way.as_ref().map_or_else(Vec::new, |row| {
+                        path.windows(2)
+                            .map(|w| row.link(w[0], w[1]).expect("paths follow the net's links"))
+                            .collect()
+                    });
+                    self.paths.push(Path {
+                        lanes: path,
+                        signal,
+                        links,
+                        dead_end: false,
+                    });
+                    (self.paths.len() - 1) as u32
+                }
+                None => self.dead_end_path(l),
+            };
+            out.push(id);
+        }
+        lc.lane_paths.insert((route, lanes[0]), out.clone());
+        Some(out)
     }
 
     /// The lane-change pass after the move (`MSEdgeControl::changeLanes`).
@@ -330,15 +407,8 @@ impl Engine {
             self.lane_changing = Some(lc);
             return;
         };
-        let mut edges: Vec<&[LaneId]> = routes
-            .routes
-            .iter()
-            .map(|r| r.lanes.as_slice())
-            .filter(|l| l.len() > 1)
-            .collect();
-        edges.sort_unstable();
-        edges.dedup();
-        for lanes in edges {
+        let edges = lc.edges.clone();
+        for lanes in &edges {
             self.change_on_edge(&mut lc, &routes.routes, lanes);
         }
         self.routes = Some(routes);
@@ -378,11 +448,17 @@ impl Engine {
             let Some(k) = cand else { break };
             let mut veh = work[k][next[k]].clone();
             next[k] += 1;
-            let target =
-                self.lane_change_target(lc, routes, lanes, k, &veh, &work, &next, &out, &dens_m);
+            let paths = lc
+                .route_of(veh.name)
+                .and_then(|route| self.edge_paths(lc, routes, route, lanes));
+            let target = match &paths {
+                Some(paths) => {
+                    self.lane_change_target(lc, paths, lanes, k, &veh, &work, &next, &out, &dens_m)
+                }
+                None => k,
+            };
             if target != k {
-                let route = &routes[lc.route_of(veh.name).expect("a changer has a route") as usize];
-                let path = route.paths[target].expect("every lane of a changing edge has a path");
+                let path = paths.as_ref().expect("a change has paths")[target];
                 let p = &self.paths[path as usize];
                 veh.path = path;
                 veh.idx = 0;
@@ -424,7 +500,7 @@ impl Engine {
     fn lane_change_target(
         &self,
         lc: &mut LaneChanging,
-        routes: &[crate::departure::RouteLanes],
+        paths: &[u32],
         lanes: &[LaneId],
         k: usize,
         veh: &Vehicle,
@@ -433,16 +509,7 @@ impl Engine {
         out: &[Vec<Vehicle>],
         dens_m: &[f64],
     ) -> usize {
-        let Some(route) = lc.route_of(veh.name) else {
-            return k;
-        };
-        let Some(r) = routes.get(route as usize) else {
-            return k;
-        };
-        if r.lanes != lanes || veh.idx != 0 {
-            return k;
-        }
-        let best = self.best_lanes(r);
+        let best = self.best_lanes(lanes, paths);
         let t = *self.type_of_any(veh);
         let lcp = self
             .types
@@ -453,11 +520,59 @@ impl Engine {
         let length_with_gap = t.length_m + t.min_gap_m;
         let v = veh.speed_mps;
         // the leader on the own lane (already placed in this pass) and on each neighbour lane
+        // `getRealLeader`: the nearest vehicle ahead on the lane in this pass, else, within
+        // the braking distance of the lane's end, the first one on the lanes after it along
+        // the path the ego would drive from that lane (`getLeaderOnConsecutive`)
         let leader_of = |lane: usize| {
-            out[lane].last().map(|l| {
+            if let Some(l) = out[lane].last() {
                 let lt = self.type_of_any(l);
-                (l, l.pos_m - lt.length_m - veh.pos_m - t.min_gap_m)
-            })
+                return Some((l, l.pos_m - lt.length_m - veh.pos_m - t.min_gap_m));
+            }
+            let path = paths[lane];
+            let mut seen = self.lanes[lanes[lane]].length_m - veh.pos_m;
+            let dist = brake_gap(veh.speed_mps, t.decel_mps2, t.tau_s) + t.min_gap_m;
+            if seen > dist {
+                return None;
+            }
+            let mut found: Option<(&Vehicle, f64)> = None;
+            for &next in self.paths[path as usize].lanes.iter().skip(1) {
+                let nl = &self.lanes[next];
+                // a vehicle on a sibling internal lane that has not yet diverged from this one
+                // leads too (`MSLink::getLeaderInfo`, same source)
+                for sib in &nl.siblings {
+                    let to_divergence = seen + nl.length_m - sib.behind_divergence_m;
+                    if to_divergence < 0.0 {
+                        continue;
+                    }
+                    for l in self.lanes[sib.lane].vehicles.as_slice() {
+                        let lt = self.type_of_any(l);
+                        let behind = sib.foe_diverged_at_m - (l.pos_m - lt.length_m);
+                        if behind < 0.0 {
+                            continue;
+                        }
+                        let gap = to_divergence - t.min_gap_m - behind;
+                        if found.is_none_or(|(_, g)| gap < g) {
+                            found = Some((l, gap));
+                        }
+                    }
+                }
+                if let Some(l) = nl.vehicles.back() {
+                    let lt = self.type_of_any(l);
+                    let gap = seen + l.pos_m - lt.length_m - t.min_gap_m;
+                    if found.is_none_or(|(_, g)| gap < g) {
+                        found = Some((l, gap));
+                    }
+                    return found;
+                }
+                if found.is_some() {
+                    return found;
+                }
+                seen += nl.length_m;
+                if seen > dist {
+                    break;
+                }
+            }
+            found
         };
         let leader = leader_of(k);
         for dir in [-1i32, 1] {
@@ -851,20 +966,13 @@ impl Engine {
     }
 
     /// The best-lanes table of route `r` on its first edge (`MSVehicle::updateBestLanes`).
-    fn best_lanes(&self, r: &crate::departure::RouteLanes) -> Vec<BestLane> {
-        let mut table: Vec<BestLane> = r
-            .paths
+    fn best_lanes(&self, lanes: &[LaneId], paths: &[u32]) -> Vec<BestLane> {
+        let mut table: Vec<BestLane> = paths
             .iter()
             .enumerate()
-            .map(|(k, p)| {
-                let lane_len = self.lanes[r.lanes[k]].length_m;
-                let Some(p) = p.map(|p| &self.paths[p as usize]) else {
-                    return BestLane {
-                        length_m: lane_len,
-                        offset: 0,
-                        next_occupation_m: 0.0,
-                    };
-                };
+            .map(|(k, &p)| {
+                let lane_len = self.lanes[lanes[k]].length_m;
+                let p = &self.paths[p as usize];
                 if p.dead_end {
                     return BestLane {
                         length_m: lane_len,

@@ -65,7 +65,7 @@ fn run_both(case: &str) -> Rows {
         Departures::Routes(real.clone()),
         EngineConfig::default(),
     );
-    engine.enable_lane_changes();
+    engine.enable_lane_changes(&s);
     let native_rows = common::native_rows(&s, &mut engine, 0, END_S, state_at);
     common::print_debug_vehicles(&sumo_rows, &native_rows, 0, END_S, state_at, |id| {
         let d = real.departures.iter().find(|d| d.id == id);
