@@ -5,7 +5,8 @@
 
 use crate::engine::Engine;
 use crate::krauss::{
-    Krauss, MinMax2, POSITION_EPS, SPEED_SNAP_MPS, VehicleType, brake_gap, v_stop,
+    EPS, Krauss, MinMax2, POSITION_EPS, SPEED_SNAP_MPS, VehicleType, brake_gap, emergency_decel,
+    v_stop,
 };
 use crate::right_of_way::LinkId;
 
@@ -154,6 +155,7 @@ impl Engine {
     /// or SUMO's end of the look-ahead). `lane_limit` and `next_limit` are the vehicle's speed
     /// limits on the current lane and on the lane after the link.
     #[allow(clippy::too_many_arguments)]
+    #[inline(always)]
     pub(crate) fn plan_link<const MIXED: bool>(
         &self,
         p: &mut LinkPlanner<'_>,
@@ -266,13 +268,17 @@ impl Engine {
     }
 }
 
-/// Krauss `stopSpeed` with an explicit deceleration (the yellow's, when higher).
+/// Krauss `stopSpeed` with an explicit deceleration (the yellow's, when higher): the type's
+/// `stop_speed` with `decel` for its own, without copying the type.
+#[inline(always)]
 pub(crate) fn stop_speed_with(t: &VehicleType, gap: f64, v: f64, decel: f64) -> f64 {
-    if decel == t.decel_mps2 {
-        t.stop_speed(gap, v)
-    } else {
-        let mut t2 = *t;
-        t2.decel_mps2 = decel;
-        t2.stop_speed(gap, v)
+    let b = decel;
+    let mut x = v_stop(gap, b, 1.0);
+    if v - x > b + EPS {
+        let e = (1.2 * emergency_decel(gap, v, 0.0, 1.0))
+            .max2(b)
+            .min2(v - x);
+        x = (v - e).max2(0.0);
     }
+    x.min2(t.max_next_speed(v))
 }

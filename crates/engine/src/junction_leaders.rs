@@ -116,9 +116,9 @@ impl Engine {
         let lane = link.from;
         let lane_len = self.lanes[lane].length_m;
         let is_internal = |x: usize| self.lanes[x].internal;
-        for ll in self.link_leaders::<MIXED>(me, ego_lane, l, seen) {
+        self.link_leaders::<MIXED>(me, ego_lane, l, seen, |ll| {
             if !(ll.in_the_way || self.is_leader(me, ego_lane, l, &ll)) {
-                continue;
+                return;
             }
             let leader = ll.veh;
             let gap = ll.gap_m;
@@ -164,25 +164,35 @@ impl Engine {
                     }
                 }
             }
-        }
+        });
         *v_wait = v_wait.min2(*v_pos);
     }
 
-    /// `MSLink::getLeaderInfo` for the ego `me` at link `l`, `dist` before the end of its lane.
-    fn link_leaders<const MIXED: bool>(
-        &self,
+    /// `MSLink::getLeaderInfo` for the ego `me` at link `l`, `dist` before the end of its lane:
+    /// hands each leader to `found`, in SUMO's order (no list is built).
+    #[inline(always)]
+    fn link_leaders<'e, const MIXED: bool>(
+        &'e self,
         me: &Vehicle,
         ego_lane: usize,
         l: LinkId,
         dist: f64,
-    ) -> Vec<JunctionLeader<'_>> {
+        mut found: impl FnMut(JunctionLeader<'e>),
+    ) {
         let t = self.type_of::<MIXED>(me);
         let row = self.row();
         let link = &row.links[l];
         let lane = link.from;
         let lane_len = self.lanes[lane].length_m;
         let after_internal_junction = row.before[lane].is_some_and(|b| self.lanes[b].internal);
-        let mut out = Vec::new();
+        // how far a turning vehicle sweeps past a crossing: the link's and the ego's alone
+        let sagitta = if link.radius_m.is_finite() {
+            let r = link.radius_m;
+            let l2 = t.length_m + 2.0;
+            r - (r * r - 0.25 * l2 * l2).sqrt()
+        } else {
+            0.0
+        };
         for c in &link.conflicts {
             if c.kind == ConflictKind::NoIntersection {
                 continue;
@@ -190,12 +200,17 @@ impl Engine {
             let foe_lane = c.foe_lane;
             let on_foe = &self.lanes[foe_lane];
             if on_foe.vehicles.is_empty()
-                && on_foe
-                    .successors
-                    .iter()
-                    .all(|&o| self.lanes[o].vehicles.is_empty())
+                && on_foe.successors.iter().all(|&o| {
+                    self.lanes[o]
+                        .vehicles
+                        .back()
+                        .is_none_or(|x| x.pos_m >= self.length_of::<MIXED>(x, t))
+                })
             {
-                continue; // nobody on the foe lane, nor overhanging it
+                // nobody on the foe lane, nor overhanging it: the hindmost vehicle of each lane
+                // after it is the first that could (the search below stops at the first that
+                // does not)
+                continue;
             }
             let Some(foe_exit) = row.exit[foe_lane] else {
                 continue;
@@ -231,13 +246,6 @@ impl Engine {
                     _ => false,
                 }
             };
-            let sagitta = if link.radius_m.is_finite() {
-                let r = link.radius_m;
-                let l2 = t.length_m + 2.0;
-                r - (r * r - 0.25 * l2 * l2).sqrt()
-            } else {
-                0.0
-            };
             let on_lane = self.lanes[foe_lane]
                 .vehicles
                 .as_slice()
@@ -270,10 +278,13 @@ impl Engine {
                     && entered
                     && (c.kind != ConflictKind::DummyMerge || same_source)
                     && !foe_exit_link.at_internal_junction();
-                let approach = self.approaches[foe_exit]
-                    .iter()
-                    .find(|a| a.vehicle == leader.name);
-                let will_pass = approach.map_or(same_target, |a| a.will_pass);
+                // (the registered approach is looked up only where it decides)
+                let will_pass = || {
+                    self.approaches[foe_exit]
+                        .iter()
+                        .find(|a| a.vehicle == leader.name)
+                        .map_or(same_target, |a| a.will_pass)
+                };
                 if !in_the_way && ignore_green_cont {
                     continue;
                 }
@@ -286,7 +297,7 @@ impl Engine {
                 {
                     continue;
                 }
-                if (!cannot_ignore || same_target) && !will_pass && front_on_lane && !in_the_way {
+                if (!cannot_ignore || same_target) && front_on_lane && !in_the_way && !will_pass() {
                     continue; // the foe will not pass
                 }
                 let gap_m = if cont_lane && !same_source {
@@ -302,7 +313,7 @@ impl Engine {
                 } else {
                     same_target || same_source
                 };
-                out.push(JunctionLeader {
+                found(JunctionLeader {
                     veh: leader,
                     foe_lane,
                     gap_m,
@@ -311,7 +322,6 @@ impl Engine {
                 });
             }
         }
-        out
     }
 
     /// The junction entry link of the turn whose internal lane is `lane`.

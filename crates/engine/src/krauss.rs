@@ -120,7 +120,7 @@ impl Bounds {
 
 /// Deceleration needed to avoid a collision (`calculateEmergencyDeceleration`).
 #[inline]
-fn emergency_decel(gap: f64, v: f64, v_leader: f64, b_leader: f64) -> f64 {
+pub(crate) fn emergency_decel(gap: f64, v: f64, v_leader: f64, b_leader: f64) -> f64 {
     if gap <= 0.0 {
         return f64::INFINITY;
     }

@@ -34,6 +34,7 @@ fn unsafe_merge(
 impl Engine {
     /// Registers every vehicle's planned approaches at the links of its plan
     /// (`setApproachingForAllLinks`).
+    #[inline(always)]
     pub(crate) fn register_approaches(&mut self) {
         let mut approaches = std::mem::take(&mut self.approaches);
         for a in &mut approaches {
@@ -82,6 +83,7 @@ impl Engine {
     }
 
     /// Lowers each vehicle's planned speed where a link of its plan is not open to it.
+    #[inline(always)]
     pub(crate) fn yield_at_links(&self) {
         let items = self.link_items.borrow();
         let spans = self.item_spans.borrow();
@@ -108,6 +110,7 @@ impl Engine {
     }
 
     /// `processLinkApproaches`: the speed `veh` may drive this step along `plan`.
+    #[inline(always)]
     fn pass_links(&self, veh: &Vehicle, plan: &[LinkItem]) -> f64 {
         let t = self.type_of_any(veh);
         let v = veh.speed_mps;
@@ -167,6 +170,7 @@ impl Engine {
     }
 
     /// `MSLink::opened` for the vehicle `ego` of type `t` with its item at link `l`.
+    #[inline]
     fn opened(
         &self,
         l: LinkId,
@@ -205,6 +209,7 @@ impl Engine {
     }
 
     /// `MSLink::blockedByFoe`: whether the approach `a` of a foe blocks the ego's item.
+    #[inline]
     fn blocked_by_foe(
         &self,
         a: &Approach,
