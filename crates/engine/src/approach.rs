@@ -124,7 +124,27 @@ pub(crate) struct LinkPlanner<'a> {
     pub(crate) had_non_internal: bool,
     pub(crate) seen_internal_m: f64,
     pub(crate) seen_non_internal_m: f64,
+    /// The step's items of every vehicle planned so far; this vehicle's start at `first_item`.
     pub(crate) items: &'a mut Vec<LinkItem>,
+    pub(crate) first_item: usize,
+}
+
+impl LinkPlanner<'_> {
+    /// The last link this vehicle planned.
+    #[inline(always)]
+    pub(crate) fn last(&self) -> Option<&LinkItem> {
+        self.items[self.first_item..].last()
+    }
+    /// The last link this vehicle planned, to adapt.
+    #[inline(always)]
+    pub(crate) fn last_mut(&mut self) -> Option<&mut LinkItem> {
+        self.items[self.first_item..].last_mut()
+    }
+    /// Whether this vehicle has planned no link yet.
+    #[inline(always)]
+    pub(crate) fn none_planned(&self) -> bool {
+        self.items.len() == self.first_item
+    }
 }
 
 impl Engine {
@@ -190,7 +210,7 @@ impl Engine {
             offset = offset.min2(seen - brake_dist);
         }
         let stop_dist = (seen - offset.max2(POSITION_EPS)).max2(0.0);
-        let leaving = p.on_internal && p.items.is_empty();
+        let leaving = p.on_internal && p.none_planned();
         let abort = p.slowed_for_minor && !self.lanes[link.from].internal;
         let mut request = (*v_pos > SPEED_SNAP_MPS && !abort) || leaving;
         let mut v_wait = v_pos.min2(stop_speed_with(t, stop_dist, p.v, stop_decel));
@@ -207,7 +227,7 @@ impl Engine {
             );
         }
         let v_pos = *v_pos;
-        if let Some(last) = p.items.last_mut() {
+        if let Some(last) = p.last_mut() {
             last.adapt_leave_speed(lane_limit);
         }
         if yellow_or_red && seen >= brake_dist {

@@ -140,12 +140,12 @@ impl Engine {
                     vsafe = vsafe.max2(v2.min2(v_stop));
                 }
             }
-            if let Some(last) = p.items.last_mut() {
+            if let Some(last) = p.last_mut() {
                 last.adapt_leave_speed(vsafe);
             }
             *v_pos = v_pos.min2(vsafe);
             p.v_link_pass = p.v_link_pass.min2(vsafe);
-            if let Some(last) = p.items.last() {
+            if let Some(last) = p.last() {
                 *v_pos = v_pos.max2(last.v_wait);
             }
             if *v_pos < HALTING_SPEED_MPS {
@@ -158,7 +158,7 @@ impl Engine {
                 if same_origin || waited_long {
                     *request = false;
                     if foe_pred == Some(ego_lane)
-                        && let Some(last) = p.items.last_mut()
+                        && let Some(last) = p.last_mut()
                     {
                         last.request = false;
                     }

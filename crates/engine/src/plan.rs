@@ -42,20 +42,29 @@ impl Engine {
     /// [`Engine::link_items`]), for a net whose links yield.
     #[inline(always)]
     fn plan_lanes<const MIXED: bool, const YIELD: bool>(&self) {
-        let mut items = Vec::new();
-        for here in &self.lanes {
-            let vehicles = here.vehicles.as_slice();
-            let mut leader = None;
-            for me in vehicles {
-                me.v_plan
-                    .set(self.plan::<MIXED, YIELD>(here, me, leader, &mut items));
-                if YIELD {
-                    let mut all = self.link_items.borrow_mut();
+        if YIELD {
+            // each vehicle's items go straight to the end of the step's list
+            let mut all = self.link_items.borrow_mut();
+            let mut spans = self.item_spans.borrow_mut();
+            for here in &self.lanes {
+                let mut leader = None;
+                for me in here.vehicles.as_slice() {
                     let start = all.len() as u32;
-                    all.append(&mut items);
-                    self.item_spans.borrow_mut().push((start, all.len() as u32));
+                    me.v_plan
+                        .set(self.plan::<MIXED, true>(here, me, leader, &mut all));
+                    spans.push((start, all.len() as u32));
+                    leader = Some(me);
                 }
-                leader = Some(me);
+            }
+        } else {
+            let mut items = Vec::new();
+            for here in &self.lanes {
+                let mut leader = None;
+                for me in here.vehicles.as_slice() {
+                    me.v_plan
+                        .set(self.plan::<MIXED, false>(here, me, leader, &mut items));
+                    leader = Some(me);
+                }
             }
         }
     }
@@ -153,6 +162,7 @@ impl Engine {
         let mut v_pos = max_v.min2(lane_max_v);
 
         let mut seen = here.length_m - me.pos_m;
+        let first_item = items.len();
         // the running quantities of SUMO's look-ahead that only the link items need
         let mut p = LinkPlanner {
             t,
@@ -166,6 +176,7 @@ impl Engine {
             seen_internal_m: 0.0,
             seen_non_internal_m: 0.0,
             items,
+            first_item,
         };
         if p.on_internal {
             p.seen_internal_m = seen;
@@ -177,7 +188,7 @@ impl Engine {
                 if YIELD {
                     v_pos
                         .max2(p.v_link_pass)
-                        .max2(p.items.last().map_or(0.0, |l| l.leave_speed()))
+                        .max2(p.last().map_or(0.0, |l| l.leave_speed()))
                 } else {
                     v_pos
                 }
@@ -191,7 +202,7 @@ impl Engine {
                 v_pos = v_pos.min2(vs);
                 if YIELD {
                     p.v_link_pass = p.v_link_pass.min2(vs);
-                    if let Some(last) = p.items.last_mut() {
+                    if let Some(last) = p.last_mut() {
                         let accel_v = last.leave_speed();
                         last.adapt_leave_speed(self.follow::<MIXED>(t, $gap, accel_v, $leader));
                     }
@@ -346,7 +357,7 @@ impl Engine {
                 }
             }
             if YIELD {
-                if let Some(last) = p.items.last_mut() {
+                if let Some(last) = p.last_mut() {
                     last.v_wait = last.v_wait.min2(v_pos);
                 }
                 if nl.internal {
