@@ -91,6 +91,16 @@ impl LinkItem {
     }
 }
 
+/// The link items of one vehicle that planned any: `start..end` of the step's list, and
+/// where the vehicle is (its lane, its place in the lane's queue).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub(crate) struct ItemSpan {
+    pub(crate) start: u32,
+    pub(crate) end: u32,
+    pub(crate) lane: u32,
+    pub(crate) idx: u32,
+}
+
 /// A vehicle's approach as registered at a link.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub(crate) struct Approach {

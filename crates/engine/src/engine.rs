@@ -170,10 +170,10 @@ pub struct Engine {
     /// vehicle's links and lets it pass only those open to it (`crate::yielding`).
     pub(crate) yielding: bool,
     /// Every vehicle's plan of the links ahead this step, in the order the plan visits the
-    /// vehicles (lane by lane, front first), and each vehicle's span of it (cells, as the plan
-    /// reads the network).
+    /// vehicles (lane by lane, front first), and the span of each vehicle that planned any
+    /// (cells, as the plan reads the network).
     pub(crate) link_items: std::cell::RefCell<Vec<LinkItem>>,
-    pub(crate) item_spans: std::cell::RefCell<Vec<(u32, u32)>>,
+    pub(crate) item_spans: std::cell::RefCell<Vec<crate::approach::ItemSpan>>,
     /// The approaches registered at each link this step.
     pub(crate) approaches: Vec<Vec<Approach>>,
     /// When each vehicle entered the junction (who leads inside it).

@@ -1,7 +1,7 @@
 //! The look-ahead (SUMO's `planMove`): each vehicle's safe upper bound on its next speed, from
 //! the previous step's state of the whole network (Jacobi), so the plan reads and never moves.
 
-use crate::approach::{LinkItem, LinkPlanner, speed_after};
+use crate::approach::{ItemSpan, LinkItem, LinkPlanner, speed_after};
 use crate::engine::Engine;
 use crate::krauss::{
     Bounds, EPS, Krauss, MinMax2, POSITION_EPS, SPEED_SNAP_MPS, VehicleType, brake_gap,
@@ -46,13 +46,21 @@ impl Engine {
             // each vehicle's items go straight to the end of the step's list
             let mut all = self.link_items.borrow_mut();
             let mut spans = self.item_spans.borrow_mut();
-            for here in &self.lanes {
+            for (lane, here) in self.lanes.iter().enumerate() {
                 let mut leader = None;
-                for me in here.vehicles.as_slice() {
+                for (idx, me) in here.vehicles.as_slice().iter().enumerate() {
                     let start = all.len() as u32;
                     me.v_plan
                         .set(self.plan::<MIXED, true>(here, me, leader, &mut all));
-                    spans.push((start, all.len() as u32));
+                    let end = all.len() as u32;
+                    if end > start {
+                        spans.push(ItemSpan {
+                            start,
+                            end,
+                            lane: lane as u32,
+                            idx: idx as u32,
+                        });
+                    }
                     leader = Some(me);
                 }
             }

@@ -42,39 +42,34 @@ impl Engine {
         }
         let items = self.link_items.borrow();
         let spans = self.item_spans.borrow();
-        let mut k = 0;
-        for lane in &self.lanes {
-            for veh in lane.vehicles.as_slice() {
-                let (a, b) = spans[k];
-                k += 1;
-                if a == b {
-                    continue;
+        let row = self.row();
+        for span in spans.iter() {
+            let veh = &self.lanes[span.lane as usize].vehicles.as_slice()[span.idx as usize];
+            let t = self.type_of_any(veh);
+            let waiting_ms = (veh.waiting_s * 1000.0) as i64;
+            for item in &items[span.start as usize..span.end as usize] {
+                if !row.watched[item.link] {
+                    continue; // nobody reads this link's approaches
                 }
-                let t = self.type_of_any(veh);
-                for item in &items[a as usize..b as usize] {
-                    if !self.row().watched[item.link] {
-                        continue; // nobody reads this link's approaches
-                    }
-                    let len = self.row().links[item.link].length_m;
-                    let leave_ms = item.arrival_ms
-                        + to_ms(
-                            (len + t.length_m)
-                                / (0.5 * (item.arrival_speed + item.leave_speed())).max2(EPS),
-                        );
-                    approaches[item.link].push(Approach {
-                        vehicle: veh.name,
-                        arrival_ms: item.arrival_ms,
-                        leave_ms,
-                        arrival_speed: item.arrival_speed,
-                        leave_speed: item.leave_speed(),
-                        will_pass: item.request,
-                        arrival_speed_braking: item.arrival_speed_braking,
-                        waiting_ms: (veh.waiting_s * 1000.0) as i64,
-                        dist_m: item.dist_m,
-                        speed_mps: veh.speed_mps,
-                        decel_mps2: t.decel_mps2,
-                    });
-                }
+                let len = row.links[item.link].length_m;
+                let leave_ms = item.arrival_ms
+                    + to_ms(
+                        (len + t.length_m)
+                            / (0.5 * (item.arrival_speed + item.leave_speed())).max2(EPS),
+                    );
+                approaches[item.link].push(Approach {
+                    vehicle: veh.name,
+                    arrival_ms: item.arrival_ms,
+                    leave_ms,
+                    arrival_speed: item.arrival_speed,
+                    leave_speed: item.leave_speed(),
+                    will_pass: item.request,
+                    arrival_speed_braking: item.arrival_speed_braking,
+                    waiting_ms,
+                    dist_m: item.dist_m,
+                    speed_mps: veh.speed_mps,
+                    decel_mps2: t.decel_mps2,
+                });
             }
         }
         drop(items);
@@ -87,16 +82,10 @@ impl Engine {
     pub(crate) fn yield_at_links(&self) {
         let items = self.link_items.borrow();
         let spans = self.item_spans.borrow();
-        let mut k = 0;
-        for lane in &self.lanes {
-            for veh in lane.vehicles.as_slice() {
-                let (a, b) = spans[k];
-                k += 1;
-                if a < b {
-                    let v = self.pass_links(veh, &items[a as usize..b as usize]);
-                    veh.v_plan.set(v);
-                }
-            }
+        for span in spans.iter() {
+            let veh = &self.lanes[span.lane as usize].vehicles.as_slice()[span.idx as usize];
+            let v = self.pass_links(veh, &items[span.start as usize..span.end as usize]);
+            veh.v_plan.set(v);
         }
     }
 
