@@ -166,6 +166,8 @@ pub struct Engine {
     pub(crate) x86_64_v3: bool,
     /// The net's links and their foes, when some link yields (permissive greens).
     pub(crate) right_of_way: Option<std::sync::Arc<RightOfWay>>,
+    /// For each link of the right of way, the static part of its junction-leader search.
+    pub(crate) foe_conflicts: std::sync::Arc<Vec<Vec<crate::foe_conflicts::FoeConflict>>>,
     /// Whether some link must yield to foes at the same time green: the step then plans each
     /// vehicle's links and lets it pass only those open to it (`crate::yielding`).
     pub(crate) yielding: bool,
@@ -232,6 +234,7 @@ impl Engine {
             },
             x86_64_v3: has_x86_64_v3(),
             right_of_way: None,
+            foe_conflicts: Default::default(),
             yielding: false,
             link_items: Default::default(),
             item_spans: Default::default(),
@@ -244,6 +247,8 @@ impl Engine {
             let tl: Vec<usize> = permissive.iter().map(|&(_, ix)| ix).collect();
             let row = RightOfWay::new(&scenario.net, &tl);
             engine.approaches = vec![Vec::new(); row.links.len()];
+            engine.foe_conflicts =
+                std::sync::Arc::new(crate::foe_conflicts::foe_conflicts(&row, &engine.lanes));
             engine.right_of_way = Some(std::sync::Arc::new(row));
             engine.yielding = true;
             let longest_internal = scenario

@@ -9,7 +9,7 @@ use std::cell::RefCell;
 use crate::approach::LinkPlanner;
 use crate::engine::Engine;
 use crate::krauss::{HALTING_SPEED_MPS, Krauss, MinMax2, POSITION_EPS};
-use crate::right_of_way::{ConflictKind, LinkId, NO_INTERSECTION_M};
+use crate::right_of_way::LinkId;
 use crate::vehicle::Vehicle;
 
 /// "Not set" for the entry times, ms.
@@ -183,8 +183,6 @@ impl Engine {
         let row = self.row();
         let link = &row.links[l];
         let lane = link.from;
-        let lane_len = self.lanes[lane].length_m;
-        let after_internal_junction = row.before[lane].is_some_and(|b| self.lanes[b].internal);
         // how far a turning vehicle sweeps past a crossing: the link's and the ego's alone
         let sagitta = if link.radius_m.is_finite() {
             let r = link.radius_m;
@@ -193,10 +191,7 @@ impl Engine {
         } else {
             0.0
         };
-        for c in &link.conflicts {
-            if c.kind == ConflictKind::NoIntersection {
-                continue;
-            }
+        for c in &self.foe_conflicts[l] {
             let foe_lane = c.foe_lane;
             let on_foe = &self.lanes[foe_lane];
             if on_foe.vehicles.is_empty()
@@ -212,40 +207,19 @@ impl Engine {
                 // does not)
                 continue;
             }
-            let Some(foe_exit) = row.exit[foe_lane] else {
-                continue;
-            };
-            let foe_exit_link = &row.links[foe_exit];
-            let dist_to_crossing = dist - c.behind_for_ego_m(lane_len);
-            let foe_len = self.lanes[foe_lane].length_m;
-            let foe_dist_to_crossing =
-                foe_len - c.foe_behind_crossing_m.unwrap_or(-NO_INTERSECTION_M);
-            let same_target = link.target == foe_exit_link.target
-                && !link.at_internal_junction()
-                && !foe_exit_link.at_internal_junction();
-            let same_source =
-                row.before[lane].is_some() && row.before[lane] == row.before[foe_lane];
-            let (crossing_w, foe_crossing_w) = if same_target || same_source {
-                (0.0, 0.0)
-            } else {
-                (c.size_m, c.foe_size_m)
-            };
-            let cont_lane = self.lanes[foe_exit_link.next].internal
-                && !(link.at_internal_junction() || after_internal_junction);
+            let foe_exit = c.foe_exit;
+            let dist_to_crossing = dist - c.behind_for_ego_m;
+            let foe_len = c.foe_len_m;
+            let foe_dist_to_crossing = c.foe_dist_to_crossing_m;
+            let (same_target, same_source, cont_lane) = (c.same_target, c.same_source, c.cont_lane);
+            let (crossing_w, foe_crossing_w) = (c.crossing_w_m, c.foe_crossing_w_m);
             if dist_to_crossing + crossing_w < 0.0 && !same_target {
                 continue;
             }
-            let ignore_green_cont = cont_lane && {
-                let ego_entry = self.cont_entry_of(lane);
-                let foe_entry = self.cont_entry_of(foe_lane);
-                match (ego_entry, foe_entry) {
-                    (Some(a), Some(b)) => {
-                        let green = |x| matches!(self.link_state(x), b'G' | b'g');
-                        green(a) && green(b) && row.links[a].from != row.links[b].from
-                    }
-                    _ => false,
-                }
-            };
+            let ignore_green_cont = c.cont_entries.is_some_and(|(a, b)| {
+                let green = |x| matches!(self.link_state(x), b'G' | b'g');
+                green(a) && green(b)
+            });
             let on_lane = self.lanes[foe_lane]
                 .vehicles
                 .as_slice()
@@ -276,8 +250,8 @@ impl Engine {
                 let in_the_way = ((!past && dist_to_crossing > 0.0)
                     || (same_target && dist_to_crossing > leader_back_dist - leader_len))
                     && entered
-                    && (c.kind != ConflictKind::DummyMerge || same_source)
-                    && !foe_exit_link.at_internal_junction();
+                    && (!c.dummy_merge || same_source)
+                    && !c.foe_exit_at_internal_junction;
                 // (the registered approach is looked up only where it decides)
                 let will_pass = || {
                     self.approaches[foe_exit]

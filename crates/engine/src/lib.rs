@@ -34,6 +34,7 @@ mod departure;
 mod dispatch;
 pub mod emissions;
 mod engine;
+mod foe_conflicts;
 mod insertion;
 pub mod junction;
 mod junction_leaders;
