@@ -128,6 +128,8 @@ pub(crate) struct LinkPlanner<'a> {
     pub(crate) v_link_pass: f64,
     /// SUMO's look-ahead distance: a step at the top speed and the braking distance from it.
     pub(crate) look_ahead_m: f64,
+    /// The distance the vehicle needs to stop braking comfortably from its speed now, m.
+    pub(crate) brake_dist_m: f64,
     /// Whether the vehicle is on an internal lane.
     pub(crate) on_internal: bool,
     pub(crate) slowed_for_minor: bool,
@@ -206,7 +208,11 @@ impl Engine {
         } else {
             t.decel_mps2
         };
-        let brake_dist = brake_gap(p.v, stop_decel, 0.0);
+        let brake_dist = if yellow_or_red {
+            brake_gap(p.v, stop_decel, 0.0)
+        } else {
+            p.brake_dist_m
+        };
         let major = state.is_ascii_uppercase();
         let vis = link.visibility_m;
         let mut offset = if yellow_or_red {

@@ -177,7 +177,8 @@ impl Engine {
             v,
             now_ms: i64::from(self.time_s) * 1000,
             v_link_pass: speed_after(t, seen, v_pos, t.accel_mps2).min2(lane_max_v),
-            look_ahead_m: max_v + crate::krauss::brake_gap(max_v, t.decel_mps2, t.tau_s),
+            look_ahead_m: 0.0,
+            brake_dist_m: 0.0,
             on_internal: here.internal,
             slowed_for_minor: false,
             had_non_internal: false,
@@ -274,6 +275,11 @@ impl Engine {
             // read, and it stops at the first link (SUMO's wait speed there is as low)
             return v_pos;
         }
+        if YIELD {
+            // (only a vehicle that plans links needs them)
+            p.look_ahead_m = max_v + crate::krauss::brake_gap(max_v, t.decel_mps2, t.tau_s);
+            p.brake_dist_m = brake_gap(v, t.decel_mps2, 0.0);
+        }
         if YIELD
             && !here.internal
             && here.siblings.is_empty()
@@ -329,7 +335,11 @@ impl Engine {
             if let Some((at, link)) = path.signal
                 && at == i
             {
-                let brake_dist = brake_gap(v, b, 0.0);
+                let brake_dist = if YIELD {
+                    p.brake_dist_m
+                } else {
+                    brake_gap(v, b, 0.0)
+                };
                 let must_stop = match self.signal[link] {
                     b'r' => true,
                     b'y' => seen >= brake_dist,
