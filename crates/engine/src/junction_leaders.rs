@@ -98,6 +98,7 @@ impl Engine {
     /// the end of that lane: lowers the running bound `v_pos`, the speed at the link and its
     /// wait speed for the foes on crossing lanes; may withdraw the link's request.
     #[allow(clippy::too_many_arguments)]
+    #[inline(always)]
     pub(crate) fn adapt_to_junction_leaders<const MIXED: bool>(
         &self,
         p: &mut LinkPlanner<'_>,
