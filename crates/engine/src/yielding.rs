@@ -103,8 +103,11 @@ impl Engine {
     fn pass_links(&self, veh: &Vehicle, plan: &[LinkItem]) -> f64 {
         let t = self.type_of_any(veh);
         let v = veh.speed_mps;
-        let waiting_ms = (veh.waiting_s * 1000.0) as i64;
-        let impatience = (waiting_ms as f64 / TIME_TO_IMPATIENCE_MS).clamp(0.0, 1.0);
+        // (read only at a link that may be closed to it)
+        let impatience = || {
+            let waiting_ms = (veh.waiting_s * 1000.0) as i64;
+            (waiting_ms as f64 / TIME_TO_IMPATIENCE_MS).clamp(0.0, 1.0)
+        };
         for item in plan {
             if !item.request {
                 let from = self.row().links[item.link].from;
@@ -131,7 +134,7 @@ impl Engine {
                     item,
                     t,
                     veh.name,
-                    if can_brake { impatience } else { 1.0 },
+                    if can_brake { impatience() } else { 1.0 },
                     beyond_stop_line,
                 );
             if opened
