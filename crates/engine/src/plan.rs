@@ -170,13 +170,95 @@ impl Engine {
         let mut v_pos = max_v.min2(lane_max_v);
 
         let mut seen = here.length_m - me.pos_m;
+        // `vLinkPass`, the speed the vehicle could reach at the next link (with links planned)
+        let mut v_link_pass = if YIELD {
+            speed_after(t, seen, v_pos, t.accel_mps2).min2(lane_max_v)
+        } else {
+            0.0
+        };
+        // the speed below which a leader must not be able to bind for its test to be skipped:
+        // with links planned, also the speed at the next link (and the last link's leave speed,
+        // 0 while none is planned)
+        macro_rules! bound_before_links {
+            () => {
+                if YIELD {
+                    v_pos.max2(v_link_pass).max2(0.0)
+                } else {
+                    v_pos
+                }
+            };
+        }
+        // a leader's safe speed bounds the running bound and the speed at the next link
+        macro_rules! adapt_before_links {
+            ($vsafe:expr) => {{
+                let vs = $vsafe;
+                v_pos = v_pos.min2(vs);
+                if YIELD {
+                    v_link_pass = v_link_pass.min2(vs);
+                }
+            }};
+        }
+        if let Some(leader) = leader {
+            let gap = leader.pos_m - self.length_of::<MIXED>(leader, t) - me.pos_m - t.min_gap_m;
+            if binds(gap, leader, bound_before_links!()) {
+                adapt_before_links!(self.follow::<MIXED>(t, gap, v, leader));
+            }
+        } else {
+            // vehicles that have left this lane but still overhang it (partial occupation)
+            for &s in &here.successors {
+                if let Some(leader) = self.lanes[s].vehicles.back() {
+                    let leader_len = self.length_of::<MIXED>(leader, t);
+                    if leader.pos_m < leader_len {
+                        let gap = seen + leader.pos_m - leader_len - t.min_gap_m;
+                        if binds(gap, leader, bound_before_links!()) {
+                            adapt_before_links!(self.follow::<MIXED>(t, gap, v, leader));
+                        }
+                    }
+                }
+                if MIXED {
+                    // a vehicle longer than the short lane after this one (a bus past a
+                    // right-turn lane) can overhang this lane from two lanes ahead
+                    let s_len = self.lanes[s].length_m;
+                    for &s2 in &self.lanes[s].successors {
+                        if let Some(leader) = self.lanes[s2].vehicles.back() {
+                            let leader_len = self.length_of::<MIXED>(leader, t);
+                            if leader.pos_m - leader_len < -s_len {
+                                let gap = seen + s_len + leader.pos_m - leader_len - t.min_gap_m;
+                                adapt_before_links!(self.follow::<MIXED>(t, gap, v, leader));
+                            }
+                        }
+                    }
+                }
+            }
+        }
+
+        if here.successors.is_empty() {
+            return v_pos; // a lane that leads nowhere is the last of every route on it
+        }
+        // beyond `far` nothing can bind below max_v (see the krauss tests); a leader's back
+        // can reach back across lane ends by its length, so with longer vehicles than the
+        // study's cars the look-ahead reaches that much farther
+        let far = max_v
+            + bounds.brake_gap_upper(max_v)
+            + 1.0
+            + if MIXED { self.max_length_m } else { 0.0 };
+        if !YIELD && seen >= far && here.siblings.is_empty() {
+            return v_pos; // far from the lane's end (most vehicles on an approach)
+        }
+        let path = &self.paths[me.path as usize];
+        if YIELD && !here.internal && v_pos <= crate::krauss::SPEED_SNAP_MPS {
+            // standing (in a queue): it asks to pass no link, so its approaches are never
+            // read, and it stops at the first link (SUMO's wait speed there is as low)
+            return v_pos;
+        }
         let first_item = items.len();
-        // the running quantities of SUMO's look-ahead that only the link items need
+        // the running quantities of SUMO's look-ahead that only the link items need (built
+        // only for a vehicle that may plan links)
         let mut p = LinkPlanner {
             t,
             v,
             now_ms: i64::from(self.time_s) * 1000,
-            v_link_pass: speed_after(t, seen, v_pos, t.accel_mps2).min2(lane_max_v),
+            v_link_pass,
             look_ahead_m: 0.0,
             brake_dist_m: 0.0,
             on_internal: here.internal,
@@ -187,8 +269,12 @@ impl Engine {
             items,
             first_item,
         };
-        if p.on_internal {
-            p.seen_internal_m = seen;
+        if YIELD {
+            if p.on_internal {
+                p.seen_internal_m = seen;
+            }
+            p.look_ahead_m = max_v + crate::krauss::brake_gap(max_v, t.decel_mps2, t.tau_s);
+            p.brake_dist_m = brake_gap(v, t.decel_mps2, 0.0);
         }
         // the speed below which a leader must not be able to bind for its test to be skipped:
         // with links planned, also the speed at the next link and the last link's leave speed
@@ -217,68 +303,6 @@ impl Engine {
                     }
                 }
             }};
-        }
-        if let Some(leader) = leader {
-            let gap = leader.pos_m - self.length_of::<MIXED>(leader, t) - me.pos_m - t.min_gap_m;
-            if binds(gap, leader, bound!()) {
-                adapt_to_leader!(self.follow::<MIXED>(t, gap, v, leader), gap, leader);
-            }
-        } else {
-            // vehicles that have left this lane but still overhang it (partial occupation)
-            for &s in &here.successors {
-                if let Some(leader) = self.lanes[s].vehicles.back() {
-                    let leader_len = self.length_of::<MIXED>(leader, t);
-                    if leader.pos_m < leader_len {
-                        let gap = seen + leader.pos_m - leader_len - t.min_gap_m;
-                        if binds(gap, leader, bound!()) {
-                            adapt_to_leader!(self.follow::<MIXED>(t, gap, v, leader), gap, leader);
-                        }
-                    }
-                }
-                if MIXED {
-                    // a vehicle longer than the short lane after this one (a bus past a
-                    // right-turn lane) can overhang this lane from two lanes ahead
-                    let s_len = self.lanes[s].length_m;
-                    for &s2 in &self.lanes[s].successors {
-                        if let Some(leader) = self.lanes[s2].vehicles.back() {
-                            let leader_len = self.length_of::<MIXED>(leader, t);
-                            if leader.pos_m - leader_len < -s_len {
-                                let gap = seen + s_len + leader.pos_m - leader_len - t.min_gap_m;
-                                adapt_to_leader!(
-                                    self.follow::<MIXED>(t, gap, v, leader),
-                                    gap,
-                                    leader
-                                );
-                            }
-                        }
-                    }
-                }
-            }
-        }
-
-        if here.successors.is_empty() {
-            return v_pos; // a lane that leads nowhere is the last of every route on it
-        }
-        // beyond `far` nothing can bind below max_v (see the krauss tests); a leader's back
-        // can reach back across lane ends by its length, so with longer vehicles than the
-        // study's cars the look-ahead reaches that much farther
-        let far = max_v
-            + bounds.brake_gap_upper(max_v)
-            + 1.0
-            + if MIXED { self.max_length_m } else { 0.0 };
-        if !YIELD && seen >= far && here.siblings.is_empty() {
-            return v_pos; // far from the lane's end (most vehicles on an approach)
-        }
-        let path = &self.paths[me.path as usize];
-        if YIELD && !here.internal && v_pos <= crate::krauss::SPEED_SNAP_MPS {
-            // standing (in a queue): it asks to pass no link, so its approaches are never
-            // read, and it stops at the first link (SUMO's wait speed there is as low)
-            return v_pos;
-        }
-        if YIELD {
-            // (only a vehicle that plans links needs them)
-            p.look_ahead_m = max_v + crate::krauss::brake_gap(max_v, t.decel_mps2, t.tau_s);
-            p.brake_dist_m = brake_gap(v, t.decel_mps2, 0.0);
         }
         if YIELD
             && !here.internal
