@@ -33,11 +33,26 @@ impl Engine {
             /// The CPU must have every feature enabled here.
             #[target_feature(enable = "avx,avx2,fma,bmi1,bmi2,lzcnt,movbe,f16c")]
             unsafe fn advance_v3(engine: &mut Engine) -> StepStats {
-                engine.advance()
+                engine.advance_as::<false>()
+            }
+            /// [`advance_v3`] for an engine whose links yield (a function of its own, so that
+            /// the yielding code leaves the other step's code as it was).
+            ///
+            /// # Safety
+            /// The CPU must have every feature enabled here.
+            #[target_feature(enable = "avx,avx2,fma,bmi1,bmi2,lzcnt,movbe,f16c")]
+            unsafe fn advance_yielding_v3(engine: &mut Engine) -> StepStats {
+                engine.advance_as::<true>()
             }
             if self.x86_64_v3 {
                 // SAFETY: Engine::new checked that the CPU has these features.
-                return unsafe { advance_v3(self) };
+                return unsafe {
+                    if self.yielding {
+                        advance_yielding_v3(self)
+                    } else {
+                        advance_v3(self)
+                    }
+                };
             }
         }
         self.advance()

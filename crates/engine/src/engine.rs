@@ -279,8 +279,19 @@ impl Engine {
     /// vehicles on to their next lane or letting them arrive), insert, then publish the readings.
     #[inline(always)]
     pub(crate) fn advance(&mut self) -> StepStats {
-        self.plan_all();
         if self.yielding {
+            self.advance_as::<true>()
+        } else {
+            self.advance_as::<false>()
+        }
+    }
+
+    /// [`Engine::advance`] for an engine whose links yield (`YIELDING`, [`Engine::yielding`])
+    /// or do not: compiled apart, so that neither step's code shapes the other's.
+    #[inline(always)]
+    pub(crate) fn advance_as<const YIELDING: bool>(&mut self) -> StepStats {
+        self.plan_all::<YIELDING>();
+        if YIELDING {
             self.register_approaches();
             self.yield_at_links();
         }

@@ -22,18 +22,18 @@ fn stop_line_dist(seen: f64, brake_dist: f64) -> f64 {
 }
 
 impl Engine {
-    /// Plans every vehicle from the previous step's state (into [`Vehicle::v_plan`]).
+    /// Plans every vehicle from the previous step's state (into [`Vehicle::v_plan`]);
+    /// `YIELD` is [`Engine::yielding`].
     #[inline(always)]
-    pub(crate) fn plan_all(&self) {
-        if self.yielding {
+    pub(crate) fn plan_all<const YIELD: bool>(&self) {
+        if YIELD {
             self.link_items.borrow_mut().clear();
             self.item_spans.borrow_mut().clear();
         }
-        match (self.mixed, self.yielding) {
-            (true, false) => self.plan_lanes::<true, false>(),
-            (false, false) => self.plan_lanes::<false, false>(),
-            (true, true) => self.plan_lanes::<true, true>(),
-            (false, true) => self.plan_lanes::<false, true>(),
+        if self.mixed {
+            self.plan_lanes::<true, YIELD>();
+        } else {
+            self.plan_lanes::<false, YIELD>();
         }
     }
 
