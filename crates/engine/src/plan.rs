@@ -97,6 +97,13 @@ impl Engine {
         }
     }
 
+    /// [`Engine::vehicle_limit`] with the type known at compile time.
+    #[inline(always)]
+    fn limit_of<const MIXED: bool>(&self, lane: usize, veh: &Vehicle) -> f64 {
+        (self.lanes[lane].speed_mps * veh.speed_factor)
+            .min2(self.type_of::<MIXED>(veh).max_speed_mps)
+    }
+
     /// The length of `veh` (`t` is the ego's type, the only one without `MIXED`).
     #[inline(always)]
     pub(crate) fn length_of<const MIXED: bool>(&self, veh: &Vehicle, t: &VehicleType) -> f64 {
@@ -313,7 +320,7 @@ impl Engine {
             // to it), and nothing beyond it can bind: neither the bound nor the speed the
             // link expects to be left with, which is at most the next lane's limit
             let i = me.idx as usize;
-            let next_limit = self.vehicle_limit(path.lanes[i + 1], me);
+            let next_limit = self.limit_of::<MIXED>(path.lanes[i + 1], me);
             let cap = max_v.max2(next_limit);
             let far_yield = cap + bounds.brake_gap_upper(cap) + 1.0 + self.yield_margin_m;
             if seen >= far_yield {
@@ -349,9 +356,9 @@ impl Engine {
                 let lane_limit = if i == me.idx as usize {
                     lane_max_v
                 } else {
-                    self.vehicle_limit(lane, me)
+                    self.limit_of::<MIXED>(lane, me)
                 };
-                let next_limit = self.vehicle_limit(next, me);
+                let next_limit = self.limit_of::<MIXED>(next, me);
                 look_ahead_ends = self.plan_link::<MIXED>(
                     &mut p, me, here_lane, l, seen, &mut v_pos, lane_limit, next_limit,
                 );
