@@ -46,7 +46,7 @@ impl Engine {
         for span in spans.iter() {
             let veh = &self.lanes[span.lane as usize].vehicles.as_slice()[span.idx as usize];
             let t = self.type_of_any(veh);
-            let mut waiting_ms = None; // (only for a vehicle that registers any)
+            let waiting_ms = (veh.waiting_s * 1000.0) as i64;
             for item in &items[span.start as usize..span.end as usize] {
                 if !row.watched[item.link] {
                     continue; // nobody reads this link's approaches
@@ -65,7 +65,7 @@ impl Engine {
                     leave_speed: item.leave_speed(),
                     will_pass: item.request,
                     arrival_speed_braking: item.arrival_speed_braking,
-                    waiting_ms: *waiting_ms.get_or_insert_with(|| (veh.waiting_s * 1000.0) as i64),
+                    waiting_ms,
                     dist_m: item.dist_m,
                     speed_mps: veh.speed_mps,
                     decel_mps2: t.decel_mps2,
