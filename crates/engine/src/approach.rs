@@ -5,7 +5,8 @@
 
 use crate::engine::Engine;
 use crate::krauss::{
-    Krauss, MinMax2, POSITION_EPS, SPEED_SNAP_MPS, VehicleType, brake_gap, v_stop,
+    EPS, Krauss, MinMax2, POSITION_EPS, SPEED_SNAP_MPS, VehicleType, brake_gap, emergency_decel,
+    v_stop,
 };
 use crate::right_of_way::LinkId;
 
@@ -90,6 +91,16 @@ impl LinkItem {
     }
 }
 
+/// The link items of one vehicle that planned any: `start..end` of the step's list, and
+/// where the vehicle is (its lane, its place in the lane's queue).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub(crate) struct ItemSpan {
+    pub(crate) start: u32,
+    pub(crate) end: u32,
+    pub(crate) lane: u32,
+    pub(crate) idx: u32,
+}
+
 /// A vehicle's approach as registered at a link.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub(crate) struct Approach {
@@ -117,13 +128,35 @@ pub(crate) struct LinkPlanner<'a> {
     pub(crate) v_link_pass: f64,
     /// SUMO's look-ahead distance: a step at the top speed and the braking distance from it.
     pub(crate) look_ahead_m: f64,
+    /// The distance the vehicle needs to stop braking comfortably from its speed now, m.
+    pub(crate) brake_dist_m: f64,
     /// Whether the vehicle is on an internal lane.
     pub(crate) on_internal: bool,
     pub(crate) slowed_for_minor: bool,
     pub(crate) had_non_internal: bool,
     pub(crate) seen_internal_m: f64,
     pub(crate) seen_non_internal_m: f64,
+    /// The step's items of every vehicle planned so far; this vehicle's start at `first_item`.
     pub(crate) items: &'a mut Vec<LinkItem>,
+    pub(crate) first_item: usize,
+}
+
+impl LinkPlanner<'_> {
+    /// The last link this vehicle planned.
+    #[inline(always)]
+    pub(crate) fn last(&self) -> Option<&LinkItem> {
+        self.items[self.first_item..].last()
+    }
+    /// The last link this vehicle planned, to adapt.
+    #[inline(always)]
+    pub(crate) fn last_mut(&mut self) -> Option<&mut LinkItem> {
+        self.items[self.first_item..].last_mut()
+    }
+    /// Whether this vehicle has planned no link yet.
+    #[inline(always)]
+    pub(crate) fn none_planned(&self) -> bool {
+        self.items.len() == self.first_item
+    }
 }
 
 impl Engine {
@@ -154,6 +187,7 @@ impl Engine {
     /// or SUMO's end of the look-ahead). `lane_limit` and `next_limit` are the vehicle's speed
     /// limits on the current lane and on the lane after the link.
     #[allow(clippy::too_many_arguments)]
+    #[inline(always)]
     pub(crate) fn plan_link<const MIXED: bool>(
         &self,
         p: &mut LinkPlanner<'_>,
@@ -174,7 +208,11 @@ impl Engine {
         } else {
             t.decel_mps2
         };
-        let brake_dist = brake_gap(p.v, stop_decel, 0.0);
+        let brake_dist = if yellow_or_red {
+            brake_gap(p.v, stop_decel, 0.0)
+        } else {
+            p.brake_dist_m
+        };
         let major = state.is_ascii_uppercase();
         let vis = link.visibility_m;
         let mut offset = if yellow_or_red {
@@ -188,7 +226,7 @@ impl Engine {
             offset = offset.min2(seen - brake_dist);
         }
         let stop_dist = (seen - offset.max2(POSITION_EPS)).max2(0.0);
-        let leaving = p.on_internal && p.items.is_empty();
+        let leaving = p.on_internal && p.none_planned();
         let abort = p.slowed_for_minor && !self.lanes[link.from].internal;
         let mut request = (*v_pos > SPEED_SNAP_MPS && !abort) || leaving;
         let mut v_wait = v_pos.min2(stop_speed_with(t, stop_dist, p.v, stop_decel));
@@ -205,7 +243,7 @@ impl Engine {
             );
         }
         let v_pos = *v_pos;
-        if let Some(last) = p.items.last_mut() {
+        if let Some(last) = p.last_mut() {
             last.adapt_leave_speed(lane_limit);
         }
         if yellow_or_red && seen >= brake_dist {
@@ -266,13 +304,17 @@ impl Engine {
     }
 }
 
-/// Krauss `stopSpeed` with an explicit deceleration (the yellow's, when higher).
+/// Krauss `stopSpeed` with an explicit deceleration (the yellow's, when higher): the type's
+/// `stop_speed` with `decel` for its own, without copying the type.
+#[inline(always)]
 pub(crate) fn stop_speed_with(t: &VehicleType, gap: f64, v: f64, decel: f64) -> f64 {
-    if decel == t.decel_mps2 {
-        t.stop_speed(gap, v)
-    } else {
-        let mut t2 = *t;
-        t2.decel_mps2 = decel;
-        t2.stop_speed(gap, v)
+    let b = decel;
+    let mut x = v_stop(gap, b, 1.0);
+    if v - x > b + EPS {
+        let e = (1.2 * emergency_decel(gap, v, 0.0, 1.0))
+            .max2(b)
+            .min2(v - x);
+        x = (v - e).max2(0.0);
     }
+    x.min2(t.max_next_speed(v))
 }

@@ -169,14 +169,16 @@ pub struct Engine {
     pub(crate) x86_64_v3: bool,
     /// The net's links and their foes, when some link yields (permissive greens).
     pub(crate) right_of_way: Option<std::sync::Arc<RightOfWay>>,
+    /// For each link of the right of way, the static part of its junction-leader search.
+    pub(crate) foe_conflicts: std::sync::Arc<Vec<Vec<crate::foe_conflicts::FoeConflict>>>,
     /// Whether some link must yield to foes at the same time green: the step then plans each
     /// vehicle's links and lets it pass only those open to it (`crate::yielding`).
     pub(crate) yielding: bool,
     /// Every vehicle's plan of the links ahead this step, in the order the plan visits the
-    /// vehicles (lane by lane, front first), and each vehicle's span of it (cells, as the plan
-    /// reads the network).
+    /// vehicles (lane by lane, front first), and the span of each vehicle that planned any
+    /// (cells, as the plan reads the network).
     pub(crate) link_items: std::cell::RefCell<Vec<LinkItem>>,
-    pub(crate) item_spans: std::cell::RefCell<Vec<(u32, u32)>>,
+    pub(crate) item_spans: std::cell::RefCell<Vec<crate::approach::ItemSpan>>,
     /// The approaches registered at each link this step.
     pub(crate) approaches: Vec<Vec<Approach>>,
     /// When each vehicle entered the junction (who leads inside it).
@@ -237,6 +239,7 @@ impl Engine {
             },
             x86_64_v3: has_x86_64_v3(),
             right_of_way: None,
+            foe_conflicts: Default::default(),
             yielding: false,
             link_items: Default::default(),
             item_spans: Default::default(),
@@ -256,6 +259,8 @@ impl Engine {
             let tl: Vec<usize> = permissive.iter().map(|&(_, ix)| ix).collect();
             let row = RightOfWay::new(&scenario.net, &tl);
             engine.approaches = vec![Vec::new(); row.links.len()];
+            engine.foe_conflicts =
+                std::sync::Arc::new(crate::foe_conflicts::foe_conflicts(&row, &engine.lanes));
             engine.right_of_way = Some(std::sync::Arc::new(row));
             engine.yielding = true;
             let longest_internal = scenario
@@ -286,8 +291,19 @@ impl Engine {
     /// vehicles on to their next lane or letting them arrive), insert, then publish the readings.
     #[inline(always)]
     pub(crate) fn advance(&mut self) -> StepStats {
-        self.plan_all();
         if self.yielding {
+            self.advance_as::<true>()
+        } else {
+            self.advance_as::<false>()
+        }
+    }
+
+    /// [`Engine::advance`] for an engine whose links yield (`YIELDING`, [`Engine::yielding`])
+    /// or do not: compiled apart, so that neither step's code shapes the other's.
+    #[inline(always)]
+    pub(crate) fn advance_as<const YIELDING: bool>(&mut self) -> StepStats {
+        self.plan_all::<YIELDING>();
+        if YIELDING {
             self.register_approaches();
             self.yield_at_links();
         }

@@ -9,7 +9,7 @@ use std::cell::RefCell;
 use crate::approach::LinkPlanner;
 use crate::engine::Engine;
 use crate::krauss::{HALTING_SPEED_MPS, Krauss, MinMax2, POSITION_EPS};
-use crate::right_of_way::{ConflictKind, LinkId, NO_INTERSECTION_M};
+use crate::right_of_way::LinkId;
 use crate::vehicle::Vehicle;
 
 /// "Not set" for the entry times, ms.
@@ -98,6 +98,7 @@ impl Engine {
     /// the end of that lane: lowers the running bound `v_pos`, the speed at the link and its
     /// wait speed for the foes on crossing lanes; may withdraw the link's request.
     #[allow(clippy::too_many_arguments)]
+    #[inline(always)]
     pub(crate) fn adapt_to_junction_leaders<const MIXED: bool>(
         &self,
         p: &mut LinkPlanner<'_>,
@@ -116,9 +117,9 @@ impl Engine {
         let lane = link.from;
         let lane_len = self.lanes[lane].length_m;
         let is_internal = |x: usize| self.lanes[x].internal;
-        for ll in self.link_leaders::<MIXED>(me, ego_lane, l, seen) {
+        self.link_leaders::<MIXED>(me, ego_lane, l, seen, |ll| {
             if !(ll.in_the_way || self.is_leader(me, ego_lane, l, &ll)) {
-                continue;
+                return;
             }
             let leader = ll.veh;
             let gap = ll.gap_m;
@@ -140,12 +141,12 @@ impl Engine {
                     vsafe = vsafe.max2(v2.min2(v_stop));
                 }
             }
-            if let Some(last) = p.items.last_mut() {
+            if let Some(last) = p.last_mut() {
                 last.adapt_leave_speed(vsafe);
             }
             *v_pos = v_pos.min2(vsafe);
             p.v_link_pass = p.v_link_pass.min2(vsafe);
-            if let Some(last) = p.items.last() {
+            if let Some(last) = p.last() {
                 *v_pos = v_pos.max2(last.v_wait);
             }
             if *v_pos < HALTING_SPEED_MPS {
@@ -158,86 +159,68 @@ impl Engine {
                 if same_origin || waited_long {
                     *request = false;
                     if foe_pred == Some(ego_lane)
-                        && let Some(last) = p.items.last_mut()
+                        && let Some(last) = p.last_mut()
                     {
                         last.request = false;
                     }
                 }
             }
-        }
+        });
         *v_wait = v_wait.min2(*v_pos);
     }
 
-    /// `MSLink::getLeaderInfo` for the ego `me` at link `l`, `dist` before the end of its lane.
-    fn link_leaders<const MIXED: bool>(
-        &self,
+    /// `MSLink::getLeaderInfo` for the ego `me` at link `l`, `dist` before the end of its lane:
+    /// hands each leader to `found`, in SUMO's order (no list is built).
+    #[inline(always)]
+    fn link_leaders<'e, const MIXED: bool>(
+        &'e self,
         me: &Vehicle,
         ego_lane: usize,
         l: LinkId,
         dist: f64,
-    ) -> Vec<JunctionLeader<'_>> {
+        mut found: impl FnMut(JunctionLeader<'e>),
+    ) {
         let t = self.type_of::<MIXED>(me);
         let row = self.row();
         let link = &row.links[l];
         let lane = link.from;
-        let lane_len = self.lanes[lane].length_m;
-        let after_internal_junction = row.before[lane].is_some_and(|b| self.lanes[b].internal);
-        let mut out = Vec::new();
-        for c in &link.conflicts {
-            if c.kind == ConflictKind::NoIntersection {
-                continue;
-            }
+        // how far a turning vehicle sweeps past a crossing: the link's and the ego's alone
+        let sagitta = if link.radius_m.is_finite() {
+            let r = link.radius_m;
+            let l2 = t.length_m + 2.0;
+            r - (r * r - 0.25 * l2 * l2).sqrt()
+        } else {
+            0.0
+        };
+        for c in &self.foe_conflicts[l] {
             let foe_lane = c.foe_lane;
             let on_foe = &self.lanes[foe_lane];
             if on_foe.vehicles.is_empty()
-                && on_foe
-                    .successors
-                    .iter()
-                    .all(|&o| self.lanes[o].vehicles.is_empty())
+                && on_foe.successors.iter().all(|&o| {
+                    self.lanes[o]
+                        .vehicles
+                        .back()
+                        .is_none_or(|x| x.pos_m >= self.length_of::<MIXED>(x, t))
+                })
             {
-                continue; // nobody on the foe lane, nor overhanging it
-            }
-            let Some(foe_exit) = row.exit[foe_lane] else {
+                // nobody on the foe lane, nor overhanging it: the hindmost vehicle of each lane
+                // after it is the first that could (the search below stops at the first that
+                // does not)
                 continue;
-            };
-            let foe_exit_link = &row.links[foe_exit];
-            let dist_to_crossing = dist - c.behind_for_ego_m(lane_len);
-            let foe_len = self.lanes[foe_lane].length_m;
-            let foe_dist_to_crossing =
-                foe_len - c.foe_behind_crossing_m.unwrap_or(-NO_INTERSECTION_M);
-            let same_target = link.target == foe_exit_link.target
-                && !link.at_internal_junction()
-                && !foe_exit_link.at_internal_junction();
-            let same_source =
-                row.before[lane].is_some() && row.before[lane] == row.before[foe_lane];
-            let (crossing_w, foe_crossing_w) = if same_target || same_source {
-                (0.0, 0.0)
-            } else {
-                (c.size_m, c.foe_size_m)
-            };
-            let cont_lane = self.lanes[foe_exit_link.next].internal
-                && !(link.at_internal_junction() || after_internal_junction);
+            }
+            let foe_exit = c.foe_exit;
+            let dist_to_crossing = dist - c.behind_for_ego_m;
+            let foe_len = c.foe_len_m;
+            let foe_dist_to_crossing = c.foe_dist_to_crossing_m;
+            let (same_target, same_source, cont_lane) = (c.same_target, c.same_source, c.cont_lane);
+            let (crossing_w, foe_crossing_w) = (c.crossing_w_m, c.foe_crossing_w_m);
             if dist_to_crossing + crossing_w < 0.0 && !same_target {
                 continue;
             }
-            let ignore_green_cont = cont_lane && {
-                let ego_entry = self.cont_entry_of(lane);
-                let foe_entry = self.cont_entry_of(foe_lane);
-                match (ego_entry, foe_entry) {
-                    (Some(a), Some(b)) => {
-                        let green = |x| matches!(self.link_state(x), b'G' | b'g');
-                        green(a) && green(b) && row.links[a].from != row.links[b].from
-                    }
-                    _ => false,
-                }
-            };
-            let sagitta = if link.radius_m.is_finite() {
-                let r = link.radius_m;
-                let l2 = t.length_m + 2.0;
-                r - (r * r - 0.25 * l2 * l2).sqrt()
-            } else {
-                0.0
-            };
+            let ignore_green_cont = c.cont_entries.is_some_and(|(a, b)| {
+                let green = |x| matches!(self.link_state(x), b'G' | b'g');
+                green(a) && green(b)
+            });
             let on_lane = self.lanes[foe_lane]
                 .vehicles
                 .as_slice()
@@ -268,12 +251,15 @@ impl Engine {
                 let in_the_way = ((!past && dist_to_crossing > 0.0)
                     || (same_target && dist_to_crossing > leader_back_dist - leader_len))
                     && entered
-                    && (c.kind != ConflictKind::DummyMerge || same_source)
-                    && !foe_exit_link.at_internal_junction();
-                let approach = self.approaches[foe_exit]
-                    .iter()
-                    .find(|a| a.vehicle == leader.name);
-                let will_pass = approach.map_or(same_target, |a| a.will_pass);
+                    && (!c.dummy_merge || same_source)
+                    && !c.foe_exit_at_internal_junction;
+                // (the registered approach is looked up only where it decides)
+                let will_pass = || {
+                    self.approaches[foe_exit]
+                        .iter()
+                        .find(|a| a.vehicle == leader.name)
+                        .map_or(same_target, |a| a.will_pass)
+                };
                 if !in_the_way && ignore_green_cont {
                     continue;
                 }
@@ -286,7 +272,7 @@ impl Engine {
                 {
                     continue;
                 }
-                if (!cannot_ignore || same_target) && !will_pass && front_on_lane && !in_the_way {
+                if (!cannot_ignore || same_target) && front_on_lane && !in_the_way && !will_pass() {
                     continue; // the foe will not pass
                 }
                 let gap_m = if cont_lane && !same_source {
@@ -302,7 +288,7 @@ impl Engine {
                 } else {
                     same_target || same_source
                 };
-                out.push(JunctionLeader {
+                found(JunctionLeader {
                     veh: leader,
                     foe_lane,
                     gap_m,
@@ -311,7 +297,6 @@ impl Engine {
                 });
             }
         }
-        out
     }
 
     /// The junction entry link of the turn whose internal lane is `lane`.

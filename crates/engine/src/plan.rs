@@ -1,7 +1,7 @@
 //! The look-ahead (SUMO's `planMove`): each vehicle's safe upper bound on its next speed, from
 //! the previous step's state of the whole network (Jacobi), so the plan reads and never moves.
 
-use crate::approach::{LinkItem, LinkPlanner, speed_after};
+use crate::approach::{ItemSpan, LinkItem, LinkPlanner, speed_after};
 use crate::engine::Engine;
 use crate::krauss::{
     Bounds, EPS, Krauss, MinMax2, POSITION_EPS, SPEED_SNAP_MPS, VehicleType, brake_gap,
@@ -22,18 +22,18 @@ fn stop_line_dist(seen: f64, brake_dist: f64) -> f64 {
 }
 
 impl Engine {
-    /// Plans every vehicle from the previous step's state (into [`Vehicle::v_plan`]).
+    /// Plans every vehicle from the previous step's state (into [`Vehicle::v_plan`]);
+    /// `YIELD` is [`Engine::yielding`].
     #[inline(always)]
-    pub(crate) fn plan_all(&self) {
-        if self.yielding {
+    pub(crate) fn plan_all<const YIELD: bool>(&self) {
+        if YIELD {
             self.link_items.borrow_mut().clear();
             self.item_spans.borrow_mut().clear();
         }
-        match (self.mixed, self.yielding) {
-            (true, false) => self.plan_lanes::<true, false>(),
-            (false, false) => self.plan_lanes::<false, false>(),
-            (true, true) => self.plan_lanes::<true, true>(),
-            (false, true) => self.plan_lanes::<false, true>(),
+        if self.mixed {
+            self.plan_lanes::<true, YIELD>();
+        } else {
+            self.plan_lanes::<false, YIELD>();
         }
     }
 
@@ -42,20 +42,37 @@ impl Engine {
     /// [`Engine::link_items`]), for a net whose links yield.
     #[inline(always)]
     fn plan_lanes<const MIXED: bool, const YIELD: bool>(&self) {
-        let mut items = Vec::new();
-        for here in &self.lanes {
-            let vehicles = here.vehicles.as_slice();
-            let mut leader = None;
-            for me in vehicles {
-                me.v_plan
-                    .set(self.plan::<MIXED, YIELD>(here, me, leader, &mut items));
-                if YIELD {
-                    let mut all = self.link_items.borrow_mut();
+        if YIELD {
+            // each vehicle's items go straight to the end of the step's list
+            let mut all = self.link_items.borrow_mut();
+            let mut spans = self.item_spans.borrow_mut();
+            for (lane, here) in self.lanes.iter().enumerate() {
+                let mut leader = None;
+                for (idx, me) in here.vehicles.as_slice().iter().enumerate() {
                     let start = all.len() as u32;
-                    all.append(&mut items);
-                    self.item_spans.borrow_mut().push((start, all.len() as u32));
+                    me.v_plan
+                        .set(self.plan::<MIXED, true>(here, me, leader, &mut all));
+                    let end = all.len() as u32;
+                    if end > start {
+                        spans.push(ItemSpan {
+                            start,
+                            end,
+                            lane: lane as u32,
+                            idx: idx as u32,
+                        });
+                    }
+                    leader = Some(me);
                 }
-                leader = Some(me);
+            }
+        } else {
+            let mut items = Vec::new();
+            for here in &self.lanes {
+                let mut leader = None;
+                for me in here.vehicles.as_slice() {
+                    me.v_plan
+                        .set(self.plan::<MIXED, false>(here, me, leader, &mut items));
+                    leader = Some(me);
+                }
             }
         }
     }
@@ -78,6 +95,13 @@ impl Engine {
         } else {
             &self.bounds
         }
+    }
+
+    /// [`Engine::vehicle_limit`] with the type known at compile time.
+    #[inline(always)]
+    fn limit_of<const MIXED: bool>(&self, lane: usize, veh: &Vehicle) -> f64 {
+        (self.lanes[lane].speed_mps * veh.speed_factor)
+            .min2(self.type_of::<MIXED>(veh).max_speed_mps)
     }
 
     /// The length of `veh` (`t` is the ego's type, the only one without `MIXED`).
@@ -153,55 +177,38 @@ impl Engine {
         let mut v_pos = max_v.min2(lane_max_v);
 
         let mut seen = here.length_m - me.pos_m;
-        // the running quantities of SUMO's look-ahead that only the link items need
-        let mut p = LinkPlanner {
-            t,
-            v,
-            now_ms: i64::from(self.time_s) * 1000,
-            v_link_pass: speed_after(t, seen, v_pos, t.accel_mps2).min2(lane_max_v),
-            look_ahead_m: max_v + crate::krauss::brake_gap(max_v, t.decel_mps2, t.tau_s),
-            on_internal: here.internal,
-            slowed_for_minor: false,
-            had_non_internal: false,
-            seen_internal_m: 0.0,
-            seen_non_internal_m: 0.0,
-            items,
+        // `vLinkPass`, the speed the vehicle could reach at the next link (with links planned)
+        let mut v_link_pass = if YIELD {
+            speed_after(t, seen, v_pos, t.accel_mps2).min2(lane_max_v)
+        } else {
+            0.0
         };
-        if p.on_internal {
-            p.seen_internal_m = seen;
-        }
         // the speed below which a leader must not be able to bind for its test to be skipped:
-        // with links planned, also the speed at the next link and the last link's leave speed
-        macro_rules! bound {
+        // with links planned, also the speed at the next link (and the last link's leave speed,
+        // 0 while none is planned)
+        macro_rules! bound_before_links {
             () => {
                 if YIELD {
-                    v_pos
-                        .max2(p.v_link_pass)
-                        .max2(p.items.last().map_or(0.0, |l| l.leave_speed()))
+                    v_pos.max2(v_link_pass).max2(0.0)
                 } else {
                     v_pos
                 }
             };
         }
-        // a leader's safe speed bounds the running bound and the speed at the next link; the
-        // link before its lane expects to be left no faster than it allows
-        macro_rules! adapt_to_leader {
-            ($vsafe:expr, $gap:expr, $leader:expr) => {{
+        // a leader's safe speed bounds the running bound and the speed at the next link
+        macro_rules! adapt_before_links {
+            ($vsafe:expr) => {{
                 let vs = $vsafe;
                 v_pos = v_pos.min2(vs);
                 if YIELD {
-                    p.v_link_pass = p.v_link_pass.min2(vs);
-                    if let Some(last) = p.items.last_mut() {
-                        let accel_v = last.leave_speed();
-                        last.adapt_leave_speed(self.follow::<MIXED>(t, $gap, accel_v, $leader));
-                    }
+                    v_link_pass = v_link_pass.min2(vs);
                 }
             }};
         }
         if let Some(leader) = leader {
             let gap = leader.pos_m - self.length_of::<MIXED>(leader, t) - me.pos_m - t.min_gap_m;
-            if binds(gap, leader, bound!()) {
-                adapt_to_leader!(self.follow::<MIXED>(t, gap, v, leader), gap, leader);
+            if binds(gap, leader, bound_before_links!()) {
+                adapt_before_links!(self.follow::<MIXED>(t, gap, v, leader));
             }
         } else {
             // vehicles that have left this lane but still overhang it (partial occupation)
@@ -210,8 +217,8 @@ impl Engine {
                     let leader_len = self.length_of::<MIXED>(leader, t);
                     if leader.pos_m < leader_len {
                         let gap = seen + leader.pos_m - leader_len - t.min_gap_m;
-                        if binds(gap, leader, bound!()) {
-                            adapt_to_leader!(self.follow::<MIXED>(t, gap, v, leader), gap, leader);
+                        if binds(gap, leader, bound_before_links!()) {
+                            adapt_before_links!(self.follow::<MIXED>(t, gap, v, leader));
                         }
                     }
                 }
@@ -224,11 +231,7 @@ impl Engine {
                             let leader_len = self.length_of::<MIXED>(leader, t);
                             if leader.pos_m - leader_len < -s_len {
                                 let gap = seen + s_len + leader.pos_m - leader_len - t.min_gap_m;
-                                adapt_to_leader!(
-                                    self.follow::<MIXED>(t, gap, v, leader),
-                                    gap,
-                                    leader
-                                );
+                                adapt_before_links!(self.follow::<MIXED>(t, gap, v, leader));
                             }
                         }
                     }
@@ -255,6 +258,59 @@ impl Engine {
             // read, and it stops at the first link (SUMO's wait speed there is as low)
             return v_pos;
         }
+        let first_item = items.len();
+        // the running quantities of SUMO's look-ahead that only the link items need (built
+        // only for a vehicle that may plan links)
+        let mut p = LinkPlanner {
+            t,
+            v,
+            now_ms: i64::from(self.time_s) * 1000,
+            v_link_pass,
+            look_ahead_m: 0.0,
+            brake_dist_m: 0.0,
+            on_internal: here.internal,
+            slowed_for_minor: false,
+            had_non_internal: false,
+            seen_internal_m: 0.0,
+            seen_non_internal_m: 0.0,
+            items,
+            first_item,
+        };
+        if YIELD {
+            if p.on_internal {
+                p.seen_internal_m = seen;
+            }
+            p.look_ahead_m = max_v + crate::krauss::brake_gap(max_v, t.decel_mps2, t.tau_s);
+            p.brake_dist_m = brake_gap(v, t.decel_mps2, 0.0);
+        }
+        // the speed below which a leader must not be able to bind for its test to be skipped:
+        // with links planned, also the speed at the next link and the last link's leave speed
+        macro_rules! bound {
+            () => {
+                if YIELD {
+                    v_pos
+                        .max2(p.v_link_pass)
+                        .max2(p.last().map_or(0.0, |l| l.leave_speed()))
+                } else {
+                    v_pos
+                }
+            };
+        }
+        // a leader's safe speed bounds the running bound and the speed at the next link; the
+        // link before its lane expects to be left no faster than it allows
+        macro_rules! adapt_to_leader {
+            ($vsafe:expr, $gap:expr, $leader:expr) => {{
+                let vs = $vsafe;
+                v_pos = v_pos.min2(vs);
+                if YIELD {
+                    p.v_link_pass = p.v_link_pass.min2(vs);
+                    if let Some(last) = p.last_mut() {
+                        let accel_v = last.leave_speed();
+                        last.adapt_leave_speed(self.follow::<MIXED>(t, $gap, accel_v, $leader));
+                    }
+                }
+            }};
+        }
         if YIELD
             && !here.internal
             && here.siblings.is_empty()
@@ -264,7 +320,7 @@ impl Engine {
             // to it), and nothing beyond it can bind: neither the bound nor the speed the
             // link expects to be left with, which is at most the next lane's limit
             let i = me.idx as usize;
-            let next_limit = self.vehicle_limit(path.lanes[i + 1], me);
+            let next_limit = self.limit_of::<MIXED>(path.lanes[i + 1], me);
             let cap = max_v.max2(next_limit);
             let far_yield = cap + bounds.brake_gap_upper(cap) + 1.0 + self.yield_margin_m;
             if seen >= far_yield {
@@ -304,9 +360,9 @@ impl Engine {
                 let lane_limit = if i == me.idx as usize {
                     lane_max_v
                 } else {
-                    self.vehicle_limit(lane, me)
+                    self.limit_of::<MIXED>(lane, me)
                 };
-                let next_limit = self.vehicle_limit(next, me);
+                let next_limit = self.limit_of::<MIXED>(next, me);
                 look_ahead_ends = self.plan_link::<MIXED>(
                     &mut p, me, here_lane, l, seen, &mut v_pos, lane_limit, next_limit,
                 );
@@ -314,7 +370,11 @@ impl Engine {
             if let Some((at, link)) = path.signal
                 && at == i
             {
-                let brake_dist = brake_gap(v, b, 0.0);
+                let brake_dist = if YIELD {
+                    p.brake_dist_m
+                } else {
+                    brake_gap(v, b, 0.0)
+                };
                 let must_stop = match self.signal[link] {
                     b'r' => true,
                     b'y' => seen >= brake_dist,
@@ -350,7 +410,7 @@ impl Engine {
                 }
             }
             if YIELD {
-                if let Some(last) = p.items.last_mut() {
+                if let Some(last) = p.last_mut() {
                     last.v_wait = last.v_wait.min2(v_pos);
                 }
                 if nl.internal {

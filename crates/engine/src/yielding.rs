@@ -34,6 +34,7 @@ fn unsafe_merge(
 impl Engine {
     /// Registers every vehicle's planned approaches at the links of its plan
     /// (`setApproachingForAllLinks`).
+    #[inline(always)]
     pub(crate) fn register_approaches(&mut self) {
         let mut approaches = std::mem::take(&mut self.approaches);
         for a in &mut approaches {
@@ -41,39 +42,34 @@ impl Engine {
         }
         let items = self.link_items.borrow();
         let spans = self.item_spans.borrow();
-        let mut k = 0;
-        for lane in &self.lanes {
-            for veh in lane.vehicles.as_slice() {
-                let (a, b) = spans[k];
-                k += 1;
-                if a == b {
-                    continue;
+        let row = self.row();
+        for span in spans.iter() {
+            let veh = &self.lanes[span.lane as usize].vehicles.as_slice()[span.idx as usize];
+            let t = self.type_of_any(veh);
+            let waiting_ms = (veh.waiting_s * 1000.0) as i64;
+            for item in &items[span.start as usize..span.end as usize] {
+                if !row.watched[item.link] {
+                    continue; // nobody reads this link's approaches
                 }
-                let t = self.type_of_any(veh);
-                for item in &items[a as usize..b as usize] {
-                    if !self.row().watched[item.link] {
-                        continue; // nobody reads this link's approaches
-                    }
-                    let len = self.row().links[item.link].length_m;
-                    let leave_ms = item.arrival_ms
-                        + to_ms(
-                            (len + t.length_m)
-                                / (0.5 * (item.arrival_speed + item.leave_speed())).max2(EPS),
-                        );
-                    approaches[item.link].push(Approach {
-                        vehicle: veh.name,
-                        arrival_ms: item.arrival_ms,
-                        leave_ms,
-                        arrival_speed: item.arrival_speed,
-                        leave_speed: item.leave_speed(),
-                        will_pass: item.request,
-                        arrival_speed_braking: item.arrival_speed_braking,
-                        waiting_ms: (veh.waiting_s * 1000.0) as i64,
-                        dist_m: item.dist_m,
-                        speed_mps: veh.speed_mps,
-                        decel_mps2: t.decel_mps2,
-                    });
-                }
+                let len = row.links[item.link].length_m;
+                let leave_ms = item.arrival_ms
+                    + to_ms(
+                        (len + t.length_m)
+                            / (0.5 * (item.arrival_speed + item.leave_speed())).max2(EPS),
+                    );
+                approaches[item.link].push(Approach {
+                    vehicle: veh.name,
+                    arrival_ms: item.arrival_ms,
+                    leave_ms,
+                    arrival_speed: item.arrival_speed,
+                    leave_speed: item.leave_speed(),
+                    will_pass: item.request,
+                    arrival_speed_braking: item.arrival_speed_braking,
+                    waiting_ms,
+                    dist_m: item.dist_m,
+                    speed_mps: veh.speed_mps,
+                    decel_mps2: t.decel_mps2,
+                });
             }
         }
         drop(items);
@@ -82,19 +78,14 @@ impl Engine {
     }
 
     /// Lowers each vehicle's planned speed where a link of its plan is not open to it.
+    #[inline(always)]
     pub(crate) fn yield_at_links(&self) {
         let items = self.link_items.borrow();
         let spans = self.item_spans.borrow();
-        let mut k = 0;
-        for lane in &self.lanes {
-            for veh in lane.vehicles.as_slice() {
-                let (a, b) = spans[k];
-                k += 1;
-                if a < b {
-                    let v = self.pass_links(veh, &items[a as usize..b as usize]);
-                    veh.v_plan.set(v);
-                }
-            }
+        for span in spans.iter() {
+            let veh = &self.lanes[span.lane as usize].vehicles.as_slice()[span.idx as usize];
+            let v = self.pass_links(veh, &items[span.start as usize..span.end as usize]);
+            veh.v_plan.set(v);
         }
     }
 
@@ -108,11 +99,15 @@ impl Engine {
     }
 
     /// `processLinkApproaches`: the speed `veh` may drive this step along `plan`.
+    #[inline(always)]
     fn pass_links(&self, veh: &Vehicle, plan: &[LinkItem]) -> f64 {
         let t = self.type_of_any(veh);
         let v = veh.speed_mps;
-        let waiting_ms = (veh.waiting_s * 1000.0) as i64;
-        let impatience = (waiting_ms as f64 / TIME_TO_IMPATIENCE_MS).clamp(0.0, 1.0);
+        // (read only at a link that may be closed to it)
+        let impatience = || {
+            let waiting_ms = (veh.waiting_s * 1000.0) as i64;
+            (waiting_ms as f64 / TIME_TO_IMPATIENCE_MS).clamp(0.0, 1.0)
+        };
         for item in plan {
             if !item.request {
                 let from = self.row().links[item.link].from;
@@ -139,7 +134,7 @@ impl Engine {
                     item,
                     t,
                     veh.name,
-                    if can_brake { impatience } else { 1.0 },
+                    if can_brake { impatience() } else { 1.0 },
                     beyond_stop_line,
                 );
             if opened
@@ -167,6 +162,7 @@ impl Engine {
     }
 
     /// `MSLink::opened` for the vehicle `ego` of type `t` with its item at link `l`.
+    #[inline]
     fn opened(
         &self,
         l: LinkId,
@@ -205,6 +201,7 @@ impl Engine {
     }
 
     /// `MSLink::blockedByFoe`: whether the approach `a` of a foe blocks the ego's item.
+    #[inline]
     fn blocked_by_foe(
         &self,
         a: &Approach,
