@@ -25,6 +25,7 @@ pub mod figures;
 pub mod lookahead;
 pub mod output;
 pub mod policy_controller;
+pub mod preset;
 pub mod published;
 pub mod report;
 pub mod reproduce;

@@ -180,55 +180,35 @@ pub struct TrainArgs {
 }
 
 impl TrainArgs {
-    /// These options with `--preset`'s recipe applied.
-    fn with_preset(&self) -> TrainArgs {
-        let mut a = self.clone();
-        if let Some(TrainPreset::Best) = self.preset {
-            a.action = ActionArg::Extend;
-            a.decision_interval = 1;
-            a.features = FeaturesArg::Approach;
-            a.imitate = Some(TeacherArg::GapActuated);
-            a.imitate_max_gap = 2.0;
-            a.imitate_days = 3;
-            a.imitate_epochs = 20;
-            let d = Dagger::default();
-            a.dagger = Some(BEST_DAGGER_ITERATIONS);
-            a.dagger_days = d.days;
-            a.dagger_futures = d.futures;
-            a.dagger_window = d.window_s;
-            a.dagger_epochs = BEST_DAGGER_EPOCHS;
-            a.dagger_label_every = 2;
-            a.dagger_scale = d.scale_veh_s;
-            a.dagger_continue = false;
-            a.dagger_validate = true;
-            // a short PPO fine-tune whose checkpoints compete on validation
-            let p = PpoConfig::default();
-            a.timesteps = 65_536;
-            a.checkpoint_every = 16_384;
-            a.n_envs = 2;
-            a.n_steps = 4096;
-            a.batch_size = 2048;
-            a.learning_rate = 1e-4;
-            a.log_std_init = -1.0;
-            a.gamma = 0.99;
-            a.n_epochs = p.n_epochs;
-            a.gae_lambda = p.gae_lambda;
-            a.clip_range = p.clip_range;
-            a.ent_coef = p.ent_coef;
-            a.vf_coef = p.vf_coef;
-            a.max_grad_norm = p.max_grad_norm;
-            a.normalize_obs = true;
-            a.normalize_reward = true;
-            a.resume = false;
+    pub fn spec(&self) -> Result<TrainSpec> {
+        match self.preset {
+            // the recipe overrides the options it sets; the scenario, demand, --seed, --out and
+            // the manifest's reward names are the caller's
+            Some(TrainPreset::Best) => Ok(TrainSpec {
+                preset: self.reward_preset(),
+                form: self.reward_form(),
+                on_progress: Some(progress_line),
+                progress: true,
+                ..greentime_study::preset::best(self.inputs.load()?, self.seed, self.out.clone())
+            }),
+            None => self.spec_of_options(),
         }
-        a
     }
 
-    pub fn spec(&self) -> Result<TrainSpec> {
-        if self.preset.is_some() {
-            return self.with_preset().spec_of_options();
+    fn reward_preset(&self) -> RewardPreset {
+        match self.reward {
+            PresetArg::Full => RewardPreset::Full,
+            PresetArg::NoWaiting => RewardPreset::NoWaiting,
+            PresetArg::NoQueue => RewardPreset::NoQueue,
+            PresetArg::None => RewardPreset::None,
         }
-        self.spec_of_options()
+    }
+
+    fn reward_form(&self) -> RewardForm {
+        match self.reward_form {
+            FormArg::Study => RewardForm::Study,
+            FormArg::PerSecond => RewardForm::PerSecond,
+        }
     }
 
     fn spec_of_options(&self) -> Result<TrainSpec> {
@@ -258,16 +238,7 @@ impl TrainArgs {
             normalize_reward: self.normalize_reward,
             ..PpoConfig::default()
         };
-        let preset = match self.reward {
-            PresetArg::Full => RewardPreset::Full,
-            PresetArg::NoWaiting => RewardPreset::NoWaiting,
-            PresetArg::NoQueue => RewardPreset::NoQueue,
-            PresetArg::None => RewardPreset::None,
-        };
-        let form = match self.reward_form {
-            FormArg::Study => RewardForm::Study,
-            FormArg::PerSecond => RewardForm::PerSecond,
-        };
+        let (preset, form) = (self.reward_preset(), self.reward_form());
         let action = match self.action {
             ActionArg::Duration => ActionMode::Duration,
             ActionArg::Extend => {
@@ -342,13 +313,6 @@ impl TrainArgs {
         })
     }
 }
-
-/// DAgger iterations of `--preset best` (after the teacher's own).
-const BEST_DAGGER_ITERATIONS: u32 = 3;
-
-/// Passes over the labels per fit of `--preset best` (short fits learn less of the labels'
-/// noise: docs/lookahead.md).
-const BEST_DAGGER_EPOCHS: usize = 3;
 
 /// A progress line of the training run (on stdout, like the summary).
 fn progress_line(line: &str) {
