@@ -105,6 +105,8 @@ pub struct PublishedCase {
     pub key: String,
     /// The study's delays, s/veh.
     pub published: ByController,
+    /// Its day and demand.
+    pub inputs: Inputs,
     /// The runs.
     pub case: CaseRuns,
 }
@@ -182,6 +184,8 @@ pub struct Study {
     pub sensing: crate::sensing::Sensing,
     /// Experiments 1 and 2 on both backends (with `confirm_on_sumo`).
     pub sumo: Vec<SumoCase>,
+    /// The best learned controller against every other, on every case.
+    pub contenders: crate::contenders::Contenders,
     /// Wall seconds of each stage.
     pub stages: Vec<(String, f64)>,
 }

@@ -18,6 +18,8 @@
 #![warn(missing_docs)]
 
 pub mod baselines;
+pub mod contenders;
+pub mod contenders_report;
 pub mod dagger;
 pub mod evaluate;
 pub mod experiments;

@@ -153,6 +153,7 @@ pub fn write(spec: &ReproduceSpec, study: &Study) -> Result<PathBuf> {
         md += &case_section(&figures, case)?;
     }
     md += &baselines_section(study);
+    md += &crate::contenders_report::section(&study.contenders, &spec.eval_seeds);
     md += &experiment4(&figures, study)?;
     md += &experiment5(&figures, study)?;
     md += &training(&figures, study)?;
@@ -584,6 +585,7 @@ fn results(study: &Study) -> Value {
         "experiment3": by_key(&study.exp3),
         "experiment4": exp4,
         "experiment5": sensing_results(&study.sensing),
+        "best_controller": crate::contenders_report::results(&study.contenders),
     })
 }
 
@@ -626,6 +628,8 @@ fn manifest(spec: &ReproduceSpec, study: &Study) -> Value {
             let dirs: Vec<_> = dirs.iter().map(|d| d.strip_prefix(&spec.out).unwrap_or(d)).collect();
             json!({"name": n, "dirs": dirs})
         }).collect::<Vec<_>>(),
+        "best_policy": study.contenders.policy_dir.strip_prefix(&spec.out).unwrap_or(&study.contenders.policy_dir),
+        "lookahead_seeds": spec.lookahead_seeds,
         "stage_seconds": study.stages.iter().map(|(k, v)| (k.clone(), json!(v))).collect::<serde_json::Map<_, _>>(),
     })
 }

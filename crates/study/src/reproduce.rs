@@ -15,6 +15,7 @@ use rayon::prelude::*;
 use serde_json::{Value, json};
 
 use crate::PolicyController;
+use crate::contenders::{CaseSpec, Contenders, Setup, evaluate_case};
 use crate::evaluate::{
     ControllerRuns, NamedController, ThresholdRule, any_seed, best_threshold, evaluate,
     evaluate_controllers, grid_search, load_policy, mean_of,
@@ -47,6 +48,9 @@ pub struct ReproduceSpec {
     pub confirm_on_sumo: bool,
     /// The sumo binary (default: found as `greentime_sumo` finds it).
     pub sumo_bin: Option<PathBuf>,
+    /// The seeds the lookahead controllers and the floor run on (some of `eval_seeds`: they
+    /// take tens of seconds per day).
+    pub lookahead_seeds: Vec<u64>,
 }
 
 /// One policy to train.
@@ -207,6 +211,16 @@ pub fn reproduce(spec: &ReproduceSpec) -> Result<PathBuf> {
     let started = Instant::now();
     // what can fail fast does, before hours of training: SUMO for the confirmation stage,
     // and a folder that takes files
+    if let Some(s) = spec
+        .lookahead_seeds
+        .iter()
+        .find(|s| !spec.eval_seeds.contains(s))
+    {
+        anyhow::bail!(
+            "lookahead seed {s} is not an evaluation seed ({:?}): the lookaheads' margins are taken on the seeds the classical controllers ran",
+            spec.eval_seeds
+        );
+    }
     if spec.confirm_on_sumo && spec.backend == Backend::Native {
         greentime_sumo::find_checked_sumo(spec.sumo_bin.as_deref())
             .context("--confirm-on-sumo needs SUMO")?;
@@ -231,6 +245,14 @@ pub fn run_study(spec: &ReproduceSpec) -> Result<Study> {
         .into_iter()
         .map(|(j, d)| (j.name, d))
         .collect();
+    let t0 = Instant::now();
+    let preset_dir = spec.out.join("policies").join("best-seed0");
+    let preset_split =
+        crate::contenders::train_preset(&base, &preset_dir, spec.quick.then_some(s))?;
+    stages.push((
+        "training the best preset".into(),
+        t0.elapsed().as_secs_f64(),
+    ));
     let dirs_of = |name: &str| -> &[PathBuf] {
         &trained
             .iter()
@@ -355,6 +377,7 @@ pub fn run_study(spec: &ReproduceSpec) -> Result<Study> {
             tag: format!("{}", (scale * 100.0).round() as u32),
             key: format!("x{scale}"),
             published,
+            inputs: inputs.clone(),
             case: CaseRuns {
                 label: format!("weekday ×{scale} (exp. 2)"),
                 runs,
@@ -378,6 +401,7 @@ pub fn run_study(spec: &ReproduceSpec) -> Result<Study> {
             tag: day.name().to_string(),
             key: day.name().to_string(),
             published,
+            inputs: inputs.clone(),
             case: CaseRuns {
                 label: format!("{} (exp. 3)", day.name()),
                 runs,
@@ -386,6 +410,37 @@ pub fn run_study(spec: &ReproduceSpec) -> Result<Study> {
         });
     }
     stages.push(("experiment 3".into(), t0.elapsed().as_secs_f64()));
+
+    // ---- the best controller against every other (issue 14) ----
+    let t0 = Instant::now();
+    bar.set_message("the best preset against every controller");
+    let tuned = crate::baselines::tune(&base, None)?;
+    let setup = Setup {
+        policy_dir: &preset_dir,
+        study_form: &study_form,
+        tuned,
+        seeds,
+        lookahead_seeds: &spec.lookahead_seeds,
+    };
+    let mut cases = vec![CaseSpec {
+        label: exp1.label.clone(),
+        key: "x1".into(),
+        inputs: base.clone(),
+        reuse: &exp1.runs,
+    }];
+    for c in exp2.iter().chain(&exp3) {
+        cases.push(CaseSpec {
+            label: c.case.label.clone(),
+            key: c.key.clone(),
+            inputs: c.inputs.clone(),
+            reuse: &c.case.runs,
+        });
+    }
+    let contender_cases = cases
+        .iter()
+        .map(|c| evaluate_case(&setup, c, spec.backend, spec.sumo_bin.as_ref()))
+        .collect::<Result<Vec<_>>>()?;
+    stages.push(("best controller".into(), t0.elapsed().as_secs_f64()));
 
     // ---- experiment 4 ----
     let t0 = Instant::now();
@@ -472,6 +527,7 @@ pub fn run_study(spec: &ReproduceSpec) -> Result<Study> {
 
     // ---- confirm on SUMO ----
     let mut sumo = Vec::new();
+    let mut sumo_contenders = Vec::new();
     if spec.confirm_on_sumo && spec.backend == Backend::Native {
         let t0 = Instant::now();
         for scale in [1.0, 0.85, 1.15] {
@@ -483,6 +539,28 @@ pub fn run_study(spec: &ReproduceSpec) -> Result<Study> {
             });
         }
         stages.push(("confirm on SUMO".into(), t0.elapsed().as_secs_f64()));
+        let t0 = Instant::now();
+        for case in &sumo {
+            let inputs = base.with_day(DaySpec::AverageWeekday, case.scale);
+            bar.set_message(format!("the best preset on SUMO, ×{}", case.scale));
+            let spec_case = CaseSpec {
+                label: format!(
+                    "weekday ×{} (exp. {})",
+                    case.scale,
+                    if case.scale == 1.0 { 1 } else { 2 }
+                ),
+                key: format!("x{}", case.scale),
+                inputs,
+                reuse: &case.sumo,
+            };
+            sumo_contenders.push(evaluate_case(
+                &setup,
+                &spec_case,
+                Backend::Sumo,
+                spec.sumo_bin.as_ref(),
+            )?);
+        }
+        stages.push(("best controller on SUMO".into(), t0.elapsed().as_secs_f64()));
     }
     bar.finish_and_clear();
     Ok(Study {
@@ -497,6 +575,14 @@ pub fn run_study(spec: &ReproduceSpec) -> Result<Study> {
         curves,
         sensing,
         sumo,
+        contenders: Contenders {
+            policy_dir: preset_dir.clone(),
+            training: preset_split,
+            tuned,
+            lookahead_seeds: spec.lookahead_seeds.clone(),
+            cases: contender_cases,
+            sumo: sumo_contenders,
+        },
         stages,
     })
 }

@@ -15,6 +15,7 @@ fn quick_reproduction_writes_every_table_and_figure() {
         backend: Backend::Native,
         confirm_on_sumo: false,
         sumo_bin: None,
+        lookahead_seeds: vec![1],
     };
     let report = reproduce(&spec).unwrap();
     let md = std::fs::read_to_string(&report).unwrap();
@@ -34,7 +35,14 @@ fn quick_reproduction_writes_every_table_and_figure() {
     }
     // every table row holds numbers, and no NaN made it into the report
     assert!(!md.contains("NaN") && !md.contains("inf"), "{md}");
-    let rows = md.lines().filter(|l| l.starts_with("| ppo |")).count();
+    // the experiments' sections (the best-controller section has rows of its own, checked below)
+    let (experiments, best_section) = md
+        .split_once("## The best controller")
+        .expect("the best-controller section");
+    let rows = experiments
+        .lines()
+        .filter(|l| l.starts_with("| ppo |"))
+        .count();
     assert_eq!(rows, 5, "PPO rows in experiments 1, 2 (two) and 3 (two)");
     // every classical baseline in every case, with PPO's margin over the best of them
     for baseline in [
@@ -43,11 +51,14 @@ fn quick_reproduction_writes_every_table_and_figure() {
         "| max-pressure (T = ",
         "| actuated (T = ",
     ] {
-        let n = md.lines().filter(|l| l.starts_with(baseline)).count();
+        let n = experiments
+            .lines()
+            .filter(|l| l.starts_with(baseline))
+            .count();
         assert_eq!(n, 5, "{baseline} rows in experiments 1, 2 and 3");
     }
     assert_eq!(md.matches("Best classical baseline: ").count(), 5);
-    let every = md
+    let every = experiments
         .split("## Every baseline")
         .nth(1)
         .expect("the every-baseline section");
@@ -92,6 +103,7 @@ fn quick_reproduction_writes_every_table_and_figure() {
             .unwrap();
         assert!((margin - (ppo - best) / best * 100.0).abs() < 0.1, "{row}");
     }
+    best_controller_section(best_section.split("\n## ").next().unwrap(), &split);
     // tables are contiguous (a blank line would end a Markdown table)
     assert!(!md.contains("|---|---|---|---|---|---|---|---|---|\n\n"));
     for f in [
@@ -139,19 +151,129 @@ fn quick_reproduction_writes_every_table_and_figure() {
             .unwrap()
             > 0.0
     );
+    // the best controller's numbers: every case, the lookaheads on their own seeds
+    let best = &results["best_controller"];
+    let cases = best["cases"].as_object().unwrap();
+    assert_eq!(cases.len(), 5);
+    for (case, rows) in cases {
+        assert_eq!(
+            rows["floor (lookahead-clairvoyant)"]["seeds"],
+            serde_json::json!([1]),
+            "{case}"
+        );
+        assert_eq!(
+            rows["learned (preset best)"]["seeds"],
+            serde_json::json!([0, 1]),
+            "{case}"
+        );
+    }
     let manifest: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(dir.path().join("manifest.json")).unwrap())
             .unwrap();
     assert!(manifest["stage_seconds"]["total"].as_f64().unwrap() > 0.0);
     assert_eq!(manifest["policies"].as_array().unwrap().len(), 6);
     // a second run reuses the trained policies
-    let again = reproduce(&spec).unwrap();
+    let again = std::fs::read_to_string(reproduce(&spec).unwrap()).unwrap();
     assert_eq!(
-        std::fs::read_to_string(again)
+        again
+            .split("## The best controller")
+            .next()
             .unwrap()
             .lines()
             .filter(|l| l.starts_with("| ppo |"))
             .count(),
         5
     );
+    // the preset too, and the second report says so; its rows are the first run's
+    assert!(
+        again.contains("its policy reused from an earlier run"),
+        "{again}"
+    );
+    let learned_row = |md: &str| {
+        md.lines()
+            .find(|l| l.starts_with("| learned (preset best) |"))
+            .unwrap()
+            .to_string()
+    };
+    assert_eq!(learned_row(&again), learned_row(&md));
+}
+
+/// The best-controller section: a row per controller with a cell per case, each margin the
+/// delay against the best classical controller of the case (the controllers run on every
+/// evaluation seed; the lookaheads' are on their own seeds), and the margins table naming it.
+fn best_controller_section(section: &str, split: &dyn Fn(&str) -> Vec<String>) {
+    let rows: Vec<Vec<String>> = section
+        .lines()
+        .filter(|l| {
+            l.starts_with("| ") && !l.starts_with("| controller") && !l.starts_with("| case")
+        })
+        .map(split)
+        .collect();
+    let by_controller: Vec<&Vec<String>> = rows.iter().filter(|r| r.len() == 6).collect();
+    let margins: Vec<&Vec<String>> = rows.iter().filter(|r| r.len() == 7).collect();
+    assert_eq!(margins.len(), 5, "{section}");
+    let names: Vec<&str> = by_controller.iter().map(|r| r[0].as_str()).collect();
+    for want in [
+        "learned (preset best)",
+        "ppo",
+        "ppo (study form)",
+        "fixed",
+        "webster",
+        "gap-actuated",
+        "lookahead-sampled (per second)",
+        "floor (lookahead-clairvoyant)",
+    ] {
+        assert!(names.contains(&want), "{want} in {names:?}");
+    }
+    assert!(
+        names
+            .iter()
+            .any(|n| n.starts_with("gap-actuated (max gap ")),
+        "{names:?}"
+    );
+    let cell = |s: &str| -> (f64, f64) {
+        let (d, m) = s.split_once(" (").unwrap();
+        (
+            d.parse().unwrap(),
+            m.trim_end_matches("%)").parse().unwrap(),
+        )
+    };
+    let learned_or_lookahead = |n: &str| {
+        n.starts_with("learned")
+            || n.starts_with("ppo")
+            || n.starts_with("lookahead")
+            || n.starts_with("floor")
+    };
+    for (k, m) in margins.iter().enumerate() {
+        let classical: Vec<(&str, f64)> = by_controller
+            .iter()
+            .filter(|r| !learned_or_lookahead(&r[0]))
+            .map(|r| (r[0].as_str(), cell(&r[k + 1]).0))
+            .collect();
+        assert!(classical.len() >= 7, "{classical:?}");
+        let best = classical.iter().map(|c| c.1).fold(f64::INFINITY, f64::min);
+        assert_eq!(m[2].parse::<f64>().unwrap(), best, "{m:?}");
+        assert!(
+            classical.iter().any(|c| c.0 == m[1] && c.1 == best),
+            "{m:?}"
+        );
+        for r in by_controller
+            .iter()
+            .filter(|r| !r[0].starts_with("lookahead") && !r[0].starts_with("floor"))
+        {
+            let (d, margin) = cell(&r[k + 1]);
+            assert!((margin - (d - best) / best * 100.0).abs() < 0.1, "{r:?}");
+        }
+        let learned = by_controller
+            .iter()
+            .find(|r| r[0] == "learned (preset best)")
+            .unwrap();
+        let (d, margin) = cell(&learned[k + 1]);
+        assert_eq!(m[3].parse::<f64>().unwrap(), d, "{m:?}");
+        assert_eq!(
+            m[4].trim_end_matches('%').parse::<f64>().unwrap(),
+            margin,
+            "{m:?}"
+        );
+    }
 }
