@@ -12,7 +12,9 @@
 //! * The reproduction of the study's four experiments and experiment 5 ([`reproduce`]), typed results
 //!   ([`experiments`]) held against the study's published numbers ([`published`]) and written
 //!   as a report ([`report`]: Markdown, SVG figures from [`figures`], JSON, CSV, manifest);
-//!   experiment 5, sensing faults behind `serve`'s safety envelope ([`sensing`]).
+//!   experiment 5, sensing faults behind `serve`'s safety envelope ([`sensing`]); the best
+//!   learned controller (`train --preset best`: [`preset`]) against every other controller and
+//!   the floor on every case ([`contenders`], reported by [`contenders_report`]).
 //! * Outputs: files written whole, with their provenance ([`output`]).
 
 #![warn(missing_docs)]
@@ -31,6 +33,7 @@ pub mod preset;
 pub mod published;
 pub mod report;
 pub mod reproduce;
+mod reproduce_train;
 pub mod run;
 pub mod saturation;
 pub mod select;
