@@ -122,6 +122,10 @@ pub struct ControllerArgs {
     /// step of the best; 1 tries every green).
     #[arg(long, default_value_t = 5, value_parser = crate::inputs::parse_u32, allow_hyphen_values = true)]
     pub lookahead_step: u32,
+    /// Lookahead: seconds of halting charged for each vehicle still halting on the controlled
+    /// lanes when a rollout's window ends (a price for the queues left; 0: none).
+    #[arg(long, default_value_t = 0.0)]
+    pub lookahead_terminal: f64,
 }
 
 /// A classical controller as a value, so that a lookahead can make fresh copies of its base.
@@ -189,14 +193,19 @@ impl ControllerArgs {
                     controller: self.lookahead_base,
                     ..self.clone()
                 };
-                json!({
+                let mut options = json!({
                     "arrivals": format!("{:?}", self.lookahead_config().arrivals),
                     "horizon_s": self.lookahead_horizon,
                     "coarse_step_s": self.lookahead_step,
                     "decides": format!("{:?}", self.lookahead_decides).to_lowercase(),
                     "base": self.lookahead_base.to_string(),
                     "base_options": base.options(),
-                })
+                });
+                // (earlier outputs had no terminal price: its key only when one is set)
+                if self.lookahead_terminal != 0.0 {
+                    options["terminal_s"] = json!(self.lookahead_terminal);
+                }
+                options
             }
         }
     }
@@ -259,6 +268,7 @@ impl ControllerArgs {
             arrivals,
             horizon_s: self.lookahead_horizon,
             coarse_step_s: self.lookahead_step.max(1),
+            terminal_s: self.lookahead_terminal,
         }
     }
 
@@ -279,6 +289,12 @@ impl ControllerArgs {
             ControllerKind::Lookahead => {
                 if self.lookahead_step == 0 {
                     anyhow::bail!("--lookahead-step: 0 s is no step; give 1 or more seconds");
+                }
+                if !(self.lookahead_terminal.is_finite() && self.lookahead_terminal >= 0.0) {
+                    anyhow::bail!(
+                        "--lookahead-terminal: {} is not a number of seconds (0 or more)",
+                        self.lookahead_terminal
+                    );
                 }
                 if self.lookahead_horizon == Some(0) {
                     anyhow::bail!(

@@ -132,6 +132,7 @@ impl Controller for Lookahead {
                 .saturating_add(self.horizon_s)
                 .min(self.shadow.horizon_s()),
             arrivals: self.config.arrivals,
+            terminal_s: self.config.terminal_s,
         };
         match search.best(self.config.coarse_step_s) {
             Ok(found) => {

@@ -77,7 +77,13 @@ impl ExtendLookahead {
             let mut fork = self.twin.fork(end);
             // the same futures for both options (common random numbers)
             self.config.arrivals.face(&mut fork, k);
-            sum += rollout(fork, green.clone(), &self.base, option)?;
+            sum += rollout(
+                fork,
+                green.clone(),
+                &self.base,
+                option,
+                self.config.terminal_s,
+            )?;
         }
         Ok(sum / f64::from(self.futures()))
     }
@@ -131,12 +137,14 @@ impl ExtendLookahead {
 }
 
 /// Runs `option` on `fork` from inside `green`, then the base controller until the fork's
-/// horizon; returns the network's halting vehicle-seconds from now on.
+/// horizon; returns the network's halting vehicle-seconds from now on, plus `terminal_s` for
+/// each vehicle halting at the horizon.
 fn rollout(
     mut fork: DecisionLoop<Engine>,
     mut green: GreenRun,
     base: &BaseFactory,
     option: Option2,
+    terminal_s: f64,
 ) -> Result<f64, SimError> {
     let mut base: Box<dyn Controller + Send> = base();
     let before = green.interval().network_halting_veh_s;
@@ -154,7 +162,7 @@ fn rollout(
             .run_green_with(g, who, |d| base.extend(d))?
             .network_halting_veh_s;
     }
-    Ok(cost)
+    Ok(cost + crate::search::terminal_cost(&fork, terminal_s))
 }
 
 impl Controller for ExtendLookahead {

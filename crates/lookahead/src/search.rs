@@ -57,6 +57,10 @@ pub struct LookaheadConfig {
     /// Step of the coarse grid of candidate greens, s (from the minimum green, plus the
     /// maximum); then every second within a step of the best. 1 tries every green.
     pub coarse_step_s: u32,
+    /// Seconds of halting charged for each vehicle halting on the controlled lanes when a
+    /// rollout's window ends: a price for the queues a candidate leaves behind, which a window
+    /// does not see clear (0: none, the window's halting only).
+    pub terminal_s: f64,
 }
 
 impl Default for LookaheadConfig {
@@ -65,6 +69,7 @@ impl Default for LookaheadConfig {
             arrivals: Arrivals::Clairvoyant,
             horizon_s: None,
             coarse_step_s: 5,
+            terminal_s: 0.0,
         }
     }
 }
@@ -75,6 +80,7 @@ pub(crate) struct Search<'a> {
     pub(crate) base: &'a BaseFactory,
     pub(crate) window_end_s: u32,
     pub(crate) arrivals: Arrivals,
+    pub(crate) terminal_s: f64,
 }
 
 /// What a search found.
@@ -109,7 +115,7 @@ impl Search<'_> {
         let futures = self.futures();
         let mut rollouts = tried.len() as u64 * u64::from(futures);
         if self.arrivals == Arrivals::Clairvoyant {
-            let (green_s, cost) = rollout(self.fork(0), self.base, None)?;
+            let (green_s, cost) = rollout(self.fork(0), self.base, None, self.terminal_s)?;
             tried.push((green_s, cost));
             rollouts += 1;
         }
@@ -135,10 +141,10 @@ impl Search<'_> {
             .flat_map(|&g| (0..futures).map(move |k| (g, k)))
             .map(|(g, k)| (g, k, self.fork(k)))
             .collect();
-        let base = self.base;
+        let (base, terminal_s) = (self.base, self.terminal_s);
         let costs: Vec<(u32, f64)> = forks
             .into_par_iter()
-            .map(|(g, _, fork)| Ok((g, rollout(fork, base, Some(g))?.1)))
+            .map(|(g, _, fork)| Ok((g, rollout(fork, base, Some(g), terminal_s)?.1)))
             .collect::<Result<_, SimError>>()?;
         Ok(greens
             .iter()
@@ -159,11 +165,12 @@ impl Search<'_> {
 
 /// Runs `first` (the base controller's choice when `None`) on `fork` and then the base
 /// controller until the fork's horizon; returns the green run first and the network's halting
-/// vehicle-seconds over the window.
+/// vehicle-seconds over the window, plus `terminal_s` for each vehicle halting at its end.
 fn rollout(
     mut fork: DecisionLoop<Engine>,
     base: &BaseFactory,
     first: Option<u32>,
+    terminal_s: f64,
 ) -> Result<(u32, f64), SimError> {
     let mut base: Box<dyn Controller + Send> = base();
     let who = "the lookahead's base controller";
@@ -181,7 +188,17 @@ fn rollout(
             .run_green_with(g, who, |d| base.extend(d))?
             .network_halting_veh_s;
     }
-    Ok((first.green_s, cost))
+    Ok((first.green_s, cost + terminal_cost(&fork, terminal_s)))
+}
+
+/// `terminal_s` for each vehicle halting on the controlled lanes of `fork` now (0 when
+/// `terminal_s` is 0: the cost is then the window's halting alone, bit for bit).
+pub(crate) fn terminal_cost(fork: &DecisionLoop<Engine>, terminal_s: f64) -> f64 {
+    if terminal_s == 0.0 {
+        return 0.0;
+    }
+    let halting: u32 = fork.simulator().readings().iter().map(|r| r.halting).sum();
+    terminal_s * f64::from(halting)
 }
 
 /// The cheapest (green, cost); ties go to the shorter green.

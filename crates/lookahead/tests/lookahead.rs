@@ -74,6 +74,7 @@ fn lookahead(
         // to the run's end: the rollouts then see every consequence of a green
         horizon_s: Some(END_S),
         coarse_step_s: 5,
+        terminal_s: 0.0,
     };
     Lookahead::new(engine(s, d, seed), &s.signal, END_S, base, config).unwrap()
 }
@@ -152,6 +153,7 @@ fn second_by_second_clairvoyant_is_never_worse_than_its_base() {
             arrivals: Arrivals::Clairvoyant,
             horizon_s: Some(END_S),
             coarse_step_s: 5,
+            terminal_s: 0.0,
         };
         let mut la =
             ExtendLookahead::new(engine(&s, &d, seed), &s.signal, END_S, base.clone(), config)
@@ -170,4 +172,79 @@ fn second_by_second_clairvoyant_is_never_worse_than_its_base() {
         );
         assert!(la_halting < 0.99 * base_halting);
     }
+}
+
+/// Asks two second-by-second lookaheads, without and with a terminal price, for both options'
+/// costs at every decision, and follows the first one's choice.
+struct TerminalProbe {
+    plain: ExtendLookahead,
+    priced: ExtendLookahead,
+    /// (plain end, plain hold, priced end, priced hold) per decision.
+    costs: Vec<[f64; 4]>,
+}
+
+impl Controller for TerminalProbe {
+    fn name(&self) -> String {
+        "probe".into()
+    }
+    fn green_s(&mut self, d: &greentime_control::Decision<'_>) -> f64 {
+        self.priced.green_s(d);
+        self.plain.green_s(d)
+    }
+    fn extend(&mut self, d: &greentime_control::Decision<'_>) -> bool {
+        let (e0, h0) = self.plain.option_costs(d).unwrap();
+        let (e1, h1) = self.priced.option_costs(d).unwrap();
+        self.costs.push([e0, h0, e1, h1]);
+        let hold = h0 < e0;
+        self.plain.follow(hold).unwrap();
+        self.priced.follow(hold).unwrap();
+        hold
+    }
+}
+
+#[test]
+fn a_terminal_price_adds_its_seconds_for_each_vehicle_halting_at_the_window_end() {
+    const RUN_S: u32 = 600;
+    const PRICE_S: f64 = 25.0;
+    let s = Scenario::default_scenario();
+    let d = peak(&s);
+    let base: BaseFactory = Arc::new(|| Box::new(GapActuated { max_gap_s: 2.0 }));
+    let la = |terminal_s| {
+        let config = LookaheadConfig {
+            arrivals: Arrivals::Clairvoyant,
+            horizon_s: Some(90),
+            coarse_step_s: 5,
+            terminal_s,
+        };
+        ExtendLookahead::new(engine(&s, &d, 3), &s.signal, RUN_S, base.clone(), config).unwrap()
+    };
+    let mut probe = TerminalProbe {
+        plain: la(0.0),
+        priced: la(PRICE_S),
+        costs: Vec::new(),
+    };
+    let mut day = DecisionLoop::new(engine(&s, &d, 3), &s.signal, RUN_S);
+    day.join_program().unwrap();
+    while !day.done() {
+        let g = probe.green_s(&day.decision());
+        day.run_green_with(g, "test", |d| probe.extend(d)).unwrap();
+    }
+    assert!(probe.costs.len() > 50, "{} decisions", probe.costs.len());
+    let mut priced_queues = 0;
+    for [e0, h0, e1, h1] in &probe.costs {
+        for (plain, priced) in [(e0, e1), (h0, h1)] {
+            // the same window's halting, plus the price of a whole number of halting vehicles
+            let vehicles = (priced - plain) / PRICE_S;
+            assert!(vehicles > -1e-9, "{plain} {priced}");
+            assert!(
+                (vehicles - vehicles.round()).abs() < 1e-6,
+                "{plain} {priced}"
+            );
+            if vehicles.round() > 0.0 {
+                priced_queues += 1;
+            }
+        }
+    }
+    // at the morning peak ×1.15 queues are left at most windows' ends
+    assert!(priced_queues > probe.costs.len(), "{priced_queues}");
 }

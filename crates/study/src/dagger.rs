@@ -58,6 +58,14 @@ pub struct Dagger {
     /// engine), instead of the last.
     #[serde(default)]
     pub validate: bool,
+    /// The teacher's price for the queues its window leaves: seconds of halting per vehicle
+    /// halting at the window's end ([`LookaheadConfig::terminal_s`]; 0: none).
+    #[serde(default, skip_serializing_if = "is_zero")]
+    pub terminal_s: f64,
+}
+
+fn is_zero(x: &f64) -> bool {
+    *x == 0.0
 }
 
 /// The validation seeds of [`Dagger::validate`]: apart from the evaluation seeds (0–4), as
@@ -81,6 +89,7 @@ impl Default for Dagger {
             label_every: 1,
             continue_fit: false,
             validate: false,
+            terminal_s: 0.0,
         }
     }
 }
@@ -183,6 +192,7 @@ fn label_day(
             seed: 0,
         },
         horizon_s: Some(dagger.window_s),
+        terminal_s: dagger.terminal_s,
         ..LookaheadConfig::default()
     };
     let mut labeller = Labeller {
@@ -236,6 +246,12 @@ pub fn distil(
         bail!(
             "the DAgger label scale {} is not a positive number of vehicle-seconds",
             dagger.scale_veh_s
+        );
+    }
+    if !(dagger.terminal_s.is_finite() && dagger.terminal_s >= 0.0) {
+        bail!(
+            "the DAgger teacher's terminal price {} is not a number of seconds (0 or more)",
+            dagger.terminal_s
         );
     }
     let (mut obs, mut labels) = (Vec::new(), Vec::new());

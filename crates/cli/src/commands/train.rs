@@ -135,6 +135,10 @@ pub struct TrainArgs {
     /// Cost difference (vehicle-seconds) that makes a DAgger label of ±1.
     #[arg(long, default_value_t = Dagger::default().scale_veh_s, allow_negative_numbers = true)]
     pub dagger_scale: f64,
+    /// The DAgger teacher's price for the queues its window leaves: seconds of halting per
+    /// vehicle halting at the window's end (0: none).
+    #[arg(long, default_value_t = Dagger::default().terminal_s, allow_negative_numbers = true)]
+    pub dagger_terminal: f64,
     #[arg(long, default_value_t = PpoConfig::default().seed, value_parser = crate::inputs::parse_seed, allow_hyphen_values = true)]
     pub seed: u64,
     #[arg(long, default_value_t = PpoConfig::default().total_timesteps, value_parser = crate::inputs::parse_u64, allow_hyphen_values = true)]
@@ -295,6 +299,7 @@ impl TrainArgs {
                 label_every: self.dagger_label_every,
                 continue_fit: self.dagger_continue,
                 validate: self.dagger_validate,
+                terminal_s: self.dagger_terminal,
             }),
         };
         Ok(TrainSpec {
