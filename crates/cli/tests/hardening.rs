@@ -672,6 +672,30 @@ fn reproduce_confirming_on_sumo_checks_sumo_before_training() {
 }
 
 #[test]
+fn reproduce_refuses_lookahead_seeds_it_does_not_evaluate_before_training() {
+    let tmp = tempfile::tempdir().unwrap();
+    let d = tmp.path().join("r");
+    let t = Instant::now();
+    let (code, _, err) = run(&[
+        "reproduce",
+        "--quick",
+        "--eval-seeds",
+        "0-1",
+        "--lookahead-seeds",
+        "1,7",
+        "--out",
+        d.to_str().unwrap(),
+    ]);
+    assert_eq!(code, Some(2), "{err}");
+    assert!(
+        err.contains("lookahead seed 7 is not an evaluation seed ([0, 1])"),
+        "{err}"
+    );
+    assert!(t.elapsed() < Duration::from_secs(5));
+    assert!(!d.join("policies").exists(), "nothing trained");
+}
+
+#[test]
 fn ctrl_c_reaching_greentime_and_sumo_ends_with_130_and_no_error() {
     use std::os::unix::process::CommandExt as _;
     let base = tempfile::tempdir().unwrap();

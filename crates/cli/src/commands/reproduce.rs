@@ -21,10 +21,11 @@ pub struct ReproduceArgs {
     pub train_seeds: u64,
     #[arg(long, default_value = "0-4", value_parser = parse_seeds, allow_hyphen_values = true)]
     pub eval_seeds: std::vec::Vec<u64>,
-    /// The seeds the lookahead controllers and the floor run on (some of --eval-seeds; the
-    /// floor takes about half a minute per day; margins are taken on the same seeds).
-    #[arg(long, default_value = "0", value_parser = parse_seeds, allow_hyphen_values = true)]
-    pub lookahead_seeds: std::vec::Vec<u64>,
+    /// The seeds the lookahead controllers and the floor run on (some of --eval-seeds; each
+    /// takes about half a minute per day; margins are taken on the same seeds) [default: the
+    /// first evaluation seed].
+    #[arg(long, value_parser = parse_seeds, allow_hyphen_values = true)]
+    pub lookahead_seeds: Option<std::vec::Vec<u64>>,
     #[command(flatten)]
     pub backend: BackendArgs,
     /// Re-evaluate experiments 1 and 2 on SUMO and set them side by side.
@@ -41,7 +42,10 @@ pub fn reproduce_cmd(args: &ReproduceArgs) -> Result<()> {
         backend: args.backend.backend,
         confirm_on_sumo: args.confirm_on_sumo,
         sumo_bin: args.backend.sumo_bin.clone(),
-        lookahead_seeds: args.lookahead_seeds.clone(),
+        lookahead_seeds: args
+            .lookahead_seeds
+            .clone()
+            .unwrap_or_else(|| args.eval_seeds.iter().take(1).copied().collect()),
     };
     let report = greentime_study::reproduce::reproduce(&spec)?;
     outln!("wrote {}", report.display())?;
