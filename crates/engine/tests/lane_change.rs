@@ -72,6 +72,7 @@ fn run_both(case: &str) -> Rows {
         format!("{:?}", d.map(|d| (d.depart_ms, d.lane, d.pos, d.speed)))
     });
 
+    assert!(!engine.lane_changes_left_the_model());
     common::assert_rows_match(&sumo_rows, &native_rows, END_S);
     sumo_rows
 }

@@ -394,6 +394,12 @@ impl Engine {
         Some(out)
     }
 
+    /// Whether a blocked change took a branch of LC2013 the engine does not reproduce yet (so
+    /// that the run may differ from SUMO's from there on).
+    pub fn lane_changes_left_the_model(&self) -> bool {
+        self.lane_changing.as_ref().is_some_and(|lc| lc.unmodelled)
+    }
+
     /// The lane-change pass after the move (`MSEdgeControl::changeLanes`).
     pub(crate) fn change_lanes(&mut self) {
         let Some(mut lc) = self.lane_changing.take() else {
