@@ -5,76 +5,26 @@
 
 mod common;
 
-use std::path::{Path, PathBuf};
-use std::process::Command;
+use std::path::Path;
 
-use greentime_engine::{Departures, Engine, EngineConfig};
-use greentime_scenario::Scenario;
-use greentime_scenario::routes::RouteSet;
-use greentime_sumo::{SignalProgram, find_sumo, read_fcd, realisation_xml};
+use common::Rows;
 
 const END_S: u32 = 250;
-
-type Rows = std::collections::HashMap<(u32, String), (String, f64, f64)>;
 
 /// Runs `tests/fixtures/<case>` on `sumo` and natively with lane changing on; asserts that
 /// every vehicle-step agrees and returns SUMO's rows.
 fn run_both(case: &str) -> Rows {
-    let fixture = |f: &str| -> PathBuf {
-        Path::new(env!("CARGO_MANIFEST_DIR"))
-            .join("../../tests/fixtures")
-            .join(case)
-            .join(f)
-    };
-
-    let sumo = find_sumo(None).unwrap_or_else(|e| panic!("this test needs SUMO: {e}"));
-    let (s, _) = Scenario::from_net(&fixture("net.net.xml"), "J").unwrap();
-    let set = RouteSet::from_files(&[&fixture("demand.rou.xml")], &s.net, 0).unwrap();
-    let real = set.realise(&s.net, 0, 0, END_S).unwrap();
+    let dir = Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("../../tests/fixtures")
+        .join(case);
     // the native engine refuses these routes (lane changes are not all modelled yet); the
     // test switches lane changing on by hand
-    let refusals = greentime_scenario::support::signal_refusals(&s);
+    let run = common::run_on_program(&dir, "J", END_S, |s, engine| engine.enable_lane_changes(s));
+    let refusals = greentime_scenario::support::signal_refusals(&run.scenario);
     assert!(refusals.is_empty(), "{refusals:?}");
-
-    let dir = tempfile::tempdir().unwrap();
-    let routes = dir.path().join("routes.rou.xml");
-    std::fs::write(&routes, realisation_xml(&real)).unwrap();
-    let fcd_path = dir.path().join("fcd.xml");
-    let out = Command::new(&sumo)
-        .arg("-n")
-        .arg(fixture("net.net.xml"))
-        .arg("-r")
-        .arg(&routes)
-        .args(["--end", &END_S.to_string()])
-        .arg("--fcd-output")
-        .arg(&fcd_path)
-        .args(["--precision", "10", "--no-step-log", "true"])
-        .output()
-        .unwrap();
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-    let sumo_rows = common::sumo_rows(read_fcd(&fcd_path).unwrap());
-
-    let program = SignalProgram::program(&s.signal);
-    let state_at = |t: u32| program.state_at(t);
-    let mut engine = Engine::new(
-        &s,
-        Departures::Routes(real.clone()),
-        EngineConfig::default(),
-    );
-    engine.enable_lane_changes(&s);
-    let native_rows = common::native_rows(&s, &mut engine, 0, END_S, state_at);
-    common::print_debug_vehicles(&sumo_rows, &native_rows, 0, END_S, state_at, |id| {
-        let d = real.departures.iter().find(|d| d.id == id);
-        format!("{:?}", d.map(|d| (d.depart_ms, d.lane, d.pos, d.speed)))
-    });
-
-    assert!(!engine.lane_changes_left_the_model());
-    common::assert_rows_match(&sumo_rows, &native_rows, END_S);
-    sumo_rows
+    assert!(!run.engine.lane_changes_left_the_model());
+    common::assert_rows_match(&run.sumo, &run.native, END_S);
+    run.sumo
 }
 
 /// The first two lanes `id` drives on, in SUMO's rows.

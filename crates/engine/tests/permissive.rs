@@ -10,64 +10,25 @@ mod common;
 use std::path::{Path, PathBuf};
 use std::process::Command;
 
-use greentime_engine::{Departures, Engine, EngineConfig};
 use greentime_scenario::Scenario;
-use greentime_scenario::routes::RouteSet;
-use greentime_sumo::{SignalProgram, find_sumo, read_fcd, realisation_xml};
+use greentime_sumo::find_sumo;
 
 const END_S: u32 = 600;
 
-fn fixture(f: &str) -> PathBuf {
+fn fixture_dir(case: &str) -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR"))
-        .join("../../tests/fixtures/permissive")
-        .join(f)
+        .join("../../tests/fixtures")
+        .join(case)
 }
 
 #[test]
 fn permissive_lefts_yield_as_in_sumo() {
-    let sumo = find_sumo(None).unwrap_or_else(|e| panic!("this test needs SUMO: {e}"));
-    let (s, _) = Scenario::from_net(&fixture("net.net.xml"), "C").unwrap();
-    let set = RouteSet::from_files(&[&fixture("demand.rou.xml")], &s.net, 0).unwrap();
-    let real = set.realise(&s.net, 0, 0, END_S).unwrap();
-    let refusals = greentime_scenario::support::demand_refusals(&s, &set, &real);
+    let run = common::run_on_program(&fixture_dir("permissive"), "C", END_S, |_, _| {});
+    assert!(run.demand_refusals.is_empty(), "{:?}", run.demand_refusals);
+    let refusals = greentime_scenario::support::signal_refusals(&run.scenario);
     assert!(refusals.is_empty(), "{refusals:?}");
-    let refusals = greentime_scenario::support::signal_refusals(&s);
-    assert!(refusals.is_empty(), "{refusals:?}");
-
-    let dir = tempfile::tempdir().unwrap();
-    let routes = dir.path().join("routes.rou.xml");
-    std::fs::write(&routes, realisation_xml(&real)).unwrap();
-    let fcd_path = dir.path().join("fcd.xml");
-    let out = Command::new(&sumo)
-        .arg("-n")
-        .arg(fixture("net.net.xml"))
-        .arg("-r")
-        .arg(&routes)
-        .args(["--end", &END_S.to_string()])
-        .arg("--fcd-output")
-        .arg(&fcd_path)
-        .args(["--precision", "10", "--no-step-log", "true"])
-        .output()
-        .unwrap();
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-    let sumo_rows = common::sumo_rows(read_fcd(&fcd_path).unwrap());
-
-    let program = SignalProgram::program(&s.signal);
-    let state_at = |t: u32| program.state_at(t);
-    let mut engine = Engine::new(
-        &s,
-        Departures::Routes(real.clone()),
-        EngineConfig::default(),
-    );
-    let native_rows = common::native_rows(&s, &mut engine, 0, END_S, state_at);
-    common::print_debug_vehicles(&sumo_rows, &native_rows, 0, END_S, state_at, |id| {
-        let d = real.departures.iter().find(|d| d.id == id);
-        format!("{:?}", d.map(|d| (d.depart_ms, d.lane, d.pos, d.speed)))
-    });
+    let (sumo_rows, native_rows) = (&run.sumo, &run.native);
+    let state_at = |t: u32| run.state_at(t);
 
     // the situations the test claims, in SUMO's own trajectories: left turners standing at the
     // waiting position inside the junction while the oncoming through movement has green, and
@@ -102,7 +63,7 @@ fn permissive_lefts_yield_as_in_sumo() {
         crossed_in_gaps >= 10,
         "left turners crossing while the oncoming traffic has green: {crossed_in_gaps}"
     );
-    common::assert_rows_match(&sumo_rows, &native_rows, END_S);
+    common::assert_rows_match(sumo_rows, native_rows, END_S);
 }
 
 /// Single-lane approaches and netconvert's two-phase program: each left turn shares its lane
@@ -112,50 +73,12 @@ fn permissive_lefts_yield_as_in_sumo() {
 /// every vehicle-step must match SUMO's to 1e-6.
 #[test]
 fn shared_lane_lefts_hold_up_their_lane_as_in_sumo() {
-    let sumo = find_sumo(None).unwrap_or_else(|e| panic!("this test needs SUMO: {e}"));
-    let dir_fixture = |f: &str| {
-        Path::new(env!("CARGO_MANIFEST_DIR"))
-            .join("../../tests/fixtures/permissive-shared")
-            .join(f)
-    };
-    let (s, _) = Scenario::from_net(&dir_fixture("net.net.xml"), "C").unwrap();
-    let set = RouteSet::from_files(&[&dir_fixture("demand.rou.xml")], &s.net, 0).unwrap();
-    let real = set.realise(&s.net, 0, 0, END_S).unwrap();
-    let refusals = greentime_scenario::support::demand_refusals(&s, &set, &real);
+    let run = common::run_on_program(&fixture_dir("permissive-shared"), "C", END_S, |_, _| {});
+    assert!(run.demand_refusals.is_empty(), "{:?}", run.demand_refusals);
+    let refusals = greentime_scenario::support::signal_refusals(&run.scenario);
     assert!(refusals.is_empty(), "{refusals:?}");
-    let refusals = greentime_scenario::support::signal_refusals(&s);
-    assert!(refusals.is_empty(), "{refusals:?}");
-
-    let dir = tempfile::tempdir().unwrap();
-    let routes = dir.path().join("routes.rou.xml");
-    std::fs::write(&routes, realisation_xml(&real)).unwrap();
-    let fcd_path = dir.path().join("fcd.xml");
-    let out = Command::new(&sumo)
-        .arg("-n")
-        .arg(dir_fixture("net.net.xml"))
-        .arg("-r")
-        .arg(&routes)
-        .args(["--end", &END_S.to_string()])
-        .arg("--fcd-output")
-        .arg(&fcd_path)
-        .args(["--precision", "10", "--no-step-log", "true"])
-        .output()
-        .unwrap();
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-    let sumo_rows = common::sumo_rows(read_fcd(&fcd_path).unwrap());
-
-    let program = SignalProgram::program(&s.signal);
-    let state_at = |t: u32| program.state_at(t);
-    let mut engine = Engine::new(
-        &s,
-        Departures::Routes(real.clone()),
-        EngineConfig::default(),
-    );
-    let native_rows = common::native_rows(&s, &mut engine, 0, END_S, state_at);
+    let (sumo_rows, native_rows) = (&run.sumo, &run.native);
+    let state_at = |t: u32| run.state_at(t);
 
     // per approach (by the flows' first letter): its lane, its left turn's first internal lane
     // (where a left turner waits) and the left's link index
@@ -167,7 +90,7 @@ fn shared_lane_lefts_hold_up_their_lane_as_in_sumo() {
     };
     let is_left = |id: &str| id.as_bytes().get(1) == Some(&b'l');
     let mut waiting_left: std::collections::HashSet<(u32, &str)> = Default::default();
-    for ((t, id), (lane, _, v)) in &sumo_rows {
+    for ((t, id), (lane, _, v)) in sumo_rows {
         if is_left(id) && lane == approach(id).1 && *v < 0.1 {
             waiting_left.insert((*t, approach(id).0));
         }
@@ -205,7 +128,7 @@ fn shared_lane_lefts_hold_up_their_lane_as_in_sumo() {
         waited_inside >= 10,
         "left turners waiting inside the junction on green: {waited_inside} steps"
     );
-    common::assert_rows_match(&sumo_rows, &native_rows, END_S);
+    common::assert_rows_match(sumo_rows, native_rows, END_S);
 }
 
 /// A permissive left in a net built without internal lanes has no internal junction to wait

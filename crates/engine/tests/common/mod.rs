@@ -179,3 +179,95 @@ pub fn assert_emissions_match(totals: &RunTotals, tripinfo: &Path) -> u64 {
     );
     arrived
 }
+
+/// A fixture run on `sumo` and natively, both driving the net's own signal program.
+pub struct ProgramRun {
+    /// The scenario built from the fixture's net.
+    pub scenario: Scenario,
+    /// The vehicles both simulators got.
+    pub real: greentime_scenario::routes::Realisation,
+    /// What the native engine refuses in the route file.
+    pub demand_refusals: Vec<greentime_scenario::support::Refusal>,
+    /// The net's program, second by second.
+    pub program: greentime_sumo::SignalProgram,
+    /// SUMO's and the native engine's vehicle-steps.
+    pub sumo: Rows,
+    /// See `sumo`.
+    pub native: Rows,
+    /// The native engine after the run.
+    pub engine: Engine,
+}
+
+impl ProgramRun {
+    /// The signal state of second `t`.
+    pub fn state_at(&self, t: u32) -> &str {
+        self.program.state_at(t)
+    }
+}
+
+/// Runs `dir`'s `net.net.xml` (traffic light `tl`) with `demand.rou.xml` for `end_s` seconds on
+/// `sumo` (`--fcd-output`, full precision) and natively, with the same vehicles; `prepare`
+/// may adjust the engine before its first step. Prints the vehicles named in
+/// `GREENTIME_DEBUG_VEH`.
+pub fn run_on_program(
+    dir: &Path,
+    tl: &str,
+    end_s: u32,
+    prepare: impl FnOnce(&Scenario, &mut Engine),
+) -> ProgramRun {
+    use greentime_engine::{Departures, EngineConfig};
+    use greentime_scenario::routes::RouteSet;
+    use greentime_sumo::{SignalProgram, find_sumo, read_fcd, realisation_xml};
+
+    let sumo = find_sumo(None).unwrap_or_else(|e| panic!("this test needs SUMO: {e}"));
+    let net = dir.join("net.net.xml");
+    let (s, _) = Scenario::from_net(&net, tl).unwrap();
+    let set = RouteSet::from_files(&[&dir.join("demand.rou.xml")], &s.net, 0).unwrap();
+    let real = set.realise(&s.net, 0, 0, end_s).unwrap();
+    let demand_refusals = greentime_scenario::support::demand_refusals(&s, &set, &real);
+
+    let tmp = tempfile::tempdir().unwrap();
+    let routes = tmp.path().join("routes.rou.xml");
+    std::fs::write(&routes, realisation_xml(&real)).unwrap();
+    let fcd_path = tmp.path().join("fcd.xml");
+    let out = std::process::Command::new(&sumo)
+        .arg("-n")
+        .arg(&net)
+        .arg("-r")
+        .arg(&routes)
+        .args(["--end", &end_s.to_string()])
+        .arg("--fcd-output")
+        .arg(&fcd_path)
+        .args(["--precision", "10", "--no-step-log", "true"])
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let sumo_rows = sumo_rows(read_fcd(&fcd_path).unwrap());
+
+    let program = SignalProgram::program(&s.signal);
+    let state_at = |t: u32| program.state_at(t);
+    let mut engine = Engine::new(
+        &s,
+        Departures::Routes(real.clone()),
+        EngineConfig::default(),
+    );
+    prepare(&s, &mut engine);
+    let native = native_rows(&s, &mut engine, 0, end_s, state_at);
+    print_debug_vehicles(&sumo_rows, &native, 0, end_s, state_at, |id| {
+        let d = real.departures.iter().find(|d| d.id == id);
+        format!("{:?}", d.map(|d| (d.depart_ms, d.lane, d.pos, d.speed)))
+    });
+    ProgramRun {
+        scenario: s,
+        real,
+        demand_refusals,
+        program,
+        sumo: sumo_rows,
+        native,
+        engine,
+    }
+}
