@@ -220,14 +220,7 @@ pub fn bar_chart(
             .configure_mesh()
             .disable_x_mesh()
             .x_labels(n * 2 + 1)
-            .x_label_formatter(&|x| {
-                let i = (*x - 0.5).round();
-                if (x - 0.5 - i).abs() < 1e-6 && i >= 0.0 {
-                    labels.get(i as usize).cloned().unwrap_or_default()
-                } else {
-                    String::new()
-                }
-            })
+            .x_label_formatter(&|x| centred_label(&labels, *x))
             .y_desc(y_label)
             .label_style(("sans-serif", 14))
             .draw()?;
@@ -252,6 +245,16 @@ pub fn bar_chart(
     })
 }
 
+/// The label of the bar (or group) `i` at the centre of its slot `i..i + 1`, and none elsewhere.
+fn centred_label(labels: &[String], x: f64) -> String {
+    let i = (x - 0.5).round();
+    if (x - 0.5 - i).abs() < 1e-6 && i >= 0.0 {
+        labels.get(i as usize).cloned().unwrap_or_default()
+    } else {
+        String::new()
+    }
+}
+
 /// Bars grouped by `groups` (x labels), one bar per series in each group, with a legend.
 pub fn grouped_bar_chart(
     path: &Path,
@@ -273,14 +276,7 @@ pub fn grouped_bar_chart(
             .configure_mesh()
             .disable_x_mesh()
             .x_labels(n * 2 + 1)
-            .x_label_formatter(&|x| {
-                let i = (*x - 0.5).round();
-                if (x - 0.5 - i).abs() < 1e-6 && i >= 0.0 {
-                    groups.get(i as usize).cloned().unwrap_or_default()
-                } else {
-                    String::new()
-                }
-            })
+            .x_label_formatter(&|x| centred_label(groups, *x))
             .y_desc(y_label)
             .label_style(("sans-serif", 13))
             .draw()?;
